@@ -26,7 +26,8 @@ class ConfigError(Exception):
         super().__init__("\n".join(problems))
 
 
-class _Frozen(BaseModel):
+class FrozenModel(BaseModel):
+    """The base of every config model: immutable, and unknown keys are errors."""
     model_config = ConfigDict(frozen=True, extra="forbid", strict=False)
 
 
@@ -34,14 +35,14 @@ Sign = Literal[1, -1]
 Pair = tuple[float, float]
 
 
-class MemoryConfig(_Frozen):
+class MemoryConfig(FrozenModel):
     learning: Literal["orthogonal", "correlation"] = "orthogonal"
     zero_diagonal: bool = False
     tolerance: Annotated[float, Field(ge=0.0, le=0.5)] = 1e-9
     max_recall_steps: Annotated[int, Field(ge=1, le=1000)] = 20
 
 
-class AngleTable(_Frozen):
+class AngleTable(FrozenModel):
     lift_up_deg: Annotated[float, Field(ge=-90, le=90)]
     lift_down_deg: Annotated[float, Field(ge=-90, le=90)]
     swing_front_deg: Annotated[float, Field(ge=-90, le=90)]
@@ -49,26 +50,26 @@ class AngleTable(_Frozen):
     deadband_deg: Annotated[float, Field(ge=0, le=45)]
 
 
-class VariableConfig(_Frozen):
+class VariableConfig(FrozenModel):
     joint: Literal["lift", "swing"]
     legs: dict[LegName, Sign]
 
 
-class SegmentConfig(_Frozen):
+class SegmentConfig(FrozenModel):
     name: Annotated[str, Field(min_length=1, pattern=r"^[a-z][a-z0-9_]*$")]
     kind: Literal["angles", "touch", "distance"]
     time: Literal["current", "next"] = "current"
     thresholds_m: tuple[Annotated[float, Field(gt=0.0, le=10.0)], ...] | None = None
 
 
-class LayoutConfig(_Frozen):
+class LayoutConfig(FrozenModel):
     angles: AngleTable
     variables: dict[Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$")], VariableConfig]
     angle_code: tuple[tuple[str, ...], ...]
     segments: tuple[SegmentConfig, ...]
 
 
-class GaitConfig(_Frozen):
+class GaitConfig(FrozenModel):
     name: Annotated[str, Field(min_length=1)]
     patterns: tuple[Annotated[str, Field(min_length=1)], ...]
     distance_m: Annotated[float, Field(gt=0.0, le=10.0)]
@@ -78,17 +79,17 @@ class GaitConfig(_Frozen):
 Extent = Annotated[float, Field(gt=0.0, le=100.0)]
 
 
-class ObstacleConfig(_Frozen):
+class ObstacleConfig(FrozenModel):
     center: Pair
     size: tuple[Extent, Extent]
     yaw_deg: Annotated[float, Field(ge=-360, le=360)] = 0.0
 
 
-class WorldConfig(_Frozen):
+class WorldConfig(FrozenModel):
     obstacles: tuple[ObstacleConfig, ...] = ()
 
 
-class StartConfig(_Frozen):
+class StartConfig(FrozenModel):
     position: Pair = (0.0, 0.0)
     heading_deg: Annotated[float, Field(ge=-360, le=360)] = 180.0
     #: "home" (the model's keyframe) or the name of a stored pattern whose current pose the
@@ -96,12 +97,12 @@ class StartConfig(_Frozen):
     pose: Annotated[str, Field(min_length=1)] = "home"
 
 
-class TouchSensorConfig(_Frozen):
+class TouchSensorConfig(FrozenModel):
     on_n: Annotated[float, Field(gt=0.0, le=100.0)] = 0.5
     off_n: Annotated[float, Field(ge=0.0, le=100.0)] = 0.2
 
 
-class DistanceSensorConfig(_Frozen):
+class DistanceSensorConfig(FrozenModel):
     noise_v: Annotated[float, Field(ge=0.0, le=1.0)] = 0.02
     period_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.038
     window_m: tuple[Annotated[float, Field(gt=0.0, le=5.0)],
@@ -109,19 +110,19 @@ class DistanceSensorConfig(_Frozen):
     hold_s: Annotated[float, Field(ge=0.0, le=60.0)] = 0.0
 
 
-class TouchFaultConfig(_Frozen):
+class TouchFaultConfig(FrozenModel):
     reversed: Annotated[int, Field(ge=0, le=6)] = 0
     interval_steps: Annotated[int, Field(ge=1, le=10000)] = 1
     legs: tuple[LegName, ...] | None = None
 
 
-class SensorsConfig(_Frozen):
+class SensorsConfig(FrozenModel):
     touch: TouchSensorConfig = TouchSensorConfig()
     distance: DistanceSensorConfig = DistanceSensorConfig()
     touch_faults: TouchFaultConfig = TouchFaultConfig()
 
 
-class SimulationConfig(_Frozen):
+class SimulationConfig(FrozenModel):
     recall_steps: Annotated[int, Field(ge=1, le=100000)] = 120
     phase_s: Annotated[float, Field(gt=0.0, le=10.0)] = 0.3
     timestep_s: Annotated[float, Field(gt=0.0, le=0.01)] = 0.002
@@ -133,7 +134,7 @@ class SimulationConfig(_Frozen):
     path_every_s: Annotated[float, Field(gt=0.0, le=10.0)] = 0.02
 
 
-class RecallExperimentConfig(_Frozen):
+class RecallExperimentConfig(FrozenModel):
     """Paper E1 (section 4.1, Fig. 5): recall from many random initial poses."""
 
     poses: Annotated[int, Field(ge=1, le=100000)] = 100
@@ -145,7 +146,7 @@ class RecallExperimentConfig(_Frozen):
     with_obstacles: bool = False
 
 
-class SweepExperimentConfig(_Frozen):
+class SweepExperimentConfig(FrozenModel):
     """Paper E3 and E4 (section 4.3, Figs. 7 and 8): reversed touch sensors."""
 
     counts: tuple[Annotated[int, Field(ge=0, le=6)], ...] = (0, 1, 2, 3, 4, 5, 6)
@@ -159,13 +160,13 @@ class SweepExperimentConfig(_Frozen):
     batch_episodes: Annotated[int, Field(ge=1, le=100000)] = 60
 
 
-class ExperimentsConfig(_Frozen):
+class ExperimentsConfig(FrozenModel):
     threads: Annotated[int, Field(ge=0, le=1024)] = 0  # 0: the machine's cores
     recall: RecallExperimentConfig = RecallExperimentConfig()
     sweep: SweepExperimentConfig = SweepExperimentConfig()
 
 
-class ExperimentConfig(_Frozen):
+class ExperimentConfig(FrozenModel):
     seed: Annotated[int, Field(ge=0, le=2**32 - 1)] = 0
     memory: MemoryConfig
     layout: LayoutConfig
