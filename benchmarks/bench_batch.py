@@ -30,11 +30,12 @@ import time
 import mujoco
 import mujoco.batch
 
-from hexgait.batch import default_threads, run_episodes
 from hexgait.config import default_config
-from hexgait.controller import run_loop
-from hexgait.experiments import recall_setup
-from hexgait.sim import SimRobot
+from hexgait.gait.controller import run_loop
+from hexgait.sim.robot import SimRobot
+from hexgait.sim.runner import run_episodes
+from hexgait.sim.world import default_threads
+from hexgait.study.experiments import recall_setup
 
 
 def best_of(fn, repeat: int) -> float:
@@ -120,7 +121,7 @@ def main() -> int:
     per_episode = holder["run"].world.physics_steps
     total = per_episode * len(specs)
     phase_steps = round(sim.phase_s / sim.timestep_s)
-    from hexgait.batch import BatchWorld
+    from hexgait.sim.world import BatchWorld
 
     log, restore = record_controls(BatchWorld)
     closed_loop()

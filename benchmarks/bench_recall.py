@@ -1,4 +1,4 @@
-"""Recall throughput: numba kernels (hexgait.associatron) vs a plain NumPy reference.
+"""Recall throughput: numba kernels (hexgait.gait.associatron) vs a plain NumPy reference.
 
 An orthogonal memory is built from 8 random ternary patterns of N = 24; noisy cues (stored
 patterns with some signs flipped and some elements erased) are recalled for B = 1 (one
@@ -27,10 +27,10 @@ import numba
 import numpy as np
 
 try:
-    from hexgait import associatron
+    from hexgait.gait import associatron
 except ImportError:  # running from a source checkout without installing the package
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from hexgait import associatron
+    from hexgait.gait import associatron
 
 FIXED_POINT, TWO_CYCLE, STEP_CAP = (
     associatron.FIXED_POINT,

@@ -11,8 +11,8 @@ import math
 import time
 
 from hexgait.config import load_config
-from hexgait.sim import replay_gait
-from hexgait.simulate import run_episode
+from hexgait.sim.replay import replay_gait
+from hexgait.study.episode import run_episode
 
 
 def main() -> int:

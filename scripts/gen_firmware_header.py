@@ -25,7 +25,8 @@ HEADER = ROOT / "firmware" / "hexgait_bridge" / "hexgait_config.h"
 
 
 def generate(calibration: Path | None = None, hardware: Path | None = None) -> str:
-    from hexgait.hardware import firmware_header, load_calibration, load_hardware_settings
+    from hexgait.hardware.calibration import load_calibration, load_hardware_settings
+    from hexgait.hardware.firmware_header import firmware_header
 
     settings = load_hardware_settings(hardware)
     folder = calibration or (Path(settings.calibration_dir) if settings.calibration_dir

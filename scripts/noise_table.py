@@ -10,9 +10,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from hexgait import analysis
 from hexgait.config import ConfigError, load_config
-from hexgait.memory import GaitMemory
+from hexgait.gait import analysis
+from hexgait.gait.memory import GaitMemory
 
 
 def table(config_path: str | None, max_flips: int, samples: int, seed: int) -> str:

@@ -1,7 +1,7 @@
 import pytest
 
 from hexgait.config import default_config
-from hexgait.memory import GaitMemory
+from hexgait.gait.memory import GaitMemory
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,4 @@
-"""Tests for hexgait.associatron: numba kernels against pure-NumPy references, plus properties."""
+"""Tests for hexgait.gait.associatron: numba kernels against NumPy references, and properties."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from hexgait import associatron as A
+from hexgait.gait import associatron as A
 
 # Deadline off: the first example of a run may include numba (cache) loading.
 SETTINGS = settings(max_examples=60, deadline=None)

@@ -2,11 +2,12 @@
 
 import numpy as np
 
-from hexgait.batch import EpisodeSpec, run_episodes
-from hexgait.controller import run_loop
-from hexgait.memory import GaitMemory
-from hexgait.sensors import TouchFaults
-from hexgait.sim import SimRobot
+from hexgait.gait.controller import run_loop
+from hexgait.gait.memory import GaitMemory
+from hexgait.gait.sensors import TouchFaults
+from hexgait.sim.robot import SimRobot
+from hexgait.sim.runner import run_episodes
+from hexgait.sim.world import EpisodeSpec
 
 
 def _alone(config, memory, spec, steps):

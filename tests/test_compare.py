@@ -1,4 +1,4 @@
-"""The deviation measures (hexgait.deviation) and `hexgait compare` (paper E5, Fig. 10)."""
+"""The deviation measures (hexgait.study.deviation) and `hexgait compare` (paper E5, Fig. 10)."""
 
 import csv
 import subprocess
@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexgait.compare import CompareError, compare, load_measured
 from hexgait.config import load_config
-from hexgait.deviation import distances_to_polyline, path_distance, time_aligned
 from hexgait.runs import COMPLETED, read_manifest
-from hexgait.simulate import simulate
+from hexgait.study.compare import CompareError, compare, load_measured
+from hexgait.study.deviation import distances_to_polyline, path_distance, time_aligned
+from hexgait.study.episode import simulate
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -129,7 +129,7 @@ def test_measured_csv_errors(tmp_path, text, message):
 def test_cli_compare_errors_in_one_line(sim_run, tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("t,x\n0,0\n")
-    cmd = [sys.executable, "-m", "hexgait.cli_hardware", "compare", str(sim_run),
+    cmd = [sys.executable, "-m", "hexgait.cli", "compare", str(sim_run),
            "--measured", str(bad), "--out", str(tmp_path / "r")]
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
     assert out.returncode == 2

@@ -9,9 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexgait.batch import EpisodeSpec, run_episodes
 from hexgait.config import load_config
-from hexgait.experiments import (
+from hexgait.runs import COMPLETED, INCOMPLETE, read_manifest
+from hexgait.sim.runner import run_episodes
+from hexgait.sim.world import EpisodeSpec
+from hexgait.study.experiments import (
     check_run,
     first_full_step,
     path_deviation,
@@ -19,7 +21,6 @@ from hexgait.experiments import (
     run_sweep,
     spearman,
 )
-from hexgait.runs import COMPLETED, INCOMPLETE, read_manifest
 
 REPO = Path(__file__).resolve().parents[1]
 QUIET = {"echo": lambda *_: None}
@@ -100,7 +101,7 @@ def test_sweep_rows_claims_and_check(small, tmp_path):
 
 
 def test_interrupted_sweep_resumes_to_the_same_numbers(small, tmp_path, monkeypatch):
-    import hexgait.experiments as experiments
+    import hexgait.study.experiments as experiments
 
     whole = run_sweep(small, tmp_path / "whole", **QUIET)
     real = experiments.run_episodes

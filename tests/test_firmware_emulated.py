@@ -28,8 +28,8 @@ from pathlib import Path
 import pytest
 import serial
 
-from hexgait import protocol as p
-from hexgait.hardware import load_calibration
+from hexgait.hardware import protocol as p
+from hexgait.hardware.calibration import load_calibration
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "firmware" / "harness"))

@@ -16,19 +16,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexgait import protocol as p
 from hexgait.config import ConfigError
-from hexgait.hardware import (
-    HardwareRobot,
+from hexgait.gait.sensors import psd_distance_from_adc
+from hexgait.hardware import protocol as p
+from hexgait.hardware.calibration import (
     HardwareSettings,
     check_link_budget,
-    firmware_header,
     link_budget,
     load_calibration,
     load_hardware_settings,
-    run_robot,
 )
-from hexgait.link import (
+from hexgait.hardware.firmware_header import firmware_header
+from hexgait.hardware.link import (
     HandshakeTimeout,
     Link,
     LinkError,
@@ -38,22 +37,19 @@ from hexgait.link import (
     VersionMismatch,
     pipe_pair,
 )
+from hexgait.hardware.robot import HardwareRobot
+from hexgait.hardware.session import run_robot
+from hexgait.hardware.virtual.board import VirtualBoard
+from hexgait.hardware.virtual.bodies import KinematicBody
+from hexgait.hardware.virtual.faults import LinkFaults
+from hexgait.hardware.virtual.robot import Lockstep, VirtualRobot
+from hexgait.hardware.virtual.server import PtyTransport, serve
 from hexgait.names import JOINTS
 from hexgait.runs import FAILED, INCOMPLETE, read_manifest
-from hexgait.sensors import psd_distance_from_adc
-from hexgait.virtual_robot import (
-    KinematicBody,
-    LinkFaults,
-    Lockstep,
-    PtyTransport,
-    VirtualBoard,
-    VirtualRobot,
-    serve,
-)
 
 REPO = Path(__file__).resolve().parents[1]
 CALIBRATION = REPO / "configs" / "calibration"
-HEXGAIT = [sys.executable, "-m", "hexgait.cli_hardware"]
+HEXGAIT = [sys.executable, "-m", "hexgait.cli"]
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +78,7 @@ def board_events(robot, what):
 def test_joint_limits_are_the_models(cal):
     import mujoco
 
-    from hexgait.sim import model_file
+    from hexgait.sim.model import model_file
 
     model = mujoco.MjModel.from_xml_path(str(model_file()))
     ranges = np.array([model.joint(j).range for j in JOINTS])
@@ -356,7 +352,7 @@ def test_board_watchdog_fires_and_the_pc_stops(cal, tmp_path):
 
 
 def test_ctrl_c_disarms_and_keeps_the_steps(cal, tmp_path, monkeypatch):
-    import hexgait.controller as controller
+    import hexgait.gait.controller as controller
 
     real, calls = controller.control_step, {"n": 0}
 
@@ -465,14 +461,13 @@ def _one_error(out, code=1):
     return lines[0]
 
 
-def test_register_adds_the_commands_once_and_keeps_help_light():
+def test_composed_cli_has_each_command_once_and_keeps_help_light():
     code = (
         "import sys\n"
-        "import typer\n"
+        "import typer.main\n"
         "from hexgait.cli import app\n"
-        "from hexgait.cli_hardware import register\n"
-        "register(app); register(app)\n"
-        "names = [c.name or c.callback.__name__ for c in app.registered_commands]\n"
+        "names = list(typer.main.get_command(app).commands)\n"
+        "print('NAMES', ' '.join(names))\n"
         "print('DUPLICATES', len(names) - len(set(names)))\n"
         "sys.argv = ['hexgait', '--help']\n"
         "try:\n    app()\nexcept SystemExit:\n    pass\n"
@@ -482,8 +477,11 @@ def test_register_adds_the_commands_once_and_keeps_help_light():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=REPO)
     assert "DUPLICATES 0" in out.stdout and "HEAVY []" in out.stdout
-    for name in ("run-robot", "virtual-robot", "compare", "firmware-header"):
-        assert name in out.stdout
+    names = out.stdout.split("NAMES ", 1)[1].split("\n", 1)[0].split()
+    assert len(names) == 11
+    for name in ("run-robot", "virtual-robot", "compare", "firmware-header", "simulate",
+                 "sweep-sensor-errors", "validate"):
+        assert name in names
 
 
 def test_cli_port_does_not_exist(tmp_path):
@@ -514,7 +512,7 @@ def test_cli_permission_denied_as_pyserial_reports_it(tmp_path, monkeypatch):
     import serial
     from typer.testing import CliRunner
 
-    from hexgait.cli_hardware import standalone_app
+    from hexgait.cli.robot import app as robot_app
 
     pty = PtyTransport()
 
@@ -524,7 +522,7 @@ def test_cli_permission_denied_as_pyserial_reports_it(tmp_path, monkeypatch):
 
     monkeypatch.setattr(serial, "serial_for_url", refuse)
     try:
-        result = CliRunner().invoke(standalone_app(), ["run-robot", "--port", pty.path,
+        result = CliRunner().invoke(robot_app, ["run-robot", "--port", pty.path,
                                                        "--out", str(tmp_path)])
     finally:
         pty.close()

@@ -19,7 +19,8 @@ def test_wheel_carries_the_model_and_finds_it(tmp_path):
     target = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(target)
     assert "hexgait/calibration/servos.yaml" in names
-    code = ("import hexgait.sim as s, hexgait.config as c, hexgait.hardware as h; "
+    code = ("import hexgait.sim.model as s, hexgait.config as c; "
+            "import hexgait.hardware.calibration as h; "
             "print(s.model_dir()); print(c.default_config().seed); "
             "print(h.default_calibration_dir())")
     # run from an empty folder with the unpacked wheel first on the path, not the checkout

@@ -5,11 +5,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hexgait import analysis, associatron
 from hexgait.config import load_config
-from hexgait.memory import GaitMemory
+from hexgait.gait import analysis, associatron
+from hexgait.gait.memory import GaitMemory
+from hexgait.gait.patterns import RobotState
 from hexgait.names import JOINTS, LEGS, TRIPOD_A
-from hexgait.patterns import RobotState
 
 REPO = __import__("pathlib").Path(__file__).resolve().parents[1]
 

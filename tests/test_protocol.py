@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hexgait import protocol as p
+from hexgait.hardware import protocol as p
 
 GOLDEN = Path(__file__).resolve().parent / "golden"
 FUZZ = settings(derandomize=True, max_examples=300, deadline=None)

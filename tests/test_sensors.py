@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hexgait.sensors import (
+from hexgait.gait.sensors import (
     CURVE_CM,
     CURVE_V,
     DistanceSensor,

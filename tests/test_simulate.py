@@ -12,8 +12,8 @@ import pytest
 
 from hexgait.config import default_config, load_config
 from hexgait.runs import COMPLETED, INCOMPLETE, read_manifest
-from hexgait.sim import replay_gait
-from hexgait.simulate import obstacle_gaits, run_episode, simulate
+from hexgait.sim.replay import replay_gait
+from hexgait.study.episode import obstacle_gaits, run_episode, simulate
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -106,7 +106,7 @@ def test_run_folder_contents_and_no_overwrite(tmp_path):
 
 
 def test_interrupted_run_is_marked_incomplete(tmp_path, monkeypatch):
-    import hexgait.controller as controller
+    import hexgait.gait.controller as controller
 
     cfg = _short(tmp_path, steps=20)
     real = controller.control_step
@@ -155,9 +155,9 @@ def test_render_makes_snapshots_or_says_why(tmp_path):
 
 
 def test_missing_model_names_where_it_looked(monkeypatch, tmp_path):
-    import hexgait.sim as sim
+    import hexgait.sim.model as sim
 
-    monkeypatch.setattr(sim, "__file__", str(tmp_path / "pkg" / "hexgait" / "sim.py"))
+    monkeypatch.setattr(sim, "__file__", str(tmp_path / "pkg" / "hexgait" / "sim" / "model.py"))
     monkeypatch.setattr(sim.resources, "files", lambda _pkg: tmp_path / "nowhere")
     with pytest.raises(sim.ModelNotFoundError) as info:
         sim.model_dir()
@@ -165,7 +165,7 @@ def test_missing_model_names_where_it_looked(monkeypatch, tmp_path):
 
 
 def test_timing_arithmetic_is_checked(config):
-    from hexgait.sim import timing_check
+    from hexgait.sim.replay import timing_check
 
     assert timing_check(config) == []
     odd = config.model_copy(update={"simulation": config.simulation.model_copy(

@@ -17,29 +17,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexgait import protocol as p
 from hexgait.config import load_config
-from hexgait.deviation import path_distance
-from hexgait.hardware import HardwareSettings, load_calibration, run_robot
-from hexgait.link import open_port
+from hexgait.hardware import protocol as p
+from hexgait.hardware.calibration import HardwareSettings, load_calibration
+from hexgait.hardware.link import open_port
+from hexgait.hardware.session import run_robot
+from hexgait.hardware.virtual.board import VirtualBoard
+from hexgait.hardware.virtual.bodies import KinematicBody
+from hexgait.hardware.virtual.faults import FaultyChannel, LinkFaults
+from hexgait.hardware.virtual.robot import Lockstep, VirtualRobot, sim_virtual_robot
+from hexgait.hardware.virtual.server import PtyTransport, TcpTransport, serve
 from hexgait.runs import COMPLETED, read_manifest
-from hexgait.simulate import run_episode
-from hexgait.virtual_robot import (
-    FaultyChannel,
-    KinematicBody,
-    LinkFaults,
-    Lockstep,
-    PtyTransport,
-    TcpTransport,
-    VirtualBoard,
-    VirtualRobot,
-    path_summary,
-    serve,
-    sim_virtual_robot,
-)
+from hexgait.study.deviation import path_distance
+from hexgait.study.episode import run_episode
+from hexgait.study.rehearsal import path_summary
 
 REPO = Path(__file__).resolve().parents[1]
-HEXGAIT = [sys.executable, "-m", "hexgait.cli_hardware"]
+HEXGAIT = [sys.executable, "-m", "hexgait.cli"]
 
 
 @pytest.fixture(scope="module")

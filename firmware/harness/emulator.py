@@ -29,7 +29,7 @@ FIRMWARE = HERE.parent
 ROOT = FIRMWARE.parent
 sys.path.insert(0, str(ROOT))
 
-from hexgait import protocol as p  # noqa: E402
+from hexgait.hardware import protocol as p  # noqa: E402
 
 F_CPU = 16_000_000
 DEFAULT_BUILD = FIRMWARE / "build"
@@ -223,7 +223,7 @@ class RxLog:
 
 
 def read_rx(log_dir: Path) -> RxLog:
-    """The bytes that reached the firmware's UART (rx.csv), decoded by hexgait.protocol as
+    """The bytes that reached the firmware's UART (rx.csv), decoded by hexgait.hardware.protocol as
     the board must decode them."""
     log = RxLog()
     bad: list[str] = []
@@ -273,7 +273,7 @@ class Targets:
 def replay_targets(rx: RxLog, calibration) -> list[Targets]:
     """The target changes the received frames cause, as the reference board makes them
     (the watchdog is not replayed: tests that trip it look at the pins themselves)."""
-    from hexgait.virtual_robot import VirtualBoard
+    from hexgait.hardware.virtual.board import VirtualBoard
 
     board = VirtualBoard(calibration)
     out = [Targets(0, None)]

@@ -18,7 +18,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
-from hexgait import protocol as p  # noqa: E402
+from hexgait.hardware import protocol as p  # noqa: E402
 
 
 def _fields(msg: p.Message) -> dict[str, object]:
@@ -140,7 +140,7 @@ def build() -> dict[str, bytes | str]:
 
 
 def _calibration():
-    from hexgait.hardware import load_calibration
+    from hexgait.hardware.calibration import load_calibration
 
     return load_calibration(HERE.parents[1] / "configs" / "calibration")
 

@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from hexgait import analysis
-from hexgait.memory import GaitMemory
+from hexgait.gait import analysis
+from hexgait.gait.memory import GaitMemory
 
 _SYMBOL = {1: "+", -1: "-", 0: "0"}
 

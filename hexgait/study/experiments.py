@@ -22,12 +22,13 @@ from typing import Any
 
 import numpy as np
 
-from hexgait.batch import BatchRun, EpisodeSpec, default_threads, run_episodes
 from hexgait.config import ExperimentConfig
-from hexgait.memory import GaitMemory
+from hexgait.gait.memory import GaitMemory
+from hexgait.gait.sensors import TouchFaults
 from hexgait.names import JOINTS
 from hexgait.runs import COMPLETED, Run, open_run, read_manifest, resume_run
-from hexgait.sensors import TouchFaults
+from hexgait.sim.runner import BatchRun, run_episodes
+from hexgait.sim.world import EpisodeSpec, default_threads
 
 Progress = Callable[[int], None]  # called with the number of recall steps just finished
 
@@ -110,7 +111,7 @@ class RecallResult:
 
 def recall_setup(config: ExperimentConfig):
     """(config as run, memory, model, episode specs) of the recall experiment."""
-    from hexgait.sim import build_model
+    from hexgait.sim.model import build_model
 
     if not config.experiments.recall.with_obstacles:
         config = config.model_copy(update={"world": config.world.model_copy(
@@ -138,8 +139,8 @@ def recall_experiment(config: ExperimentConfig, *, threads: int | None = None,
 def run_recall(config: ExperimentConfig, out_dir: str | Path = "results", *,
                threads: int | None = None, progress: Progress | None = None,
                echo: Callable[[str], None] = print) -> Path:
-    from hexgait import plots
-    from hexgait.sim import model_file
+    from hexgait.sim.model import model_file
+    from hexgait.study import plots
 
     e = config.experiments.recall
     started = time.perf_counter()
@@ -292,8 +293,8 @@ def run_sweep(config: ExperimentConfig, out_dir: str | Path = "results", *,
               resume: Path | None = None, threads: int | None = None,
               progress: Progress | None = None, echo: Callable[[str], None] = print) -> Path:
     """Run (or finish) the sweep; returns the run folder."""
-    from hexgait import plots
-    from hexgait.sim import model_file
+    from hexgait.sim.model import model_file
+    from hexgait.study import plots
 
     if resume is not None:
         manifest = read_manifest(resume)

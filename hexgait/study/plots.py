@@ -18,7 +18,7 @@ from matplotlib.transforms import Affine2D
 from hexgait.config import ExperimentConfig
 
 if TYPE_CHECKING:
-    from hexgait.simulate import EpisodeResult
+    from hexgait.study.episode import EpisodeResult
 
 
 def _save(fig, stem: Path) -> None:
@@ -39,7 +39,7 @@ def draw_obstacles(ax, config: ExperimentConfig) -> None:
 
 def trajectory_plot(config: ExperimentConfig, result: EpisodeResult, stem: Path) -> None:
     """Top view: torso path, obstacles, a cross where the turning gait was selected."""
-    from hexgait.simulate import obstacle_gaits
+    from hexgait.study.episode import obstacle_gaits
 
     turning = obstacle_gaits(config)
     fig, ax = plt.subplots(figsize=(6, 6))
@@ -116,7 +116,7 @@ def sweep_plots(config: ExperimentConfig, run_dir: Path, rows: list[dict],
     deviation against k and against the interval with 95 % confidence intervals."""
     import numpy as np
 
-    from hexgait.experiments import sweep_conditions
+    from hexgait.study.experiments import sweep_conditions
 
     conditions = sweep_conditions(config)
     reference = episodes[conditions[0][1].key]

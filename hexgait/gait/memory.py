@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hexgait import associatron
 from hexgait.config import ExperimentConfig
-from hexgait.patterns import PatternCodec, RobotState, StoredPatterns, build_patterns
+from hexgait.gait import associatron
+from hexgait.gait.patterns import PatternCodec, RobotState, StoredPatterns, build_patterns
 
 
 @dataclass(frozen=True)

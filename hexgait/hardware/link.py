@@ -1,6 +1,6 @@
 """The PC end of the link: a byte transport (pyserial: a device path or any pyserial URL such
 as `socket://host:port`, `loop://`, `rfc2217://host:port`; or an in-memory pipe for tests),
-the framing of `hexgait.protocol` on top, sequence numbers, and a log of every frame.
+the framing of `hexgait.hardware.protocol` on top, sequence numbers, and a log of every frame.
 
 Opening a port fails with one `LinkError` per cause (no such port, permission denied, busy,
 not a serial device), each a one-line message the CLI prints as it is."""
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any, Protocol
 
-from hexgait.protocol import (
+from hexgait.hardware.protocol import (
     BOARD_TYPES,
     Frame,
     FrameDecoder,

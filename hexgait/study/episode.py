@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-from hexgait.controller import StepRecord, run_loop
-from hexgait.memory import GaitMemory
+from hexgait.gait.controller import StepRecord, run_loop
+from hexgait.gait.memory import GaitMemory
+from hexgait.gait.sensors import TouchFaults
 from hexgait.runs import open_run
-from hexgait.sensors import TouchFaults
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ class EpisodeResult:
 def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
                 on_step=None, robot=None) -> EpisodeResult:
     """One closed-loop episode of the config, in memory (no files)."""
-    from hexgait.sim import SimRobot
+    from hexgait.sim.robot import SimRobot
 
     memory = memory or GaitMemory.from_config(config)
     robot = robot or SimRobot.from_config(config)
@@ -131,7 +131,7 @@ def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
     path = robot.path
     turning = obstacle_gaits(config)
     summary = summarize(records, path, robot, turning)
-    from hexgait.sim import timing_check
+    from hexgait.sim.replay import timing_check
 
     return EpisodeResult(records, path, summary, robot.physics_steps, timing_check(config),
                          np.array(qpos_log))
@@ -140,8 +140,8 @@ def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
 def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
              render: bool = False, echo=print) -> Path:
     """Run the config and write a new run folder; returns its path."""
-    from hexgait import plots
-    from hexgait.sim import model_file
+    from hexgait.sim.model import model_file
+    from hexgait.study import plots
 
     memory = GaitMemory.from_config(config)
     started = time.perf_counter()
@@ -164,7 +164,7 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
         run.update(summary=asdict(result.summary), physics_steps=result.physics_steps,
                    wall_seconds=round(wall, 3), timing_notes=result.timing_notes)
         if render:
-            from hexgait.render import RenderUnavailable, snapshot_strip
+            from hexgait.study.render import RenderUnavailable, snapshot_strip
 
             try:
                 snapshot_strip(config, result, run.path / "snapshots.png")

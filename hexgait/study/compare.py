@@ -1,7 +1,7 @@
 """`hexgait compare RUN_DIR --measured CSV` (paper section 5, Fig. 10): a measured torso
 trajectory of the real robot (video tracking, say: columns t, x, y in seconds and metres, in
 the config's world frame) against the torso path of a simulated run, with the deviation
-measures of hexgait.deviation. Writes a new run folder with the figure and the numbers."""
+measures of hexgait.study.deviation. Writes a new run folder with the figure and the numbers."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-from hexgait.deviation import path_distance, time_aligned
+from hexgait.study.deviation import path_distance, time_aligned
 
 
 class CompareError(ValueError):
@@ -84,7 +84,7 @@ def load_run(run_dir: str | Path) -> tuple[ExperimentConfig, np.ndarray, dict[st
 def path_plot(config: ExperimentConfig, paths: dict[str, np.ndarray], stem: Path,
               title: str = "", colors: dict[str, str] | None = None) -> None:
     """Top view: obstacles, and each (t, x, y, ...) path with a dot at its start."""
-    from hexgait.plots import draw_obstacles, plt  # plots selects the file-only backend
+    from hexgait.study.plots import draw_obstacles, plt  # plots selects the file-only backend
 
     colors = colors or {}
     fig, ax = plt.subplots(figsize=(6, 6))

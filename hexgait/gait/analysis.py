@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hexgait import associatron
-from hexgait.memory import Completion, GaitMemory
+from hexgait.gait import associatron
+from hexgait.gait.memory import Completion, GaitMemory
+from hexgait.gait.patterns import RobotState, pose_touch
 from hexgait.names import LEGS, joint_index
-from hexgait.patterns import RobotState, pose_touch
 
 
 @dataclass(frozen=True)

@@ -9,10 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hexgait.memory import GaitMemory
-from hexgait.patterns import RobotState
-from hexgait.robot import Robot
-from hexgait.sensors import TouchFaults
+from hexgait.gait.memory import GaitMemory
+from hexgait.gait.patterns import RobotState
+from hexgait.gait.robot import Robot
+from hexgait.gait.sensors import TouchFaults
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
-"""The hardware commands of the `hexgait` CLI: `run-robot`, `virtual-robot`, `compare` and
-`firmware-header`. `register(app)` adds them to a Typer app (hexgait.cli does); `python -m
-hexgait.cli_hardware` runs them alone. Heavy modules are imported inside the commands."""
+"""The real robot's commands: `run-robot`, `virtual-robot` (a simulated robot on a pty to
+rehearse with), `compare` (E5) and `firmware-header`. Heavy modules are imported inside the
+commands."""
 
 from __future__ import annotations
 
@@ -11,50 +11,29 @@ from typing import Annotated, Any
 
 import typer
 
-ConfigArg = Annotated[
-    Path | None,
-    typer.Argument(help="YAML experiment config, laid over the embedded default; "
-                        "none: the default.", show_default=False),
-]
-CalibrationOpt = Annotated[
-    Path | None,
-    typer.Option("--calibration", help="Folder with servos.yaml, distance.yaml, board.yaml "
-                                       "(default: configs/calibration).", show_default=False),
-]
-HardwareOpt = Annotated[
-    Path | None,
-    typer.Option("--hardware", help="YAML link settings (configs/calibration/hardware.yaml "
-                                    "lists them); default: built-in defaults.",
-                 show_default=False),
-]
-OutOpt = Annotated[Path, typer.Option("--out", help="Parent folder of the new run folder.")]
+from hexgait.cli.common import (
+    CalibrationOpt,
+    ConfigArg,
+    HardwareOpt,
+    OutOpt,
+    fail,
+    load_config,
+    new_app,
+    problems,
+)
 
-
-def _fail(message: str, code: int = 1) -> typer.Exit:
-    typer.echo(f"error: {message}", err=True)
-    return typer.Exit(code)
-
-
-def _problems(exc: Any, code: int = 2) -> typer.Exit:
-    for line in exc.problems:
-        typer.echo(f"error: {line}", err=True)
-    return typer.Exit(code)
-
-
-def _load_config(path: Path | None):
-    from hexgait.config import ConfigError, load_config
-
-    try:
-        return load_config(path)
-    except ConfigError as exc:
-        raise _problems(exc) from None
+app = new_app()
 
 
 def _load_hardware(hardware: Path | None, calibration: Path | None, **overrides: Any):
     from pydantic import ValidationError
 
     from hexgait.config import ConfigError
-    from hexgait.hardware import HardwareSettings, load_calibration, load_hardware_settings
+    from hexgait.hardware.calibration import (
+        HardwareSettings,
+        load_calibration,
+        load_hardware_settings,
+    )
 
     try:
         settings = load_hardware_settings(hardware)
@@ -72,7 +51,7 @@ def _load_hardware(hardware: Path | None, calibration: Path | None, **overrides:
                                  else None)
         return settings, load_calibration(folder)
     except ConfigError as exc:
-        raise _problems(exc) from None
+        raise problems(exc) from None
 
 
 def _sigterm_as_interrupt() -> None:
@@ -83,6 +62,7 @@ def _sigterm_as_interrupt() -> None:
     signal.signal(signal.SIGTERM, handler)
 
 
+@app.command("run-robot")
 def run_robot(
     config: ConfigArg = None,
     port: Annotated[str | None, typer.Option("--port", help="Serial device (/dev/ttyUSB0, a "
@@ -108,14 +88,14 @@ def run_robot(
 
     Handshake, arm, the gait loop, and disarm to the safe stance on exit, Ctrl-C, error or
     link loss (docs/protocol.md)."""
-    cfg = _load_config(config)
+    cfg = load_config(config)
     settings, cal = _load_hardware(hardware, calibration, baud=baud,
                                    link_timeout_s=link_timeout)
     port = port or settings.port
     if not port:
-        raise _fail("no port: give --port PORT (or `port:` in the --hardware file)", 2)
-    from hexgait.hardware import run_robot as session
-    from hexgait.link import LinkError
+        raise fail("no port: give --port PORT (or `port:` in the --hardware file)", 2)
+    from hexgait.hardware.link import LinkError
+    from hexgait.hardware.session import run_robot as session
 
     _sigterm_as_interrupt()
     try:
@@ -126,11 +106,12 @@ def run_robot(
                    "(status INCOMPLETE)", err=True)
         raise typer.Exit(130) from None
     except LinkError as exc:
-        raise _fail(str(exc)) from None
+        raise fail(str(exc)) from None
     except OSError as exc:
-        raise _fail(str(exc)) from None
+        raise fail(str(exc)) from None
 
 
+@app.command("virtual-robot")
 def virtual_robot(
     config: ConfigArg = None,
     link: Annotated[Path | None, typer.Option("--link", help="Also make this symlink to the "
@@ -171,30 +152,26 @@ def virtual_robot(
 
     It speaks the link protocol (docs/protocol.md) and walks the MuJoCo simulation of the
     config; walk it with `hexgait run-robot --port <its path>`."""
-    cfg = _load_config(config)
+    cfg = load_config(config)
     _, cal = _load_hardware(None, calibration)
-    from hexgait import protocol as p
+    from hexgait.hardware import protocol as p
+    from hexgait.hardware.virtual.faults import LinkFaults
+    from hexgait.hardware.virtual.robot import sim_virtual_robot
+    from hexgait.hardware.virtual.server import PtyTransport, TcpTransport, serve
     from hexgait.runs import open_run
-    from hexgait.sim import model_file
-    from hexgait.virtual_robot import (
-        LinkFaults,
-        PtyTransport,
-        TcpTransport,
-        serve,
-        sim_virtual_robot,
-        write_virtual_run,
-    )
+    from hexgait.sim.model import model_file
+    from hexgait.study.rehearsal import write_virtual_run
 
     try:
         faults = LinkFaults(drop, corrupt, delay, delay_s, fault_seed, silence_after, deaf_after)
     except ValueError as exc:
-        raise _fail(str(exc), 2) from None
+        raise fail(str(exc), 2) from None
     if tcp is not None:
         host, _, port_text = tcp.rpartition(":")
         try:
             transport: Any = TcpTransport(host or "127.0.0.1", int(port_text))
         except (ValueError, OSError) as exc:
-            raise _fail(f"--tcp {tcp}: {exc}", 2) from None
+            raise fail(f"--tcp {tcp}: {exc}", 2) from None
     else:
         transport = PtyTransport()
     made_link = False
@@ -203,7 +180,7 @@ def virtual_robot(
             link.unlink()
         elif link.exists():
             transport.close()
-            raise _fail(f"--link {link}: exists and is not a symlink; refusing to replace it", 2)
+            raise fail(f"--link {link}: exists and is not a symlink; refusing to replace it", 2)
         link.symlink_to(transport.path)
         made_link = True
     robot = sim_virtual_robot(cfg, cal, faults,
@@ -242,6 +219,7 @@ def virtual_robot(
     typer.echo(f"run folder: {run.path}")
 
 
+@app.command("compare")
 def compare(
     run_dir: Annotated[Path, typer.Argument(help="A `simulate` or `virtual-robot` run folder.")],
     measured: Annotated[Path, typer.Option("--measured", help="CSV with columns t, x, y "
@@ -252,17 +230,18 @@ def compare(
 ) -> None:
     """Paper E5 (Fig. 10): a measured trajectory against a simulated run.
 
-    Plots both and reports the deviation measures of hexgait.deviation (docs/protocol.md,
+    Plots both and reports the deviation measures of hexgait.study.deviation (docs/protocol.md,
     section 11)."""
-    from hexgait.compare import CompareError
-    from hexgait.compare import compare as run_compare
+    from hexgait.study.compare import CompareError
+    from hexgait.study.compare import compare as run_compare
 
     try:
         run_compare(run_dir, measured, out, offset_s=offset_s, echo=typer.echo)
     except CompareError as exc:
-        raise _fail(str(exc), 2) from None
+        raise fail(str(exc), 2) from None
 
 
+@app.command("firmware-header")
 def firmware_header(
     calibration: CalibrationOpt = None,
     hardware: HardwareOpt = None,
@@ -274,7 +253,7 @@ def firmware_header(
     Channel map from hexgait.names; pins, pulse limits and safe stance from the calibration;
     the protocol constants."""
     settings, cal = _load_hardware(hardware, calibration)
-    from hexgait.hardware import firmware_header as make_header
+    from hexgait.hardware.firmware_header import firmware_header as make_header
 
     text = make_header(cal, settings)
     if out is None:
@@ -282,27 +261,3 @@ def firmware_header(
     else:
         out.write_text(text)
         typer.echo(f"wrote {out} (calibration crc 0x{cal.crc:04X})")
-
-
-COMMANDS = {"run-robot": run_robot, "virtual-robot": virtual_robot, "compare": compare,
-            "firmware-header": firmware_header}
-
-
-def register(app: typer.Typer) -> None:
-    """Add the hardware commands to `app` (once; a second call changes nothing)."""
-    if getattr(app, "_hexgait_hardware_registered", False):
-        return
-    for name, command in COMMANDS.items():
-        app.command(name)(command)
-    app._hexgait_hardware_registered = True  # type: ignore[attr-defined]
-
-
-def standalone_app() -> typer.Typer:
-    app = typer.Typer(name="hexgait", help="hexgait hardware commands.", no_args_is_help=True,
-                      add_completion=False, pretty_exceptions_enable=False)
-    register(app)
-    return app
-
-
-if __name__ == "__main__":
-    standalone_app()()

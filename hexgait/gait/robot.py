@@ -8,7 +8,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from hexgait.patterns import RobotState
+from hexgait.gait.patterns import RobotState
 
 
 @dataclass(frozen=True)

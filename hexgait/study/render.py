@@ -15,7 +15,7 @@ import numpy as np
 from hexgait.config import ExperimentConfig
 
 if TYPE_CHECKING:
-    from hexgait.simulate import EpisodeResult
+    from hexgait.study.episode import EpisodeResult
 
 
 class RenderUnavailable(RuntimeError):
@@ -26,7 +26,7 @@ def snapshot_strip(config: ExperimentConfig, result: EpisodeResult, out_png: Pat
                    frames: int = 6, width: int = 320, height: int = 240) -> Path:
     import mujoco
 
-    from hexgait.sim import build_model
+    from hexgait.sim.model import build_model
 
     if len(result.qpos) == 0:
         raise RenderUnavailable("no recall steps to show")

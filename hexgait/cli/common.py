@@ -1,0 +1,83 @@
+"""What every command family of the CLI shares: the argument and option types, one-line
+errors with an exit code, loading a config, the progress bar. Imports only typer."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+ConfigArg = Annotated[
+    Path | None,
+    typer.Argument(help="YAML experiment config, laid over the embedded default; "
+                        "none: the default.", show_default=False),
+]
+OutOpt = Annotated[Path, typer.Option("--out", help="Parent folder of the new run folder.")]
+ThreadsOpt = Annotated[int, typer.Option("--threads", help="Threads for the batch physics "
+                                                          "(0: the config's, else all cores).")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress bar (for CI).")]
+CalibrationOpt = Annotated[
+    Path | None,
+    typer.Option("--calibration", help="Folder with servos.yaml, distance.yaml, board.yaml "
+                                       "(default: configs/calibration).", show_default=False),
+]
+HardwareOpt = Annotated[
+    Path | None,
+    typer.Option("--hardware", help="YAML link settings (configs/calibration/hardware.yaml "
+                                    "lists them); default: built-in defaults.",
+                 show_default=False),
+]
+
+
+def new_app(help_text: str | None = None) -> typer.Typer:
+    """A Typer app as every family of commands makes it."""
+    return typer.Typer(help=help_text, no_args_is_help=True, add_completion=False,
+                       pretty_exceptions_enable=False)
+
+
+def fail(message: str, code: int = 1) -> typer.Exit:
+    """Print `error: message` on stderr; raise the returned Exit."""
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(code)
+
+
+def problems(exc: Any, code: int = 2) -> typer.Exit:
+    """Print each of a ConfigError's problem lines; raise the returned Exit."""
+    for line in exc.problems:
+        typer.echo(f"error: {line}", err=True)
+    return typer.Exit(code)
+
+
+def load_config(path: Path | None):
+    """The config at `path` (None: the embedded default), or exit 2 with its problems."""
+    from hexgait.config import ConfigError
+    from hexgait.config import load_config as load
+
+    try:
+        return load(path)
+    except ConfigError as exc:
+        raise problems(exc) from None
+
+
+def progress(total: int, quiet: bool, label: str):
+    """A rich progress bar over recall steps, or nothing with --quiet."""
+    from contextlib import nullcontext
+
+    if quiet:
+        return nullcontext(None)
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    bar = Progress(TextColumn(label), BarColumn(), TextColumn("{task.completed}/"
+                   "{task.total} recall steps"), TimeRemainingColumn(), transient=True)
+
+    class _Bar:
+        def __enter__(self):
+            bar.__enter__()
+            task = bar.add_task(label, total=total)
+            return lambda n: bar.advance(task, n)
+
+        def __exit__(self, *exc):
+            return bar.__exit__(*exc)
+
+    return _Bar()

@@ -1,0 +1,113 @@
+"""The simulated experiments: `simulate`, `recall` (E1), `sweep-sensor-errors` (E3, E4) and
+`check` (the claims of a run, for CI batch runs)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from hexgait.cli.common import ConfigArg, OutOpt, QuietOpt, ThreadsOpt, load_config, new_app
+from hexgait.cli.common import progress as _progress
+
+app = new_app()
+
+
+@app.command()
+def simulate(
+    config: ConfigArg = None,
+    out: Annotated[Path, typer.Option("--out", help="Parent folder of the new run folder.")
+                   ] = Path("results"),
+    render: Annotated[bool, typer.Option("--render", help="Also write a strip of snapshots "
+                                                          "(headless MuJoCo renderer).")] = False,
+) -> None:
+    """Walk the robot through the config in MuJoCo (default: the paper's basic motion)."""
+    cfg = load_config(config)
+    import os
+
+    if render:
+        os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported
+    from hexgait.study.episode import simulate as run_simulation
+
+    try:
+        run_simulation(cfg, out, render=render, echo=typer.echo)
+    except KeyboardInterrupt:
+        typer.echo("interrupted: the run folder keeps the finished steps (status INCOMPLETE)",
+                   err=True)
+        raise typer.Exit(130) from None
+    except Exception as exc:
+        from hexgait.sim.model import ModelNotFoundError
+
+        if isinstance(exc, ModelNotFoundError | RuntimeError | OSError):
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(1) from None
+        raise
+
+
+
+
+def _run_experiment(fn, *args, **kwargs) -> None:
+    try:
+        fn(*args, **kwargs)
+    except KeyboardInterrupt:
+        typer.echo("interrupted: finished work is on disk; the manifest says INCOMPLETE",
+                   err=True)
+        raise typer.Exit(130) from None
+    except (ValueError, OSError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2 if isinstance(exc, ValueError) else 1) from None
+
+
+@app.command()
+def recall(config: ConfigArg = None, out: OutOpt = Path("results"), threads: ThreadsOpt = 0,
+           quiet: QuietOpt = False) -> None:
+    """Paper E1 (Fig. 5): closed-loop recall from random initial poses."""
+    cfg = load_config(config)
+    from hexgait.study.experiments import run_recall, total_recall_steps
+
+    with _progress(total_recall_steps(cfg, "recall"), quiet, "recall") as advance:
+        _run_experiment(run_recall, cfg, out, threads=threads or None, progress=advance,
+                        echo=typer.echo)
+
+
+@app.command("sweep-sensor-errors")
+def sweep_sensor_errors(
+    config: ConfigArg = None, out: OutOpt = Path("results"), threads: ThreadsOpt = 0,
+    quiet: QuietOpt = False,
+    resume: Annotated[Path | None, typer.Option("--resume", help="Finish an interrupted "
+                                                                 "sweep in this run folder.")
+                      ] = None,
+) -> None:
+    """Paper E3 and E4 (Figs. 7, 8): reversed touch sensors by count and by interval."""
+    from hexgait.runs import is_run
+
+    if resume is not None and not is_run(resume):
+        typer.echo(f"error: --resume {resume}: not a hexgait run folder", err=True)
+        raise typer.Exit(2)
+    if resume is not None and config is None:
+        from hexgait.config import config_from_mapping
+        from hexgait.runs import read_manifest
+
+        cfg = config_from_mapping(read_manifest(resume)["config"], f"{resume}/manifest.json")
+    else:
+        cfg = load_config(config)
+    from hexgait.study.experiments import run_sweep, total_recall_steps
+
+    with _progress(total_recall_steps(cfg, "sweep"), quiet, "sweep") as advance:
+        _run_experiment(run_sweep, cfg, out, resume=resume, threads=threads or None,
+                        progress=advance, echo=typer.echo)
+
+
+@app.command()
+def check(run_dir: Annotated[Path, typer.Argument(help="A run folder.")]) -> None:
+    """Exit 0 when every claim of the run holds, 1 (one line per failure) when one fails,
+    2 when the folder is not a hexgait run."""
+    from hexgait.study.experiments import check_run
+
+    code, lines = check_run(run_dir)
+    for line in lines:
+        typer.echo(line, err=code != 0)
+    if code == 0:
+        typer.echo(f"{run_dir}: every claim holds")
+    raise typer.Exit(code)

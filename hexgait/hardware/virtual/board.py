@@ -1,0 +1,152 @@
+"""`VirtualBoard`: what the Arduino firmware does with frames and time (docs/protocol.md,
+"Behaviour"), in Python: the reference the C firmware is checked against."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hexgait.hardware import protocol as p
+from hexgait.hardware.calibration import Calibration
+from hexgait.names import JOINTS, LEGS
+
+
+@dataclass
+class VirtualBoard:
+    """What the Arduino firmware does with frames and time (docs/protocol.md, "Behaviour").
+    Time is the board's millisecond clock, passed in."""
+
+    calibration: Calibration
+    protocol_version: int = p.PROTOCOL_VERSION
+    firmware: tuple[int, int] = (0, 1)
+    calibration_crc: int | None = None  # None: the calibration's own
+    state: p.BoardState = p.BoardState.RELAXED
+    flags: int = 0
+    hello_done: bool = False
+    report_period_ms: int = 20
+    watchdog_ms: int = p.WATCHDOG_DEFAULT_MS
+    last_rx_seq: int = 0
+    last_valid_rx_ms: int = 0
+    sessions_ended: int = 0  # times the board left ARMED (DISARM or watchdog)
+    events: list[tuple[int, str, str]] = field(default_factory=list)
+    decoder: p.FrameDecoder = field(default_factory=lambda: p.FrameDecoder(accept=p.PC_TYPES))
+    targets_us: np.ndarray = field(init=False)
+    outputs_us: np.ndarray | None = None  # None: relaxed (50 us pulses)
+    frames_sent: int = 0
+    _seq: int = 0
+    _last_pose_seq: int = 0
+    _next_report_ms: int = 0
+    _next_servo_ms: int = 0
+
+    def __post_init__(self) -> None:
+        self.safe_us = self.calibration.safe_pulses_us.copy()
+        self.min_us, self.max_us = self.calibration.pulse_limits_us
+        sf = self.calibration.servo_file
+        self.servo_period_ms = sf.period_us / 1000.0
+        self.slew_us = self.calibration.slew_us_per_period
+        self.targets_us = self.safe_us.copy()
+
+    @property
+    def rx_errors(self) -> int:
+        return min(self.decoder.stats.bad, 0xFFFF)
+
+    def _event(self, now_ms: int, what: str, detail: str = "") -> None:
+        self.events.append((now_ms, what, detail))
+
+    def _frame(self, msg: p.Message) -> bytes:
+        data = p.encode_frame(msg, self._seq)
+        self._seq = (self._seq + 1) & 0xFFFF
+        self.frames_sent += 1
+        return data
+
+    def receive(self, data: bytes, now_ms: int) -> bytes:
+        """Bytes from the PC; returns the bytes to answer at once (HELLO_ACK)."""
+        out = b""
+        for frame in self.decoder.feed(data):
+            self.last_rx_seq = frame.seq
+            self.last_valid_rx_ms = now_ms  # every valid frame feeds the watchdog
+            out += self._handle(frame, now_ms)
+        return out
+
+    def _handle(self, frame: p.Frame, now_ms: int) -> bytes:
+        msg = frame.msg
+        if isinstance(msg, p.Hello):
+            crc = self.calibration.crc if self.calibration_crc is None else self.calibration_crc
+            ack = p.HelloAck(self.protocol_version, *self.firmware, len(JOINTS), len(LEGS),
+                             frame.seq, crc)
+            if self.state == p.BoardState.ARMED:  # a new session never inherits the arming
+                self._leave_armed(now_ms, "new session")
+                self._to_safe_stance()
+            if msg.protocol_version != self.protocol_version:
+                self.hello_done = False
+                self._event(now_ms, "hello_refused", f"version {msg.protocol_version}")
+                return self._frame(ack)
+            self.hello_done = True
+            self.report_period_ms = msg.report_period_ms
+            self._next_report_ms = now_ms + msg.report_period_ms
+            self._event(now_ms, "hello", f"report_period_ms={msg.report_period_ms}")
+            return self._frame(ack)
+        if isinstance(msg, p.Arm):
+            if not self.hello_done:
+                self._event(now_ms, "arm_refused", "no accepted HELLO")
+                return b""
+            self.watchdog_ms = msg.watchdog_ms or p.WATCHDOG_DEFAULT_MS
+            if self.state != p.BoardState.ARMED:
+                self._to_safe_stance()
+                self.state = p.BoardState.ARMED
+                self._last_pose_seq = frame.seq
+            self.flags &= ~p.ReportFlag.WATCHDOG
+            self._event(now_ms, "arm", f"watchdog_ms={self.watchdog_ms}")
+        elif isinstance(msg, p.Disarm):
+            if self.state == p.BoardState.ARMED:
+                self._leave_armed(now_ms, "disarm")
+            if msg.mode == p.DisarmMode.RELAX:
+                self.state = p.BoardState.RELAXED
+                self.outputs_us = None
+            else:
+                self._to_safe_stance()
+            self._event(now_ms, "disarm", p.DisarmMode(msg.mode).name)
+        elif isinstance(msg, p.Pose):
+            if self.state == p.BoardState.ARMED and p.seq_newer(frame.seq, self._last_pose_seq):
+                self._last_pose_seq = frame.seq
+                pulses = np.array(msg.pulses_us)
+                clamped = np.clip(pulses, self.min_us, self.max_us)
+                self.targets_us = clamped
+                if np.any(clamped != pulses):
+                    self.flags |= p.ReportFlag.CLAMPED
+                else:
+                    self.flags &= ~p.ReportFlag.CLAMPED
+        return b""
+
+    def _to_safe_stance(self) -> None:
+        self.state = p.BoardState.SAFE_STANCE
+        self.targets_us = self.safe_us.copy()
+        if self.outputs_us is None:
+            self.outputs_us = self.safe_us.copy()  # from relaxed: the servo finds its way
+
+    def _leave_armed(self, now_ms: int, why: str) -> None:
+        self.sessions_ended += 1
+        self._event(now_ms, "disarmed", why)
+
+    def tick(self, now_ms: int, read_sensors: Callable[[], tuple[int, int]]) -> bytes:
+        """Watchdog, servo outputs and reports at time now_ms; returns the bytes to send."""
+        if (self.state == p.BoardState.ARMED
+                and now_ms - self.last_valid_rx_ms > self.watchdog_ms):
+            self._leave_armed(now_ms, "watchdog")
+            self._to_safe_stance()
+            self.flags |= p.ReportFlag.WATCHDOG
+        if now_ms >= self._next_servo_ms:
+            self._next_servo_ms = now_ms + self.servo_period_ms
+            if self.outputs_us is not None:
+                self.outputs_us = self.outputs_us + np.clip(self.targets_us - self.outputs_us,
+                                                            -self.slew_us, self.slew_us)
+        if not self.hello_done or now_ms < self._next_report_ms:
+            return b""
+        self._next_report_ms = max(self._next_report_ms + self.report_period_ms,
+                                   now_ms + 1)
+        touch, adc = read_sensors()
+        return self._frame(p.Report(touch, adc, self.last_rx_seq, int(self.state), self.flags,
+                                    self.rx_errors, now_ms & 0xFFFFFFFF))
+

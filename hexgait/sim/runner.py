@@ -1,0 +1,87 @@
+"""The paper's closed loop for B episodes of one world in lockstep: one batched sense, fault,
+encode, recall, decode and command per step (`run_episodes`). The arithmetic is the
+controller's (`hexgait.gait.controller`), done for the whole batch at once by
+`GaitMemory.complete_batch`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from hexgait.config import ExperimentConfig
+from hexgait.gait import associatron
+from hexgait.names import LEGS
+from hexgait.sim.world import BatchWorld, EpisodeSpec
+
+
+@dataclass
+class StepBatch:
+    """One recall step of every episode: arrays over the batch."""
+
+    step: int
+    t: float
+    pose: np.ndarray  # (B, 5) x, y, z, yaw, tilt at the recall
+    patterns: np.ndarray  # (B,) nearest stored pattern index
+    similarity: np.ndarray
+    next_similarity: np.ndarray
+    recall_steps: np.ndarray
+    recall_status: np.ndarray
+    touch: np.ndarray  # (B, 6) as the memory saw it
+    reversed: np.ndarray  # (B, 6)
+    distance_m: np.ndarray
+    active: np.ndarray  # (B,) episodes still running at this step
+
+
+@dataclass
+class BatchRun:
+    world: BatchWorld
+    steps: list[StepBatch] = field(default_factory=list)
+
+
+def control_step_batch(world: BatchWorld, memory, step: int) -> StepBatch:
+    """Sense, fault, encode, recall, decode and command for every episode at once."""
+    ids = np.flatnonzero(world.active)
+    angles = world.joint_angles()
+    distance = world.sense_distance()
+    reversed_mask = np.array([e.faults.reversed_at(step, rng) for e, rng
+                              in zip(world.episodes, world.fault_rng, strict=True)]
+                             ).reshape(world.nsim, len(LEGS))
+    touch = np.logical_xor(world.touch, reversed_mask)
+    codec = memory.codec
+    cues = codec.encode_states(angles, touch, distance)
+    mem = memory.config.memory
+    states, steps, status = associatron.recall_batch(memory.matrix, cues, tol=mem.tolerance,
+                                                     max_steps=mem.max_recall_steps)
+    similarity, nearest = associatron.nearest_pattern_batch(states, memory.patterns.matrix)
+    seg = codec.next_angles
+    next_similarity = (states[:, seg.slice].astype(float)
+                       * memory.patterns.matrix[nearest, seg.slice]).sum(axis=1) / seg.size
+    world.command(codec.decode_next(states)[ids], ids)
+    return StepBatch(step, world.time, world.torso_xy_yaw_tilt(), nearest, similarity,
+                     next_similarity, steps, status, touch, reversed_mask, distance,
+                     world.active.copy())
+
+
+def run_episodes(config: ExperimentConfig, episodes: Sequence[EpisodeSpec], memory=None, *,
+                 steps: int | None = None, nthread: int | None = None,
+                 on_step: Callable[[StepBatch], None] | None = None,
+                 model: mujoco.MjModel | None = None) -> BatchRun:
+    """The paper's closed loop for every episode, in lockstep."""
+    from hexgait.gait.memory import GaitMemory
+
+    memory = memory or GaitMemory.from_config(config)
+    world = BatchWorld(config, episodes, nthread=nthread, model=model)
+    run = BatchRun(world)
+    for k in range(steps if steps is not None else config.simulation.recall_steps):
+        if not world.active.any():
+            break
+        record = control_step_batch(world, memory, k)
+        run.steps.append(record)
+        if on_step is not None:
+            on_step(record)
+        world.wait(config.simulation.phase_s)
+    return run
