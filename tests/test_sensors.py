@@ -69,13 +69,13 @@ def test_touch_hysteresis():
 
 def test_touch_faults_random_and_fixed():
     rng = np.random.default_rng(0)
-    faults = TouchFaults(count=2, interval=3)
+    faults = TouchFaults(reversed=2, interval_steps=3)
     masks = [faults.reversed_at(step, rng) for step in range(9)]
     assert [int(m.sum()) for m in masks] == [2, 0, 0, 2, 0, 0, 2, 0, 0]
-    fixed = TouchFaults(count=2, interval=1, legs=("L1", "R3"))
+    fixed = TouchFaults(reversed=2, interval_steps=1, legs=("L1", "R3"))
     touch = np.array([True, True, True, False, False, False])
     flipped = fixed.apply(touch, 0, rng)
     np.testing.assert_array_equal(flipped, [False, True, True, False, False, True])
     with pytest.raises(ValueError):
-        TouchFaults(count=7)
+        TouchFaults(reversed=7)
     assert len(CURVE_CM) == len(CURVE_V)

@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from hexgait.config import default_config, load_config
+from hexgait.gait.switching import turning_gaits
 from hexgait.runs import COMPLETED, INCOMPLETE, read_manifest
 from hexgait.sim.replay import replay_gait
-from hexgait.study.episode import obstacle_gaits, run_episode, simulate
+from hexgait.study.episode import run_episode, simulate
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -40,7 +41,7 @@ def test_turning_gait_turns_in_place(config):
 def test_basic_motion(basic, config):
     s = basic.summary
     recs = basic.records
-    turning = obstacle_gaits(config)
+    turning = turning_gaits(config)
     assert s.first_turn_step is not None, "the turning gait was never selected"
     k = s.first_turn_step
     # walks straight while the obstacle is out of range: heading stays near the start's

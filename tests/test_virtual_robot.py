@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from hexgait.config import load_config
+from hexgait.gait.paths import path_summary
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import HardwareSettings, load_calibration
 from hexgait.hardware.link import open_port
@@ -30,7 +31,6 @@ from hexgait.hardware.virtual.server import PtyTransport, TcpTransport, serve
 from hexgait.runs import COMPLETED, read_manifest
 from hexgait.study.deviation import path_distance
 from hexgait.study.episode import run_episode
-from hexgait.study.rehearsal import path_summary
 
 REPO = Path(__file__).resolve().parents[1]
 HEXGAIT = [sys.executable, "-m", "hexgait.cli"]

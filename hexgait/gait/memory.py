@@ -25,6 +25,26 @@ class Completion:
 
 
 @dataclass(frozen=True)
+class Completions:
+    """B completions at once, each field an array over the batch (see `Completion`)."""
+
+    states: np.ndarray  # (B, N) int8
+    steps: np.ndarray  # (B,) int64
+    status: np.ndarray  # (B,) int8
+    nearest: np.ndarray  # (B,) int64
+    similarity: np.ndarray  # (B,) float64
+    next_similarity: np.ndarray  # (B,) float64
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def __getitem__(self, i: int) -> Completion:
+        return Completion(self.states[i], int(self.steps[i]), int(self.status[i]),
+                          int(self.nearest[i]), float(self.similarity[i]),
+                          float(self.next_similarity[i]))
+
+
+@dataclass(frozen=True)
 class GaitMemory:
     config: ExperimentConfig
     codec: PatternCodec
@@ -43,21 +63,34 @@ class GaitMemory:
     def size(self) -> int:
         return self.codec.size
 
-    def recall(self, cue: np.ndarray) -> Completion:
-        """Iterated recall from a cue (unknown elements 0) to a fixed point or the cap."""
+    def recall_batch(self, cues: np.ndarray) -> Completions:
+        """Iterated recall of B cues (rows; unknown elements 0), each to a fixed point or the
+        cap, and the nearest stored pattern of each."""
         mem = self.config.memory
-        result = associatron.recall(self.matrix, np.asarray(cue, dtype=np.int8),
-                                    tol=mem.tolerance, max_steps=mem.max_recall_steps)
-        similarity, index = associatron.nearest_pattern(result.state, self.patterns.matrix)
+        states, steps, status = associatron.recall_batch(self.matrix, cues, tol=mem.tolerance,
+                                                         max_steps=mem.max_recall_steps)
+        stored = self.patterns.matrix
+        similarity, nearest = associatron.nearest_pattern_batch(states, stored)
         seg = self.codec.next_angles
-        next_sim = float(np.dot(result.state[seg.slice].astype(float),
-                                self.patterns.matrix[index, seg.slice]) / seg.size)
-        return Completion(result.state, int(result.steps), int(result.status), int(index),
-                          float(similarity), next_sim)
+        next_similarity = (states[:, seg.slice].astype(float)
+                           * stored[nearest, seg.slice]).sum(axis=1) / seg.size
+        return Completions(states, steps, status, nearest, similarity, next_similarity)
+
+    def recall(self, cue: np.ndarray) -> Completion:
+        """Iterated recall from one cue: a batch of one."""
+        return self.recall_batch(np.asarray(cue, dtype=np.int8)[None])[0]
+
+    def complete_batch(self, angles: np.ndarray, touch: np.ndarray, distance_m: np.ndarray
+                       ) -> Completions:
+        """What the memory recalls for B sensed states: angles (B, 12) rad, touch (B, 6),
+        distance (B,) m."""
+        return self.recall_batch(self.codec.encode_states(angles, touch, distance_m))
 
     def complete(self, state: RobotState) -> Completion:
-        """What the memory recalls for a sensed robot state."""
-        return self.recall(self.codec.encode_state(state))
+        """What the memory recalls for one sensed robot state: a batch of one, so a robot
+        alone and a batch of robots do the same arithmetic."""
+        return self.complete_batch(state.angles[None], state.touch[None],
+                                   np.array([state.distance_m]))[0]
 
     def cue_of(self, index: int) -> np.ndarray:
         """The current part of stored pattern `index`, with the next part unknown (0)."""

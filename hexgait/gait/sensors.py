@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hexgait.config import TouchFaultConfig
 from hexgait.names import LEGS
 
 # Typical output of the GP2Y0A21YK (REFERENCE section 4, read off the datasheet curve).
@@ -128,33 +129,54 @@ class TouchSwitch:
         return self.state.copy()
 
 
+#: An episode's random streams, by the last word of their seed: sensor noise, faults.
+NOISE_STREAM = 0
+FAULT_STREAM = 1
+
+
+def episode_rng(seed: int | tuple[int, ...], stream: int) -> np.random.Generator:
+    """The generator of one of an episode's streams (NOISE_STREAM, FAULT_STREAM): each stream
+    has its own, so adding faults does not change the noise. The one home of this seeding,
+    for simulation, batches and the real robot alike."""
+    words = (seed,) if isinstance(seed, int) else tuple(seed)
+    return np.random.default_rng([*words, stream])
+
+
 @dataclass(frozen=True)
 class TouchFaults:
-    """Reverse `count` touch sensors at every `interval`-th recall step (paper section 4.3).
-    Which ones: `legs` when given (fixed sensors), otherwise drawn at random each time."""
+    """Reverse `reversed` touch sensors at every `interval_steps`-th recall step (paper section
+    4.3). Which ones: `legs` when given (fixed sensors), otherwise drawn at random each time.
+    The fields are named as in the config's `sensors.touch_faults`."""
 
-    count: int = 0
-    interval: int = 1
+    reversed: int = 0
+    interval_steps: int = 1
     legs: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
-        if not 0 <= self.count <= len(LEGS):
-            raise ValueError(f"touch faults: count must be 0..{len(LEGS)}, got {self.count}")
-        if self.interval < 1:
-            raise ValueError(f"touch faults: interval must be >= 1, got {self.interval}")
-        if self.legs is not None and len(self.legs) != self.count:
-            raise ValueError(f"touch faults: {len(self.legs)} fixed legs given for count "
-                             f"{self.count}")
+        if not 0 <= self.reversed <= len(LEGS):
+            raise ValueError(f"touch faults: reversed must be 0..{len(LEGS)}, "
+                             f"got {self.reversed}")
+        if self.interval_steps < 1:
+            raise ValueError(f"touch faults: interval_steps must be >= 1, "
+                             f"got {self.interval_steps}")
+        if self.legs is not None and len(self.legs) != self.reversed:
+            raise ValueError(f"touch faults: {len(self.legs)} fixed legs given for reversed "
+                             f"{self.reversed}")
+
+    @classmethod
+    def from_config(cls, faults: TouchFaultConfig) -> TouchFaults:
+        """The faults of a config's `sensors.touch_faults`."""
+        return cls(faults.reversed, faults.interval_steps, faults.legs)
 
     def reversed_at(self, step: int, rng: np.random.Generator) -> np.ndarray:
         """Mask of the sensors reversed at recall step `step` (0-based)."""
         mask = np.zeros(len(LEGS), dtype=bool)
-        if self.count == 0 or step % self.interval != 0:
+        if self.reversed == 0 or step % self.interval_steps != 0:
             return mask
         if self.legs is not None:
             mask[[LEGS.index(leg) for leg in self.legs]] = True
         else:
-            mask[rng.choice(len(LEGS), size=self.count, replace=False)] = True
+            mask[rng.choice(len(LEGS), size=self.reversed, replace=False)] = True
         return mask
 
     def apply(self, touch: np.ndarray, step: int, rng: np.random.Generator) -> np.ndarray:

@@ -1,37 +1,131 @@
-"""The `run-robot` session: handshake, arm, the gait loop, and disarm on every way out, with
-the run folder it writes."""
+"""The `run-robot` session, in the pieces it is made of: connect (handshake), stand up (arm,
+then move to the config's start pose), walk (the controller loop), and stop (disarm to the
+safe stance) on every way out; `SessionFiles` are the run folder's logs as they grow."""
 
 from __future__ import annotations
 
 import csv
 import time
 from collections.abc import Callable
-from dataclasses import asdict
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-from hexgait.gait.patterns import RobotState
+from hexgait.gait.controller import StepRecord, run_loop
+from hexgait.gait.memory import GaitMemory
+from hexgait.gait.patterns import RobotState, start_joint_angles
+from hexgait.gait.sensors import FAULT_STREAM, TouchFaults, episode_rng
+from hexgait.gait.switching import gait_switches, turning_gaits
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import Calibration, HardwareSettings, check_link_budget
-from hexgait.hardware.link import (
-    Link,
-)
+from hexgait.hardware.link import FrameLog, Link, open_port
 from hexgait.hardware.robot import HardwareRobot
 from hexgait.names import JOINTS, LEGS
+from hexgait.runs import Run, open_run
+
+SENSOR_COLUMNS = ("t_s", "board_seq", "board_ms", "touch", "distance_adc", "distance_m",
+                  "state", "flags", "last_rx_seq", "rx_errors")
 
 
 def start_angles(config: ExperimentConfig) -> np.ndarray | None:
     """The config's start pose (a stored pattern's current pose), or None for `home`."""
-    from hexgait.gait.patterns import start_joint_angles
-
     return None if config.start.pose == "home" else start_joint_angles(config)
 
 
-SENSOR_COLUMNS = ("t_s", "board_seq", "board_ms", "touch", "distance_adc", "distance_m",
-                  "state", "flags", "last_rx_seq", "rx_errors")
+def warm_memory(config: ExperimentConfig) -> GaitMemory:
+    """The config's memory, with one recall done: the first recall compiles or loads the numba
+    kernels, which must not happen while the robot is armed."""
+    memory = GaitMemory.from_config(config)
+    memory.complete(RobotState(np.zeros(len(JOINTS)), np.zeros(len(LEGS), bool), 1.0))
+    return memory
+
+
+@dataclass
+class SessionFiles:
+    """sensors.csv (every report) and trajectory.csv (every recall) of a run folder, flushed
+    as they grow so that an interrupted run keeps them."""
+
+    folder: Path
+    records: list[StepRecord] = field(default_factory=list)
+    _sensors: IO[str] = field(init=False)
+    _trajectory: IO[str] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self._sensors = (self.folder / "sensors.csv").open("w", newline="")
+        self._sensor_rows = csv.writer(self._sensors)
+        self._sensor_rows.writerow(SENSOR_COLUMNS)
+        self._trajectory = (self.folder / "trajectory.csv").open("w", newline="")
+        self._steps = csv.DictWriter(self._trajectory, fieldnames=StepRecord.columns())
+        self._steps.writeheader()
+
+    def on_report(self, t: float, frame: p.Frame, distance: float) -> None:
+        r = frame.msg
+        assert isinstance(r, p.Report)
+        bits = "".join("1" if b else "0" for b in r.touch_states())
+        self._sensor_rows.writerow((f"{t:.6f}", frame.seq, r.board_ms, bits, r.distance_adc,
+                                    f"{distance:.4f}", p.BoardState(r.state).name, r.flags,
+                                    r.last_rx_seq, r.rx_errors))
+        if frame.seq % 25 == 0:  # about every 0.5 s
+            self._sensors.flush()
+
+    def on_step(self, record: StepRecord) -> None:
+        self.records.append(record)
+        self._steps.writerow(asdict(record))
+        self._trajectory.flush()
+
+    def close(self) -> None:
+        self._sensors.close()
+        self._trajectory.close()
+
+
+def connect(robot: HardwareRobot, run: Run, port: str, dry_run: bool,
+            echo: Callable[[str], None]) -> p.HelloAck:
+    """The handshake; the board's identity goes into the manifest."""
+    ack = robot.handshake()
+    run.update(board={"protocol_version": ack.protocol_version,
+                      "firmware": f"{ack.firmware_major}.{ack.firmware_minor}",
+                      "calibration_crc": f"0x{ack.calibration_crc:04X}"})
+    echo(f"connected to {port}: protocol {ack.protocol_version}, firmware "
+         f"{ack.firmware_major}.{ack.firmware_minor}"
+         + ("; dry run: not arming, nothing moves" if dry_run else ""))
+    return ack
+
+
+def stand_up(robot: HardwareRobot, config: ExperimentConfig, calibration: Calibration) -> None:
+    """Arm, let the servos reach the safe stance (the time a full-range move takes), then move
+    to the config's start pose and stand as the simulation does."""
+    robot.arm()
+    lo, hi = calibration.joint_limits_rad
+    full_range_deg = float(np.max(np.degrees(hi - lo)))
+    robot.wait(full_range_deg / calibration.servo_file.max_speed_deg_s)
+    start = start_angles(config)
+    if start is not None:
+        robot.move_to(start, config.simulation.settle_s)
+
+
+def walk(robot: HardwareRobot, memory: GaitMemory, config: ExperimentConfig, steps: int,
+         on_step: Callable[[StepRecord], None]) -> None:
+    """The controller loop, with the config's touch faults from the fault stream of its seed
+    (as in simulation)."""
+    run_loop(robot, memory, steps, config.simulation.phase_s,
+             TouchFaults.from_config(config.sensors.touch_faults),
+             episode_rng(config.seed, FAULT_STREAM), on_step=on_step)
+
+
+def session_summary(config: ExperimentConfig, robot: HardwareRobot, link: Link,
+                    records: list[StepRecord], wall_s: float, stopped: bool | None,
+                    error: BaseException | None) -> dict[str, Any]:
+    switches = gait_switches([r.gait for r in records], turning_gaits(config))
+    return {"recall_steps": len(records), "wall_seconds": round(wall_s, 3),
+            "first_turn_step": switches.first,
+            "link": link.stats.as_dict(), "decoder": link.decoder.stats.as_dict(),
+            "board_rx_errors": robot.report.rx_errors if robot.report else None,
+            "disarmed_confirmed": stopped,
+            "ended_by": type(error).__name__ if error else "completed",
+            **robot.stats.summary()}
 
 
 def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration: Calibration,
@@ -42,18 +136,9 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
     """Handshake, arm, the gait loop for `steps` recalls, and disarm on every way out. Writes
     a run folder: manifest.json, frames.csv (every frame), sensors.csv (every report),
     trajectory.csv (every recall). `transport` replaces opening `port` (tests)."""
-    from hexgait.gait.controller import StepRecord, run_loop
-    from hexgait.gait.memory import GaitMemory
-    from hexgait.gait.sensors import TouchFaults
-    from hexgait.hardware.link import FrameLog, open_port
-    from hexgait.runs import open_run
-    from hexgait.study.episode import obstacle_gaits
-
     budget = check_link_budget(settings)
     steps = config.simulation.recall_steps if steps is None else steps
-    memory = GaitMemory.from_config(config)
-    # the first recall compiles or loads the numba kernels: not while the robot is armed
-    memory.complete(RobotState(np.zeros(len(JOINTS)), np.zeros(len(LEGS), bool), 1.0))
+    memory = warm_memory(config)
     if transport is None:
         transport = open_port(port, settings.baud)  # fails before anything is written
     extra = {"port": port, "baud": settings.baud, "dry_run": dry_run, "steps": steps,
@@ -61,86 +146,36 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
              "link_budget": asdict(budget) | {"to_board_load": budget.to_board_load,
                                               "to_pc_load": budget.to_pc_load}}
     started = clock()
-    records: list[StepRecord] = []
     try:
         with open_run(out_dir, "run-robot", config, extra=extra) as run:
-            log = FrameLog(run.path / "frames.csv", clock)
-            link = Link(transport, clock, log)
-            sensors_handle = (run.path / "sensors.csv").open("w", newline="")
-            sensors = csv.writer(sensors_handle)
-            sensors.writerow(SENSOR_COLUMNS)
-
-            def on_report(t: float, frame: p.Frame, distance: float) -> None:
-                r = frame.msg
-                assert isinstance(r, p.Report)
-                bits = "".join("1" if b else "0" for b in r.touch_states())
-                sensors.writerow((f"{t:.6f}", frame.seq, r.board_ms, bits, r.distance_adc,
-                                  f"{distance:.4f}", p.BoardState(r.state).name, r.flags,
-                                  r.last_rx_seq, r.rx_errors))
-                if frame.seq % 25 == 0:  # about every 0.5 s: an interrupted run keeps them
-                    sensors_handle.flush()
-
+            link = Link(transport, clock, FrameLog(run.path / "frames.csv", clock))
+            files = SessionFiles(run.path)
             sensing = config.sensors.distance
             robot = HardwareRobot(link, calibration, settings, tuple(sensing.window_m),
-                                  sensing.hold_s, dry_run, sleep, on_report)
-            trajectory_handle = (run.path / "trajectory.csv").open("w", newline="")
-            writer = csv.DictWriter(trajectory_handle, fieldnames=StepRecord.columns())
-            writer.writeheader()
-
-            def write_row(record: StepRecord) -> None:
-                records.append(record)
-                writer.writerow(asdict(record))
-                trajectory_handle.flush()
-
-            stopped: bool | None = None
+                                  sensing.hold_s, dry_run, sleep, files.on_report)
             error: BaseException | None = None
             try:
-                ack = robot.handshake()
-                run.update(board={"protocol_version": ack.protocol_version,
-                                  "firmware": f"{ack.firmware_major}.{ack.firmware_minor}",
-                                  "calibration_crc": f"0x{ack.calibration_crc:04X}"})
-                echo(f"connected to {port}: protocol {ack.protocol_version}, firmware "
-                     f"{ack.firmware_major}.{ack.firmware_minor}"
-                     + ("; dry run: not arming, nothing moves" if dry_run else ""))
-                robot.arm()
-                # from the safe stance to the config's start pose, then stand as the simulation does
-                full_range = float(np.max(np.degrees(calibration.joint_limits_rad[1]
-                                                     - calibration.joint_limits_rad[0])))
-                robot.wait(full_range / calibration.servo_file.max_speed_deg_s)
-                start = start_angles(config)
-                if start is not None:
-                    robot.move_to(start, config.simulation.settle_s)
-                f = config.sensors.touch_faults
-                faults = TouchFaults(f.reversed, f.interval_steps, f.legs)
-                run_loop(robot, memory, steps, config.simulation.phase_s, faults,
-                         np.random.default_rng([config.seed, 1]), on_step=write_row)
+                connect(robot, run, port, dry_run, echo)
+                stand_up(robot, config, calibration)
+                walk(robot, memory, config, steps, files.on_step)
             except BaseException as exc:
                 error = exc
                 raise
             finally:
                 stopped = robot.safe_stop()
-                turning = obstacle_gaits(config)
-                gaits = [r.gait in turning for r in records]
-                switches = [k for k in range(1, len(gaits)) if gaits[k] and not gaits[k - 1]]
-                first_turn = switches[0] if switches else None
-                summary = {
-                    "recall_steps": len(records), "wall_seconds": round(clock() - started, 3),
-                    "first_turn_step": first_turn,
-                    "link": link.stats.as_dict(), "decoder": link.decoder.stats.as_dict(),
-                    "board_rx_errors": robot.report.rx_errors if robot.report else None,
-                    "disarmed_confirmed": stopped, "ended_by": type(error).__name__ if error
-                    else "completed", **robot.stats.summary()}
+                summary = session_summary(config, robot, link, files.records,
+                                          clock() - started, stopped, error)
                 run.update(summary=summary)
                 link.close()
-                sensors_handle.close()
-                trajectory_handle.close()
+                files.close()
                 if error is not None and stopped is not None:
                     echo("disarmed to the safe stance: " + ("confirmed" if stopped else
                          "NOT confirmed (the board's watchdog moves it there on its own)"))
     finally:
         transport.close()  # once more, harmlessly, when the session got to close it
-    echo(f"ran {len(records)} recalls in {summary['wall_seconds']:.1f} s on {port}; frames sent "
-         f"{link.stats.tx_frames}, received {link.stats.rx_frames}, bad "
+    first_turn = summary["first_turn_step"]
+    echo(f"ran {len(files.records)} recalls in {summary['wall_seconds']:.1f} s on {port}; "
+         f"frames sent {link.stats.tx_frames}, received {link.stats.rx_frames}, bad "
          f"{link.decoder.stats.bad}, lost {link.stats.frames_lost}")
     echo("turning gait: " + (f"first selected at recall {first_turn}" if first_turn is not None
                              else "never selected"))

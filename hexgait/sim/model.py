@@ -15,7 +15,9 @@ from pathlib import Path
 import mujoco
 
 from hexgait.config import ExperimentConfig
-from hexgait.sim.world import OBSTACLE_PREFIX
+
+#: Name prefix of the obstacle boxes (body, geom, site and touch sensor) added to the scene.
+OBSTACLE_PREFIX = "obstacle_"
 
 
 class ModelNotFoundError(FileNotFoundError):

@@ -47,7 +47,7 @@ class SimRobot:
             raise FloatingPointError("physics went unstable (non-finite state)")
 
     def torso_pose(self) -> TorsoPose:
-        x, y, z, yaw, tilt = self.world.torso_xy_yaw_tilt()[0]
+        x, y, z, yaw, tilt = self.world.torso_poses()[0]
         return TorsoPose(float(x), float(y), float(yaw), float(z), float(tilt))
 
     # -- what the run records ---------------------------------------------------------------------

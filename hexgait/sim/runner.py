@@ -13,7 +13,7 @@ import mujoco.batch
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-from hexgait.gait import associatron
+from hexgait.gait.memory import GaitMemory
 from hexgait.names import LEGS
 from hexgait.sim.world import BatchWorld, EpisodeSpec
 
@@ -42,37 +42,28 @@ class BatchRun:
     steps: list[StepBatch] = field(default_factory=list)
 
 
-def control_step_batch(world: BatchWorld, memory, step: int) -> StepBatch:
-    """Sense, fault, encode, recall, decode and command for every episode at once."""
+def control_step_batch(world: BatchWorld, memory: GaitMemory, step: int) -> StepBatch:
+    """`hexgait.gait.controller.control_step` for every episode at once: sense, fault,
+    complete, command."""
     ids = np.flatnonzero(world.active)
-    angles = world.joint_angles()
     distance = world.sense_distance()
     reversed_mask = np.array([e.faults.reversed_at(step, rng) for e, rng
                               in zip(world.episodes, world.fault_rng, strict=True)]
                              ).reshape(world.nsim, len(LEGS))
     touch = np.logical_xor(world.touch, reversed_mask)
-    codec = memory.codec
-    cues = codec.encode_states(angles, touch, distance)
-    mem = memory.config.memory
-    states, steps, status = associatron.recall_batch(memory.matrix, cues, tol=mem.tolerance,
-                                                     max_steps=mem.max_recall_steps)
-    similarity, nearest = associatron.nearest_pattern_batch(states, memory.patterns.matrix)
-    seg = codec.next_angles
-    next_similarity = (states[:, seg.slice].astype(float)
-                       * memory.patterns.matrix[nearest, seg.slice]).sum(axis=1) / seg.size
-    world.command(codec.decode_next(states)[ids], ids)
-    return StepBatch(step, world.time, world.torso_xy_yaw_tilt(), nearest, similarity,
-                     next_similarity, steps, status, touch, reversed_mask, distance,
-                     world.active.copy())
+    done = memory.complete_batch(world.joint_angles(), touch, distance)
+    world.command(memory.codec.decode_next(done.states)[ids], ids)
+    return StepBatch(step, world.time, world.torso_poses(), done.nearest, done.similarity,
+                     done.next_similarity, done.steps, done.status, touch, reversed_mask,
+                     distance, world.active.copy())
 
 
-def run_episodes(config: ExperimentConfig, episodes: Sequence[EpisodeSpec], memory=None, *,
+def run_episodes(config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
+                 memory: GaitMemory | None = None, *,
                  steps: int | None = None, nthread: int | None = None,
                  on_step: Callable[[StepBatch], None] | None = None,
                  model: mujoco.MjModel | None = None) -> BatchRun:
     """The paper's closed loop for every episode, in lockstep."""
-    from hexgait.gait.memory import GaitMemory
-
     memory = memory or GaitMemory.from_config(config)
     world = BatchWorld(config, episodes, nthread=nthread, model=model)
     run = BatchRun(world)

@@ -20,11 +20,20 @@ import mujoco.batch
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-from hexgait.gait.sensors import DistanceSensor, TouchFaults, TouchSwitch
+from hexgait.gait.patterns import start_joint_angles
+from hexgait.gait.sensors import (
+    FAULT_STREAM,
+    NOISE_STREAM,
+    DistanceSensor,
+    TouchFaults,
+    TouchSwitch,
+    episode_rng,
+)
 from hexgait.names import DISTANCE_SENSOR, JOINTS, LEGS, ORIENTATION_SENSOR
+from hexgait.sim.model import OBSTACLE_PREFIX, build_model
 
-OBSTACLE_PREFIX = "obstacle_"
 POSITION_SENSOR = "torso_position"
+TORSO_POSE_COLUMNS = ("x", "y", "z", "yaw", "tilt")
 _INSTABILITY_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
                                           mujoco.mjtWarning.mjWARN_BADQVEL,
                                           mujoco.mjtWarning.mjWARN_BADQACC,
@@ -49,18 +58,11 @@ class EpisodeSpec:
     label: str = ""
 
 
-def _seed_words(seed: int | tuple[int, ...]) -> tuple[int, ...]:
-    return (seed,) if isinstance(seed, int) else tuple(seed)
-
-
 class BatchWorld:
     """B simulations of the config's world, with the robot's sensors and servos."""
 
     def __init__(self, config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
                  nthread: int | None = None, model: mujoco.MjModel | None = None):
-        from hexgait.gait.patterns import start_joint_angles
-        from hexgait.sim.model import build_model
-
         self.config = config
         self.episodes = list(episodes)
         self.nsim = len(self.episodes)
@@ -104,10 +106,8 @@ class BatchWorld:
                                         window_m=tuple(s.distance.window_m),
                                         hold_s=s.distance.hold_s) for _ in self.episodes]
         # one stream for sensor noise, one for faults, per episode
-        self.noise_rng = [np.random.default_rng([*_seed_words(e.seed), 0])
-                          for e in self.episodes]
-        self.fault_rng = [np.random.default_rng([*_seed_words(e.seed), 1])
-                          for e in self.episodes]
+        self.noise_rng = [episode_rng(e.seed, NOISE_STREAM) for e in self.episodes]
+        self.fault_rng = [episode_rng(e.seed, FAULT_STREAM) for e in self.episodes]
 
         self.qpos = self.batch.bind("qpos")
         self.ctrl = self.batch.bind("ctrl")
@@ -159,8 +159,9 @@ class BatchWorld:
         values = self.sensordata[:, self.range_adr].copy()
         return np.where((values >= 0) & (values < self.range_cutoff), values, np.inf)
 
-    def torso_xy_yaw_tilt(self) -> np.ndarray:
-        """(B, 5): x, y, z, yaw, tilt of the torso."""
+    def torso_poses(self) -> np.ndarray:
+        """(B, 5): the torso's pose, columns TORSO_POSE_COLUMNS (x, y, z in m; yaw and tilt
+        in rad)."""
         pos = self.sensordata[:, self.position_adr:self.position_adr + 3]
         w, x, y, z = self.sensordata[:, self.orientation_adr:self.orientation_adr + 4].T
         yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
@@ -240,7 +241,7 @@ class BatchWorld:
         self.touch = self.touch_switch.update(self.foot_forces())
 
     def _sample_path(self) -> None:
-        pose = self.torso_xy_yaw_tilt()
+        pose = self.torso_poses()
         t = self.time
         clearance = self.clearance()
         for i in np.flatnonzero(self.active):

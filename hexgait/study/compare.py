@@ -81,34 +81,6 @@ def load_run(run_dir: str | Path) -> tuple[ExperimentConfig, np.ndarray, dict[st
     return config, path, manifest
 
 
-def path_plot(config: ExperimentConfig, paths: dict[str, np.ndarray], stem: Path,
-              title: str = "", colors: dict[str, str] | None = None) -> None:
-    """Top view: obstacles, and each (t, x, y, ...) path with a dot at its start."""
-    from hexgait.study.plots import draw_obstacles, plt  # plots selects the file-only backend
-
-    colors = colors or {}
-    fig, ax = plt.subplots(figsize=(6, 6))
-    draw_obstacles(ax, config)
-    palette = iter(["k", "tab:red", "tab:blue", "tab:green"])
-    for label, path in paths.items():
-        color = colors.get(label) or next(palette)
-        ax.plot(path[:, 1], path[:, 2], color=color, lw=1.5, label=label)
-        ax.plot(path[0, 1], path[0, 2], "o", color=color, ms=4)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    if title:
-        ax.set_title(title, fontsize=10)
-    ax.grid(True, alpha=0.3)
-    handles, labels = ax.get_legend_handles_labels()
-    unique = dict(zip(labels, handles, strict=True))
-    ax.legend(unique.values(), unique.keys(), loc="best", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(stem.with_suffix(".png"), dpi=150)
-    fig.savefig(stem.with_suffix(".svg"))
-    plt.close(fig)
-
-
 def compare(run_dir: str | Path, measured_csv: str | Path, out_dir: str | Path = "results", *,
             offset_s: float = 0.0, dt: float = 0.02,
             echo: Callable[[str], None] = print) -> Path:
@@ -134,10 +106,12 @@ def compare(run_dir: str | Path, measured_csv: str | Path, out_dir: str | Path =
         distance = np.linalg.norm(sim_xy - meas_xy, axis=1)
         np.savetxt(run.path / "distances.csv", np.column_stack([t, distance]), delimiter=",",
                    header="t,distance_m", comments="", fmt="%.6f")
-        path_plot(config, {"simulation": simulated, "measured": measured}, run.path / "compare",
-                  title=f"mean deviation {aligned.mean_m * 100:.1f} cm, final "
-                        f"{aligned.final_m * 100:.1f} cm",
-                  colors={"simulation": "k", "measured": "tab:red"})
+        from hexgait.study.plots import top_view
+
+        top_view(config, {"simulation": simulated, "measured": measured}, run.path / "compare",
+                 title=f"mean deviation {aligned.mean_m * 100:.1f} cm, final "
+                       f"{aligned.final_m * 100:.1f} cm",
+                 colors={"simulation": "k", "measured": "tab:red"})
         run.update(summary={"time_aligned": aligned.as_dict(), "path_distance": shape.as_dict()})
     echo(f"time-aligned over {aligned.t_start:.2f}..{aligned.t_end:.2f} s ({aligned.samples} "
          f"samples): mean {aligned.mean_m * 100:.1f} cm, max {aligned.max_m * 100:.1f} cm, "

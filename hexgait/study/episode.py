@@ -8,15 +8,20 @@ import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hexgait.config import ExperimentConfig
 from hexgait.gait.controller import StepRecord, run_loop
 from hexgait.gait.memory import GaitMemory
+from hexgait.gait.paths import after_start, net_displacement, path_length
 from hexgait.gait.sensors import TouchFaults
+from hexgait.gait.switching import gait_switches, turning_gaits
 from hexgait.runs import open_run
+
+if TYPE_CHECKING:
+    from hexgait.sim.robot import SimRobot
 
 
 @dataclass(frozen=True)
@@ -56,41 +61,25 @@ class Summary:
         return out
 
 
-def summarize(records: list[StepRecord], path: np.ndarray, robot: Any,
-              turning_gaits: set[str]) -> Summary:
-    xy = path[path[:, 0] >= 0, 1:3] if len(path) else np.zeros((0, 2))
-    walked = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()) if len(xy) > 1 else 0.0
-    net = float(np.linalg.norm(xy[-1] - xy[0])) if len(xy) > 1 else 0.0
-    turning = [r.gait in turning_gaits for r in records]
-    # A switch is a turning recall right after a forward one; the very first recall, from the
-    # start pose, selects a gait but switches none.
-    switch_steps = [k for k in range(1, len(turning)) if turning[k] and not turning[k - 1]]
-    first = switch_steps[0] if switch_steps else None
-    switches = len(switch_steps)
-    forward_after = first is not None and any(not t for t in turning[first:])
+def summarize(records: list[StepRecord], path: np.ndarray, robot: SimRobot,
+              turning_gaits: frozenset[str]) -> Summary:
+    xy = after_start(path)[:, 1:3]
+    switches = gait_switches([r.gait for r in records], turning_gaits)
+    first = switches.first
     final = robot.torso_pose()
-    has_obstacles = robot.has_obstacles
     return Summary(
         recall_steps=len(records),
         sim_seconds=float(robot.time),
-        distance_walked_m=walked,
-        net_displacement_m=net,
+        distance_walked_m=path_length(xy),
+        net_displacement_m=net_displacement(xy),
         final_x=final.x, final_y=final.y, final_heading_deg=math.degrees(final.yaw),
         first_turn_step=first,
         first_turn_xy=(records[first].x, records[first].y) if first is not None else None,
-        turn_selections=switches,
-        min_clearance_m=float(robot.min_clearance) if has_obstacles else None,
+        turn_selections=switches.count,
+        min_clearance_m=float(robot.min_clearance) if robot.has_obstacles else None,
         collided=bool(robot.collided), fell=bool(robot.fell), unstable=bool(robot.unstable),
-        forward_after_turn=forward_after,
+        forward_after_turn=switches.forward_after_turn,
     )
-
-
-def obstacle_gaits(config: ExperimentConfig) -> set[str]:
-    """Gaits stored with an obstacle reading (below the distance code's largest threshold):
-    the turning gaits."""
-    seg = next(s for s in config.layout.segments if s.kind == "distance")
-    limit = max(seg.thresholds_m or (0.0,))
-    return {g.name for g in config.gaits if g.distance_m < limit}
 
 
 @dataclass
@@ -110,8 +99,7 @@ def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
 
     memory = memory or GaitMemory.from_config(config)
     robot = robot or SimRobot.from_config(config)
-    f = config.sensors.touch_faults
-    faults = TouchFaults(f.reversed, f.interval_steps, f.legs)
+    faults = TouchFaults.from_config(config.sensors.touch_faults)
     # the faults draw from a stream of their own, so adding faults does not change the noise
     fault_rng = robot.fault_rng
     records: list[StepRecord] = []
@@ -129,8 +117,7 @@ def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
     except FloatingPointError:
         pass  # recorded as unstable in the summary
     path = robot.path
-    turning = obstacle_gaits(config)
-    summary = summarize(records, path, robot, turning)
+    summary = summarize(records, path, robot, turning_gaits(config))
     from hexgait.sim.replay import timing_check
 
     return EpisodeResult(records, path, summary, robot.physics_steps, timing_check(config),
@@ -158,8 +145,12 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
             result = run_episode(config, memory, on_step=write_row)
         np.savetxt(run.path / "path.csv", result.path, delimiter=",", header="t,x,y,yaw",
                    comments="", fmt="%.6f")
-        plots.trajectory_plot(config, result, run.path / "trajectory")
-        plots.similarity_plot(result, run.path / "similarity")
+        s = result.summary
+        plots.trajectory_plot(config, result.path, result.records, run.path / "trajectory",
+                              title=f"walked {s.distance_walked_m:.2f} m, collision: "
+                                    f"{'yes' if s.collided else 'no'}, fall: "
+                                    f"{'yes' if s.fell else 'no'}")
+        plots.similarity_plot(result.records, run.path / "similarity")
         wall = time.perf_counter() - started
         run.update(summary=asdict(result.summary), physics_steps=result.physics_steps,
                    wall_seconds=round(wall, 3), timing_notes=result.timing_notes)
@@ -167,7 +158,8 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
             from hexgait.study.render import RenderUnavailable, snapshot_strip
 
             try:
-                snapshot_strip(config, result, run.path / "snapshots.png")
+                snapshot_strip(config, result.qpos, [r.pattern for r in result.records],
+                               run.path / "snapshots.png")
             except RenderUnavailable as exc:
                 echo(f"render: skipped ({exc}); the rest of the run is complete")
                 run.update(render=f"unavailable: {exc}")

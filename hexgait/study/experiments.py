@@ -99,7 +99,7 @@ def random_pose_specs(config: ExperimentConfig, joint_range: np.ndarray) -> list
 
 
 @dataclass(frozen=True)
-class RecallResult:
+class RecallExperimentResult:
     similarity: np.ndarray  # (poses, steps)
     patterns: np.ndarray  # (poses, steps) indices
     first_full: list[int | None]
@@ -123,7 +123,7 @@ def recall_setup(config: ExperimentConfig):
 
 
 def recall_experiment(config: ExperimentConfig, *, threads: int | None = None,
-                      progress: Progress | None = None) -> RecallResult:
+                      progress: Progress | None = None) -> RecallExperimentResult:
     config, memory, model, specs = recall_setup(config)
     steps = config.experiments.recall.steps
     run = run_episodes(config, specs, memory, steps=steps,
@@ -131,9 +131,9 @@ def recall_experiment(config: ExperimentConfig, *, threads: int | None = None,
                        on_step=(lambda _s: progress(1)) if progress else None, model=model)
     sim = np.array([s.similarity for s in run.steps]).T
     pat = np.array([s.patterns for s in run.steps]).T
-    return RecallResult(sim, pat, [first_full_step(row) for row in sim], run.world.fell.copy(),
-                        run.world.unstable.copy(), run.world.physics_steps,
-                        memory.patterns.names)
+    return RecallExperimentResult(sim, pat, [first_full_step(row) for row in sim],
+                                  run.world.fell.copy(), run.world.unstable.copy(),
+                                  run.world.physics_steps, memory.patterns.names)
 
 
 def run_recall(config: ExperimentConfig, out_dir: str | Path = "results", *,
@@ -211,7 +211,8 @@ def sweep_conditions(config: ExperimentConfig) -> list[tuple[str, Condition]]:
 
 def _faults(config: ExperimentConfig, c: Condition) -> TouchFaults:
     legs = config.experiments.sweep.fixed_legs
-    return TouchFaults(c.count, c.interval, None if legs is None else tuple(legs[:c.count]))
+    return TouchFaults(reversed=c.count, interval_steps=c.interval,
+                       legs=None if legs is None else tuple(legs[:c.count]))
 
 
 def _episode_file(run_dir: Path, c: Condition) -> Path:
@@ -341,7 +342,8 @@ def run_sweep(config: ExperimentConfig, out_dir: str | Path = "results", *,
             _write_rows(run_dir / "sweep.csv", rows)
         claims = sweep_claims(config, rows)
         plots.sweep_plots(config, run_dir, rows, {c.key: _load_condition(run_dir, c)
-                                                  for c in unique.values()})
+                                                  for c in unique.values()},
+                          sweep_conditions(config))
         run.update(claims=claims, wall_seconds=round(time.perf_counter() - started
                                                      + run.manifest.get("wall_seconds", 0), 3))
     for claim in claims:

@@ -3,22 +3,22 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")  # files only; no screen on CI machines
-import itertools
-
 import matplotlib.pyplot as plt
 from matplotlib.patches import Rectangle
 from matplotlib.transforms import Affine2D
 
 from hexgait.config import ExperimentConfig
-
-if TYPE_CHECKING:
-    from hexgait.study.episode import EpisodeResult
+from hexgait.gait.controller import StepRecord
+from hexgait.gait.paths import after_start
+from hexgait.gait.switching import gait_switches, turning_gaits
 
 
 def _save(fig, stem: Path) -> None:
@@ -37,32 +37,36 @@ def draw_obstacles(ax, config: ExperimentConfig) -> None:
         ax.add_patch(patch)
 
 
-def trajectory_plot(config: ExperimentConfig, result: EpisodeResult, stem: Path) -> None:
-    """Top view: torso path, obstacles, a cross where the turning gait was selected."""
-    from hexgait.study.episode import obstacle_gaits
-
-    turning = obstacle_gaits(config)
+def top_view(config: ExperimentConfig, paths: dict[str, np.ndarray], stem: Path, *,
+             title: str = "", colors: dict[str, str] | None = None,
+             marks: dict[str, Sequence[tuple[float, float]]] | None = None,
+             heading_deg: float | None = None) -> None:
+    """The one top view (the paper's Fig. 6): the obstacles, each (t, x, y, ...) path with a
+    dot at its start, optional labelled marks (crosses) and an arrow for the start heading."""
+    colors = colors or {}
     fig, ax = plt.subplots(figsize=(6, 6))
     draw_obstacles(ax, config)
-    path = result.path[result.path[:, 0] >= 0]
-    ax.plot(path[:, 1], path[:, 2], color="k", lw=1.5, label="torso path")
-    ax.plot(path[0, 1], path[0, 2], "o", color="tab:green", label="start")
-    recs = result.records
-    switch_xy = [(b.x, b.y) for a, b in itertools.pairwise(recs)
-                 if b.gait in turning and a.gait not in turning]
-    if switch_xy:
-        xs, ys = zip(*switch_xy, strict=True)
-        ax.plot(xs, ys, "x", color="tab:red", ms=10, mew=2, label="turning selected")
-    heading = math.radians(config.start.heading_deg)
-    ax.annotate("", xy=(path[0, 1] + 0.15 * math.cos(heading),
-                        path[0, 2] + 0.15 * math.sin(heading)),
-                xytext=(path[0, 1], path[0, 2]), arrowprops={"arrowstyle": "->", "color": "g"})
+    palette = iter(["k", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple"])
+    first = None
+    for label, path in paths.items():
+        color = colors.get(label) or next(palette)
+        ax.plot(path[:, 1], path[:, 2], color=color, lw=1.5, label=label)
+        ax.plot(path[0, 1], path[0, 2], "o", color=color, ms=5)
+        first = path if first is None else first
+    for label, points in (marks or {}).items():
+        if len(points):
+            xs, ys = zip(*points, strict=True)
+            ax.plot(xs, ys, "x", color="tab:red", ms=10, mew=2, label=label)
+    if heading_deg is not None and first is not None and len(first):
+        heading = math.radians(heading_deg)
+        x0, y0 = first[0, 1], first[0, 2]
+        ax.annotate("", xy=(x0 + 0.15 * math.cos(heading), y0 + 0.15 * math.sin(heading)),
+                    xytext=(x0, y0), arrowprops={"arrowstyle": "->", "color": "g"})
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    s = result.summary
-    ax.set_title(f"walked {s.distance_walked_m:.2f} m, collision: {'yes' if s.collided else 'no'}"
-                 f", fall: {'yes' if s.fell else 'no'}", fontsize=10)
+    if title:
+        ax.set_title(title, fontsize=10)
     ax.grid(True, alpha=0.3)
     handles, labels = ax.get_legend_handles_labels()
     unique = dict(zip(labels, handles, strict=True))
@@ -71,12 +75,22 @@ def trajectory_plot(config: ExperimentConfig, result: EpisodeResult, stem: Path)
     _save(fig, stem)
 
 
-def similarity_plot(result: EpisodeResult, stem: Path) -> None:
+def trajectory_plot(config: ExperimentConfig, path: np.ndarray, records: Sequence[StepRecord],
+                    stem: Path, title: str = "") -> None:
+    """Top view of one run: torso path, obstacles, a cross where the turning gait was
+    selected."""
+    switches = gait_switches([r.gait for r in records], turning_gaits(config))
+    top_view(config, {"torso path": after_start(path)}, stem, title=title,
+             marks={"turning selected": [(records[k].x, records[k].y) for k in switches.steps]},
+             heading_deg=config.start.heading_deg)
+
+
+def similarity_plot(records: Sequence[StepRecord], stem: Path) -> None:
     """Similarity to the nearest stored pattern at each recall step."""
-    steps = [r.step for r in result.records]
+    steps = [r.step for r in records]
     fig, ax = plt.subplots(figsize=(7, 3))
-    ax.plot(steps, [100 * r.similarity for r in result.records], lw=1.2, label="whole pattern")
-    ax.plot(steps, [100 * r.next_similarity for r in result.records], lw=1.0, ls="--",
+    ax.plot(steps, [100 * r.similarity for r in records], lw=1.2, label="whole pattern")
+    ax.plot(steps, [100 * r.next_similarity for r in records], lw=1.0, ls="--",
             label="next angles")
     ax.set_xlabel("recall step")
     ax.set_ylabel("similarity [%]")
@@ -89,8 +103,6 @@ def similarity_plot(result: EpisodeResult, stem: Path) -> None:
 
 def recall_plot(result, stem: Path, within_steps: int) -> None:
     """Like the paper's Fig. 5: one thin line per pose, the median and the 10-90 % band."""
-    import numpy as np
-
     sim = 100 * result.similarity
     steps = np.arange(sim.shape[1])
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -111,14 +123,11 @@ def recall_plot(result, stem: Path, within_steps: int) -> None:
 
 
 def sweep_plots(config: ExperimentConfig, run_dir: Path, rows: list[dict],
-                episodes: dict[str, dict]) -> None:
+                episodes: dict[str, dict], conditions: Sequence[tuple[str, Any]]) -> None:
     """Trajectory overlays per condition against the basic motion (Figs. 7 and 8), and the
-    deviation against k and against the interval with 95 % confidence intervals."""
-    import numpy as np
-
-    from hexgait.study.experiments import sweep_conditions
-
-    conditions = sweep_conditions(config)
+    deviation against k and against the interval with 95 % confidence intervals.
+    `conditions`: (mode, condition) pairs, the first the fault-free reference; each condition
+    has `key`, `count` and `interval`."""
     reference = episodes[conditions[0][1].key]
     for mode, title in (("count", "k touch sensors reversed at every step"),
                         ("interval", f"{config.experiments.sweep.interval_count} sensors "

@@ -10,25 +10,16 @@ from typing import Any
 
 import numpy as np
 
+from hexgait.config import ExperimentConfig
+from hexgait.gait.paths import path_summary
 from hexgait.hardware.virtual.robot import VirtualRobot
 
 
-def path_summary(path: np.ndarray) -> dict[str, float]:
-    """Distance walked (path length), net displacement, final pose, of a (n, 4) t,x,y,yaw."""
-    if len(path) < 2:
-        return {"distance_walked_m": 0.0, "net_displacement_m": 0.0}
-    xy = path[:, 1:3]
-    return {"distance_walked_m": round(float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()),
-                                       4),
-            "net_displacement_m": round(float(np.linalg.norm(xy[-1] - xy[0])), 4),
-            "final_x": round(float(xy[-1, 0]), 4), "final_y": round(float(xy[-1, 1]), 4),
-            "final_heading_deg": round(math.degrees(float(path[-1, 3])), 2)}
-
-
-def write_virtual_run(run_path: Path, config: Any, robot: VirtualRobot) -> dict[str, Any]:
+def write_virtual_run(run_path: Path, config: ExperimentConfig, robot: VirtualRobot
+                      ) -> dict[str, Any]:
     """path.csv (t since the first ARM, x, y, yaw), events.csv, trajectory.png/.svg; returns
     the summary for the manifest."""
-    from hexgait.study.compare import path_plot
+    from hexgait.study.plots import top_view
 
     body = robot.body
     sim = getattr(body, "robot", None)
@@ -49,6 +40,6 @@ def write_virtual_run(run_path: Path, config: Any, robot: VirtualRobot) -> dict[
                     "min_clearance_m": (float(sim.min_clearance)
                                         if math.isfinite(sim.min_clearance) else None)}
         if len(walked) > 1:
-            path_plot(config, {"virtual robot": walked}, run_path / "trajectory",
-                      title=f"virtual robot: walked {summary['distance_walked_m']:.2f} m")
+            top_view(config, {"virtual robot": walked}, run_path / "trajectory",
+                     title=f"virtual robot: walked {summary['distance_walked_m']:.2f} m")
     return summary | robot.stats()

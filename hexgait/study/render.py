@@ -7,28 +7,27 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-
-if TYPE_CHECKING:
-    from hexgait.study.episode import EpisodeResult
 
 
 class RenderUnavailable(RuntimeError):
     pass
 
 
-def snapshot_strip(config: ExperimentConfig, result: EpisodeResult, out_png: Path,
-                   frames: int = 6, width: int = 320, height: int = 240) -> Path:
+def snapshot_strip(config: ExperimentConfig, qpos: np.ndarray, patterns: Sequence[str],
+                   out_png: Path, frames: int = 6, width: int = 320, height: int = 240) -> Path:
+    """Snapshots of the robot at `frames` recalls spread over the run: `qpos` (steps, nq) the
+    state at each recall, `patterns` the pattern each recalled (for the titles)."""
     import mujoco
 
     from hexgait.sim.model import build_model
 
-    if len(result.qpos) == 0:
+    if len(qpos) == 0:
         raise RenderUnavailable("no recall steps to show")
     model = build_model(config)
     data = mujoco.MjData(model)
@@ -41,10 +40,10 @@ def snapshot_strip(config: ExperimentConfig, result: EpisodeResult, out_png: Pat
         camera = mujoco.MjvCamera()
         camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         camera.distance, camera.elevation = 1.6, -35.0
-        picks = np.linspace(0, len(result.qpos) - 1, frames).round().astype(int)
+        picks = np.linspace(0, len(qpos) - 1, frames).round().astype(int)
         images = []
         for k in picks:
-            data.qpos[:] = result.qpos[k]
+            data.qpos[:] = qpos[k]
             mujoco.mj_forward(model, data)
             camera.lookat[:] = data.qpos[:3]
             camera.azimuth = math.degrees(math.atan2(data.qpos[1], data.qpos[0])) + 180.0 + 60.0
@@ -60,7 +59,7 @@ def snapshot_strip(config: ExperimentConfig, result: EpisodeResult, out_png: Pat
     fig, axes = plt.subplots(1, len(images), figsize=(2.6 * len(images), 2.4))
     for ax, img, k in zip(np.atleast_1d(axes), images, picks, strict=True):
         ax.imshow(img)
-        ax.set_title(f"recall {k}, {result.records[k].pattern}", fontsize=8)
+        ax.set_title(f"recall {k}, {patterns[k]}", fontsize=8)
         ax.axis("off")
     fig.tight_layout()
     fig.savefig(out_png, dpi=120)

@@ -1,0 +1,41 @@
+"""Measures of one torso path, rows (t, x, y, yaw): the one home of path length and net
+displacement for simulated, virtual and real runs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+PATH_COLUMNS = ("t", "x", "y", "yaw")
+
+
+def path_length(xy: np.ndarray) -> float:
+    """Length (m) of the polyline through (n, 2) points; 0 for fewer than two."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    return float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()) if len(xy) > 1 else 0.0
+
+
+def net_displacement(xy: np.ndarray) -> float:
+    """Straight-line distance (m) from the first point to the last; 0 for fewer than two."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    return float(np.linalg.norm(xy[-1] - xy[0])) if len(xy) > 1 else 0.0
+
+
+def after_start(path: np.ndarray) -> np.ndarray:
+    """The rows from the run's start on (t >= 0; earlier rows are settling)."""
+    path = np.asarray(path, dtype=float).reshape(-1, len(PATH_COLUMNS))
+    return path[path[:, 0] >= 0]
+
+
+def path_summary(path: np.ndarray) -> dict[str, float]:
+    """Distance walked (path length), net displacement and final pose of a (n, 4) path,
+    rounded for a manifest."""
+    path = np.asarray(path, dtype=float).reshape(-1, len(PATH_COLUMNS))
+    if len(path) < 2:
+        return {"distance_walked_m": 0.0, "net_displacement_m": 0.0}
+    xy = path[:, 1:3]
+    return {"distance_walked_m": round(path_length(xy), 4),
+            "net_displacement_m": round(net_displacement(xy), 4),
+            "final_x": round(float(xy[-1, 0]), 4), "final_y": round(float(xy[-1, 1]), 4),
+            "final_heading_deg": round(math.degrees(float(path[-1, 3])), 2)}
