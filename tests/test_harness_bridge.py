@@ -1,0 +1,92 @@
+"""The emulated board's pty bridge (firmware/harness/hexgait_sim.c) delivers every byte the PC
+writes, however fast it writes them.
+
+simavr 1.6's stock bridge (libsimavrparts' uart_pty) stopped moving PC-to-board bytes once
+its 512-byte buffer filled while the board was silent: its thread went back to select() on
+a timeout before moving the rest of the buffer, and only a byte from the board woke it. The
+firmware then looked wedged. Here: a HELLO (reports once a second, so the board stays silent
+after its HELLO_ACK) and 600 HEARTBEATs, written to the pty in 512-byte bursts, all at once.
+At the link's byte rate they take ~0.75 s of emulated time, so by the board's first REPORT
+(1 s after the HELLO) the firmware must have received every byte and every frame: counted
+by the harness's UART log (rx.csv: the bytes the emulated UART raised a receive interrupt
+for) and by the firmware itself (the REPORT's last_rx_seq and rx_errors)."""
+
+from __future__ import annotations
+
+import csv
+import os
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import serial
+
+# the one place this file names the protocol module (it may move to hexgait.hardware.protocol)
+from hexgait import protocol as p
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "firmware" / "harness"))
+import emulator as em  # noqa: E402
+
+HEARTBEATS = 600
+BURST = 512
+REPORT_PERIOD_MS = 1000  # the longest: the board is silent between its HELLO_ACK and REPORT
+
+
+@pytest.fixture(scope="module")
+def build(tmp_path_factory):
+    missing = em.missing_tools()
+    if missing and os.environ.get("HEXGAIT_REQUIRE_FIRMWARE") == "1":
+        pytest.fail("HEXGAIT_REQUIRE_FIRMWARE=1 but missing: " + " ".join(missing))
+    if missing:
+        pytest.skip("the AVR toolchain / simavr is not installed (apt-get install "
+                    + " ".join(missing) + "); .ci/run installs them")
+    out = tmp_path_factory.mktemp("firmware-build")
+    em.build(out, "firmware", "harness")
+    return out
+
+
+def rx_bytes(log_dir: Path, until: int) -> int:
+    """Bytes whose receive interrupt the emulated UART raised by cycle `until` (rx.csv)."""
+    with (log_dir / "rx.csv").open() as handle:
+        return sum(1 for row in csv.DictReader(handle) if int(row["delivered"]) <= until)
+
+
+def test_burst_of_frames_reaches_the_firmware(build, tmp_path):
+    data = b"\x00" + p.encode_frame(p.Hello(p.PROTOCOL_VERSION, REPORT_PERIOD_MS), 0)
+    data += b"".join(p.encode_frame(p.Heartbeat(), seq) for seq in range(1, HEARTBEATS + 1))
+    log = tmp_path / "board"
+    emu = em.EmulatedBoard(build / "hexgait_sim", build / "avr" / "hexgait_bridge.elf", log)
+    with emu:
+        port = serial.Serial(emu.pty, 57600, timeout=0)
+        try:
+            port.reset_input_buffer()
+            started = time.monotonic()
+            for at in range(0, len(data), BURST):
+                port.write(data[at:at + BURST])
+                port.flush()
+            decoder = p.FrameDecoder(accept=p.BOARD_TYPES)
+            frames: list[p.Frame] = []
+            deadline = time.monotonic() + 5.0
+            while not any(isinstance(f.msg, p.Report) for f in frames):
+                assert time.monotonic() < deadline, f"no REPORT; got {frames}"
+                frames += decoder.feed(port.read(65536))
+                time.sleep(0.005)
+            wall = time.monotonic() - started
+        finally:
+            port.close()
+        emu.sync()
+    tx = em.read_tx(log)
+    report_at, report = next((c, f.msg) for c, f in tx if isinstance(f.msg, p.Report))
+    received = rx_bytes(log, report_at)
+    rx = em.read_rx(log)
+    valid = [r for r in rx.frames if r.frame is not None and r.cycle <= report_at]
+    print(f"\nburst: {len(data)} bytes ({HEARTBEATS + 1} frames) sent; by the first REPORT "
+          f"({report_at / em.F_CPU:.3f} s emulated, {wall:.2f} s wall) the ELF received "
+          f"{received} bytes, {len(valid)} valid frames; REPORT last_rx_seq="
+          f"{report.last_rx_seq} rx_errors={report.rx_errors}; in all {rx.bytes} bytes")
+    assert any(isinstance(f.msg, p.HelloAck) for f in frames)
+    assert received == len(data), f"{received} of {len(data)} bytes reached the firmware"
+    assert len(valid) == HEARTBEATS + 1 and rx.stats.bad == 0
+    assert report.last_rx_seq == HEARTBEATS and report.rx_errors == 0
