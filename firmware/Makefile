@@ -1,7 +1,7 @@
 # The board's firmware and what tests it (docs/hardware.md):
 #   make                 everything below, into $(BUILD) (default firmware/build)
 #   make firmware        the sketch for the Mega 2560 (arduino-mk): $(BUILD)/avr/hexgait_bridge.elf/.hex
-#   make harness         the emulated board (simavr + uart_pty): $(BUILD)/hexgait_sim
+#   make harness         the emulated board (simavr, its UART on a pty): $(BUILD)/hexgait_sim
 #   make host            the protocol core for the host (ctypes tests): $(BUILD)/libhexgait_core.so
 #   make size            flash and RAM of the firmware (avr-size)
 #   make check-header    the generated header matches configs/calibration
@@ -9,7 +9,7 @@
 # Options: LINK_SERIAL=0..3 (the radio's UART; default the header's HEXGAIT_LINK_UART, 1),
 #          RELAXED_PULSE_US=0 (no free pulses while relaxed), BUILD=DIR, PYTHON=...
 # Needs gcc-avr avr-libc arduino-core-avr arduino-mk (firmware), simavr libsimavr-dev
-# libsimavrparts1 libelf-dev pkg-config (harness), gcc (host).
+# libelf-dev pkg-config (harness), gcc (host).
 
 HERE := $(dir $(abspath $(lastword $(MAKEFILE_LIST))))
 BUILD ?= $(HERE)build
@@ -24,8 +24,8 @@ SKETCH_SRC := $(wildcard $(SKETCH)/*.c $(SKETCH)/*.h $(SKETCH)/*.ino)
 EXTRA_CFLAGS ?=
 HOST_CFLAGS := -O2 -std=c11 -Wall -Wextra -Wno-unused-const-variable -fPIC $(EXTRA_CFLAGS)
 SIM_CFLAGS := -O2 -std=gnu11 -Wall -Wextra -Wno-unused-const-variable \
-	-I$(SKETCH) -I/usr/include/simavr $(shell pkg-config --cflags simavr simavrparts 2>/dev/null)
-SIM_LIBS := $(shell pkg-config --libs simavr simavrparts 2>/dev/null) -lelf -lpthread -lutil
+	-I$(SKETCH) -I/usr/include/simavr $(shell pkg-config --cflags simavr 2>/dev/null)
+SIM_LIBS := $(shell pkg-config --libs simavr 2>/dev/null) -lelf -lpthread -lutil
 
 AVR_ARGS := OBJDIR=$(BUILD)/avr
 ifdef LINK_SERIAL

@@ -9,11 +9,13 @@ after its HELLO_ACK) and 600 HEARTBEATs, written to the pty in 512-byte bursts, 
 At the link's byte rate they take ~0.75 s of emulated time, so by the board's first REPORT
 (1 s after the HELLO) the firmware must have received every byte and every frame: counted
 by the harness's UART log (rx.csv: the bytes the emulated UART raised a receive interrupt
-for) and by the firmware itself (the REPORT's last_rx_seq and rx_errors)."""
+for) and by the firmware itself (the REPORT's last_rx_seq and rx_errors). The bytes still
+enter the UART no faster than the link's byte rate, as on a wire."""
 
 from __future__ import annotations
 
 import csv
+import itertools
 import os
 import sys
 import time
@@ -31,6 +33,7 @@ import emulator as em  # noqa: E402
 
 HEARTBEATS = 600
 BURST = 512
+BYTE_CYCLES = em.F_CPU * 10 // 57600  # the harness's pace: the link's baud (hexgait_config.h)
 REPORT_PERIOD_MS = 1000  # the longest: the board is silent between its HELLO_ACK and REPORT
 
 
@@ -47,10 +50,10 @@ def build(tmp_path_factory):
     return out
 
 
-def rx_bytes(log_dir: Path, until: int) -> int:
-    """Bytes whose receive interrupt the emulated UART raised by cycle `until` (rx.csv)."""
+def rx_log(log_dir: Path) -> list[tuple[int, int]]:
+    """(fed, delivered) cycles of each byte put on the firmware's RX line (rx.csv)."""
     with (log_dir / "rx.csv").open() as handle:
-        return sum(1 for row in csv.DictReader(handle) if int(row["delivered"]) <= until)
+        return [(int(row["fed"]), int(row["delivered"])) for row in csv.DictReader(handle)]
 
 
 def test_burst_of_frames_reaches_the_firmware(build, tmp_path):
@@ -77,16 +80,25 @@ def test_burst_of_frames_reaches_the_firmware(build, tmp_path):
         finally:
             port.close()
         emu.sync()
+        stop = emu.stop()
     tx = em.read_tx(log)
     report_at, report = next((c, f.msg) for c, f in tx if isinstance(f.msg, p.Report))
-    received = rx_bytes(log, report_at)
+    fed = rx_log(log)
+    received = sum(1 for _, delivered in fed if delivered <= report_at)
+    # no faster than a wire: one byte (10 bits) per byte time at the link's baud
+    gaps = [b[0] - a[0] for a, b in itertools.pairwise(fed)]
     rx = em.read_rx(log)
     valid = [r for r in rx.frames if r.frame is not None and r.cycle <= report_at]
     print(f"\nburst: {len(data)} bytes ({HEARTBEATS + 1} frames) sent; by the first REPORT "
           f"({report_at / em.F_CPU:.3f} s emulated, {wall:.2f} s wall) the ELF received "
           f"{received} bytes, {len(valid)} valid frames; REPORT last_rx_seq="
-          f"{report.last_rx_seq} rx_errors={report.rx_errors}; in all {rx.bytes} bytes")
+          f"{report.last_rx_seq} rx_errors={report.rx_errors}; in all {rx.bytes} bytes, "
+          f"fed {min(gaps)}-{max(gaps)} cycles apart, the last at "
+          f"{fed[-1][0] / em.F_CPU:.3f} s")
     assert any(isinstance(f.msg, p.HelloAck) for f in frames)
     assert received == len(data), f"{received} of {len(data)} bytes reached the firmware"
     assert len(valid) == HEARTBEATS + 1 and rx.stats.bad == 0
     assert report.last_rx_seq == HEARTBEATS and report.rx_errors == 0
+    assert min(gaps) >= BYTE_CYCLES - 16
+    # the harness's own count: every byte read from the pty went into the UART
+    assert int(stop["pty_in"]) == int(stop["uart_in"]) == len(data), stop

@@ -37,8 +37,7 @@ TOOLS = {"avr-gcc": "gcc-avr", "avr-size": "binutils-avr", "pkg-config": "pkg-co
 FILES = {"/usr/share/arduino/Arduino.mk": "arduino-mk",
          "/usr/share/arduino/hardware/arduino/avr/cores/arduino/Arduino.h": "arduino-core-avr",
          "/usr/lib/avr/include/avr/io.h": "avr-libc",
-         "/usr/include/simavr/sim_avr.h": "libsimavr-dev",
-         "/usr/include/simavr/parts/uart_pty.h": "libsimavr-dev"}
+         "/usr/include/simavr/sim_avr.h": "libsimavr-dev"}
 
 
 def missing_tools() -> list[str]:
@@ -46,8 +45,8 @@ def missing_tools() -> list[str]:
     out = [pkg for tool, pkg in TOOLS.items() if shutil.which(tool) is None]
     out += [pkg for path, pkg in FILES.items() if not Path(path).exists()]
     if shutil.which("pkg-config") and subprocess.run(
-            ["pkg-config", "--exists", "simavr", "simavrparts"]).returncode != 0:
-        out.append("libsimavr-dev/libsimavrparts1")
+            ["pkg-config", "--exists", "simavr"]).returncode != 0:
+        out.append("libsimavr-dev")
     return sorted(set(out))
 
 

@@ -1,5 +1,5 @@
 /* hexgait_sim: the compiled hexgait_bridge firmware ELF on an emulated ATmega2560 at
- * 16 MHz (simavr), its radio UART bridged to a pty (libsimavrparts' uart_pty), for the
+ * 16 MHz (simavr), its radio UART bridged to a pty (by this program), for the
  * end-to-end tests (tests/test_firmware_emulated.py) and for rehearsing `hexgait
  * run-robot --port <pty>` without a board.
  *
@@ -22,7 +22,8 @@
  *   sync         flush the logs
  *   quit         stop (also on end of input, SIGINT or SIGTERM)
  * Every answer is "@ <command> <cycle>" with the emulated cycle at which it took effect.
- * The first line is "@ pty <path>"; the last one "@ exit cycles=... max_lag_ms=...".
+ * The first line is "@ pty <path>"; the last one "@ exit cycles=... max_lag_ms=...
+ * pty_in=... uart_in=..." (bytes read from the pty, bytes fed into the UART).
  *
  * Logs (all times in emulated cycles at 16 MHz):
  *   pulses.csv  ch,rise,width     one row per completed pulse on a servo pin
@@ -32,14 +33,20 @@
  *   events.csv  cycle,kind,value  touch and adc changes; lag_ms: a new largest lag behind
  *                                 the wall clock (the host was too busy), over 20 ms
  *
- * Threads: simavr runs in the main thread only. uart_pty's own thread reads and writes the
- * pty through lock-free fifos; its flush timer (in simavr's thread) hands the bytes read
- * to a queue here, and a cycle timer moves them into the UART at the link's byte rate, as
- * a wire would, so that each byte's arrival has an emulated time. */
+ * The pty: this program opens it and moves the bytes itself, in simavr's thread (no
+ * libsimavrparts uart_pty: simavr 1.6's stops moving PC-to-board bytes for good once its
+ * 512-byte buffer fills while the board is silent). Every 0.5 ms of emulated time the loop
+ * reads what the PC wrote (only as much as the queue has room for: the rest waits in the
+ * pty, and a PC that writes faster than the link blocks, as on a serial port) and writes
+ * what the firmware sent. A cycle timer moves queued bytes into the UART at the link's byte
+ * rate, as a wire would, so that each byte's arrival has an emulated time, and only while
+ * the UART can take one (its XON/XOFF flow-control IRQs): no PC-to-board byte is dropped.
+ * Other threads: only the one reading commands from standard input. */
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
 #include <pthread.h>
+#include <pty.h>
 #include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -57,10 +64,6 @@
 #include "sim_interrupts.h"
 #include "sim_irq.h"
 #include "sim_time.h"
-#include "uart_pty.h"
-
-/* exported by libsimavrparts 1.6, not declared in its header */
-avr_cycle_count_t uart_pty_flush_timer(struct avr_t *avr, avr_cycle_count_t when, void *param);
 
 #include "hexgait_config.h"
 
@@ -80,47 +83,43 @@ static const struct { char port; uint8_t bit; } MEGA_PINS[70] = {
 static const uint8_t RX_VECTOR[4] = {25, 36, 51, 54};
 
 static avr_t *avr;
-static uart_pty_t pty;
 static char uart_name = '1';
 static uint64_t byte_cycles;
+static int pty_master = -1, pty_slave = -1;
+static char pty_name[256];
 
 static FILE *f_pulses, *f_rx, *f_tx, *f_events;
 
-/* -- pty -> firmware: a queue filled by uart_pty's thread, drained in simavr's ------------- */
+/* -- pty -> firmware: read from the pty when there is room, fed at the byte rate ----------- */
 #define QSIZE 65536
 static uint8_t q_buf[QSIZE];
-static unsigned q_head, q_tail; /* under q_lock */
-static pthread_mutex_t q_lock = PTHREAD_MUTEX_INITIALIZER;
+static unsigned q_head, q_tail;
+static uint64_t pty_in_total; /* bytes read from the pty */
 
-/* bytes fed into the UART, waiting for their receive interrupt (simavr thread only) */
+/* bytes fed into the UART, waiting for their receive interrupt */
 #define FEDSIZE 256
 static struct { uint64_t cycle; uint8_t byte; } fed[FEDSIZE];
 static unsigned fed_head, fed_tail;
-static int uart_full;
+/* the UART takes a byte: its receiver is enabled and its fifo not full. simavr raises XON
+ * (repeatedly) when the receiver is on and its fifo empty, XOFF=1 when the fifo is full or
+ * the receiver is switched off; before setup() enables it, nothing is fed. */
+static int uart_ready;
 
-static void from_pty(struct avr_irq_t *irq, uint32_t value, void *param) {
-    (void)irq; (void)param;
-    pthread_mutex_lock(&q_lock);
-    if (q_head - q_tail < QSIZE) q_buf[q_head++ % QSIZE] = (uint8_t)value;
-    pthread_mutex_unlock(&q_lock);
-}
-
-static int queue_pop(uint8_t *byte) {
-    int ok = 0;
-    pthread_mutex_lock(&q_lock);
-    if (q_head != q_tail) {
-        *byte = q_buf[q_tail++ % QSIZE];
-        ok = 1;
+static void pty_read(void) {
+    while (q_head - q_tail < QSIZE) {
+        unsigned at = q_head % QSIZE, room = QSIZE - (q_head - q_tail);
+        unsigned n = room < QSIZE - at ? room : QSIZE - at;
+        ssize_t r = read(pty_master, q_buf + at, n);
+        if (r <= 0) break; /* EAGAIN: nothing more for now */
+        q_head += (unsigned)r;
+        pty_in_total += (uint64_t)r;
     }
-    pthread_mutex_unlock(&q_lock);
-    return ok;
 }
 
 static avr_cycle_count_t feed_timer(struct avr_t *a, avr_cycle_count_t when, void *param) {
     (void)param;
-    uint8_t byte;
-    /* not before setup() enabled the receiver, and never into a full UART fifo */
-    if (a->cycle > FREQ / 50 && !uart_full && fed_head - fed_tail < FEDSIZE && queue_pop(&byte)) {
+    if (uart_ready && fed_head - fed_tail < FEDSIZE && q_head != q_tail) {
+        uint8_t byte = q_buf[q_tail++ % QSIZE];
         fed[fed_head % FEDSIZE].cycle = a->cycle;
         fed[fed_head % FEDSIZE].byte = byte;
         fed_head++;
@@ -129,9 +128,14 @@ static avr_cycle_count_t feed_timer(struct avr_t *a, avr_cycle_count_t when, voi
     return when + byte_cycles;
 }
 
+static void uart_xon(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq; (void)param;
+    if (value) uart_ready = 1;
+}
+
 static void uart_xoff(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq; (void)param;
-    uart_full = value != 0;
+    if (value) uart_ready = 0;
 }
 
 static void rx_interrupt(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -142,9 +146,26 @@ static void rx_interrupt(struct avr_irq_t *irq, uint32_t value, void *param) {
                       (unsigned long long)avr->cycle, fed[k].byte);
 }
 
-static void to_pty_log(struct avr_irq_t *irq, uint32_t value, void *param) {
+/* -- firmware -> pty: written as soon as the pty takes them. Bytes nobody reads are dropped,
+ * as a radio would, once the pty and this buffer are full: the board never waits. -------- */
+#define OSIZE 4096
+static uint8_t o_buf[OSIZE];
+static unsigned o_head, o_tail;
+
+static void from_uart(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq; (void)param;
     if (f_tx) fprintf(f_tx, "%llu,%u\n", (unsigned long long)avr->cycle, value & 0xFF);
+    if (o_head - o_tail < OSIZE) o_buf[o_head++ % OSIZE] = (uint8_t)value;
+}
+
+static void pty_write(void) {
+    while (o_head != o_tail) {
+        unsigned at = o_tail % OSIZE, have = o_head - o_tail;
+        unsigned n = have < OSIZE - at ? have : OSIZE - at;
+        ssize_t w = write(pty_master, o_buf + at, n);
+        if (w <= 0) break; /* EAGAIN: the pty is full, try again later */
+        o_tail += (unsigned)w;
+    }
 }
 
 /* -- servo pins ----------------------------------------------------------------------- */
@@ -337,40 +358,37 @@ int main(int argc, char **argv) {
     }
 
     /* the UART: no stdio dump, no polling sleep; its output to the pty, the pty's input
-     * to our queue */
+     * fed to it at the byte rate while it can take a byte */
     uint32_t flags = 0;
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS(uart_name), &flags);
-    uart_pty_init(avr, &pty);
-    avr_irq_t *uart_out = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ(uart_name), UART_IRQ_OUTPUT);
-    avr_connect_irq(uart_out, pty.irq + IRQ_UART_PTY_BYTE_IN);
-    avr_irq_register_notify(uart_out, to_pty_log, NULL);
-    avr_irq_register_notify(pty.irq + IRQ_UART_PTY_BYTE_OUT, from_pty, NULL);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ(uart_name), UART_IRQ_OUTPUT),
+                            from_uart, NULL);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ(uart_name), UART_IRQ_OUT_XON),
+                            uart_xon, NULL);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ(uart_name), UART_IRQ_OUT_XOFF),
                             uart_xoff, NULL);
     avr_irq_t *rx_irq = avr_get_interrupt_irq(avr, RX_VECTOR[uart_name - '0']);
     if (rx_irq) avr_irq_register_notify(rx_irq + AVR_INT_IRQ_PENDING, rx_interrupt, NULL);
-    /* uart_pty's thread reads the pty into a fifo that its flush timer drains, here in
-     * simavr's thread, every millisecond, into from_pty(); the queue then paces them */
-    pty.xon = 1;
-    avr_cycle_timer_register(avr, avr_hz_to_cycles(avr, 1000), uart_pty_flush_timer, &pty);
-    /* A pty whose slave side was opened and closed again reads as EIO, which uart_pty does
-     * not expect: hold a slave descriptor open for the whole run (never read from it), so
-     * a PC can open and close the port as often as it likes. Writes never block: bytes
-     * nobody reads are dropped, as a radio would. */
-    int slave = open(pty.port[0].slavename, O_RDWR | O_NOCTTY | O_NONBLOCK);
-    if (slave >= 0) {
-        struct termios tio;
-        tcgetattr(slave, &tio);
-        cfmakeraw(&tio);
-        tcsetattr(slave, TCSANOW, &tio);
+    avr_cycle_timer_register(avr, byte_cycles, feed_timer, NULL);
+
+    /* The pty, raw. A pty whose slave side was opened and closed again reads as EIO: the
+     * slave descriptor stays open for the whole run (never read from), so a PC can open and
+     * close the port as often as it likes. */
+    if (openpty(&pty_master, &pty_slave, pty_name, NULL, NULL) < 0) {
+        fprintf(stderr, "hexgait_sim: cannot create a pty: %s\n", strerror(errno));
+        return 2;
     }
-    fcntl(pty.port[0].s, F_SETFL, fcntl(pty.port[0].s, F_GETFL) | O_NONBLOCK);
+    struct termios tio;
+    tcgetattr(pty_slave, &tio);
+    cfmakeraw(&tio);
+    tcsetattr(pty_slave, TCSANOW, &tio);
+    fcntl(pty_master, F_SETFL, fcntl(pty_master, F_GETFL) | O_NONBLOCK);
+    fcntl(pty_slave, F_SETFL, fcntl(pty_slave, F_GETFL) | O_NONBLOCK);
     if (link_path) {
         unlink(link_path);
-        if (symlink(pty.port[0].slavename, link_path) != 0)
+        if (symlink(pty_name, link_path) != 0)
             fprintf(stderr, "hexgait_sim: cannot link %s: %s\n", link_path, strerror(errno));
     }
-    avr_cycle_timer_register(avr, byte_cycles, feed_timer, NULL);
 
     for (int i = 0; i < HEXGAIT_SERVO_COUNT; i++) {
         uint8_t pin = HEXGAIT_SERVO_PIN[i];
@@ -381,7 +399,7 @@ int main(int argc, char **argv) {
     set_touch(0);
     set_adc(0);
 
-    printf("@ pty %s\n", pty.port[0].slavename);
+    printf("@ pty %s\n", pty_name);
     fflush(stdout);
     signal(SIGINT, on_signal); /* stop cleanly: flush the logs, remove the link */
     signal(SIGTERM, on_signal);
@@ -397,6 +415,8 @@ int main(int argc, char **argv) {
         if (state == cpu_Done || state == cpu_Crashed) break;
         if (avr->cycle < next_check) continue;
         next_check = avr->cycle + FREQ / 2000; /* every 0.5 ms of emulated time */
+        pty_read();
+        pty_write();
         if (!run_commands() || stop_requested) break;
         double wall = wall_now();
         if (speed > 0) {
@@ -417,10 +437,12 @@ int main(int argc, char **argv) {
         }
     }
     flush_logs();
-    printf("@ exit cycles=%llu wall_s=%.3f max_lag_ms=%.1f state=%d\n",
-           (unsigned long long)avr->cycle, wall_now() - wall0, max_lag * 1000.0, state);
+    printf("@ exit cycles=%llu wall_s=%.3f max_lag_ms=%.1f state=%d pty_in=%llu uart_in=%u\n",
+           (unsigned long long)avr->cycle, wall_now() - wall0, max_lag * 1000.0, state,
+           (unsigned long long)pty_in_total, fed_head);
     fflush(stdout);
     if (link_path) unlink(link_path);
-    if (slave >= 0) close(slave);
-    _exit(state == cpu_Crashed ? 1 : 0); /* uart_pty's thread does not stop cleanly */
+    close(pty_slave);
+    close(pty_master);
+    _exit(state == cpu_Crashed ? 1 : 0); /* the stdin thread may still be blocked in fgets */
 }
