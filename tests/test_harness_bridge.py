@@ -25,7 +25,7 @@ import pytest
 import serial
 
 # the one place this file names the protocol module (it may move to hexgait.hardware.protocol)
-from hexgait import protocol as p
+from hexgait.hardware import protocol as p
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "firmware" / "harness"))
