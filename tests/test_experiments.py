@@ -13,10 +13,10 @@ from hexgait.config import load_config
 from hexgait.runs import COMPLETED, INCOMPLETE, read_manifest
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import EpisodeSpec
+from hexgait.study.deviation import sample_aligned
 from hexgait.study.experiments import (
     check_run,
     first_full_step,
-    path_deviation,
     run_recall,
     run_sweep,
     spearman,
@@ -47,12 +47,12 @@ def test_spearman_and_first_full_step():
     assert first_full_step(np.array([1.0, 0.9])) is None
 
 
-def test_path_deviation_is_time_aligned():
+def test_sample_aligned_deviation_is_time_aligned():
     t = np.arange(-2, 5, dtype=float)
     a = np.column_stack([t, t, np.zeros_like(t), np.zeros_like(t)])
     b = a.copy()
     b[:, 2] = np.where(t >= 0, 0.1 * t, 5.0)  # settling (t < 0) differences are ignored
-    mean, final = path_deviation(a, b)
+    mean, final = sample_aligned(a, b)
     assert mean == pytest.approx(0.1 * np.arange(5).mean())
     assert final == pytest.approx(0.4)
 

@@ -118,7 +118,7 @@ class SerialTransport:
 
 
 @dataclass
-class _PipeEnd:
+class PipeEnd:
     inbox: deque[bytes]
     outbox: deque[bytes]
     lock: threading.Lock
@@ -140,13 +140,13 @@ class _PipeEnd:
         self.closed = True
 
 
-def pipe_pair() -> tuple[_PipeEnd, _PipeEnd]:
+def pipe_pair() -> tuple[PipeEnd, PipeEnd]:
     """Two connected in-memory transports (what one writes the other reads): tests run the PC
     side against the virtual robot in one process with them."""
     a_to_b: deque[bytes] = deque()
     b_to_a: deque[bytes] = deque()
     lock = threading.Lock()
-    return _PipeEnd(b_to_a, a_to_b, lock), _PipeEnd(a_to_b, b_to_a, lock)
+    return PipeEnd(b_to_a, a_to_b, lock), PipeEnd(a_to_b, b_to_a, lock)
 
 
 _BUSY_ERRNOS = {errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK}

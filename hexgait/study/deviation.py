@@ -1,6 +1,7 @@
 """How far one torso trajectory is from another: the paper's "similar" (section 5, Fig. 10)
 made a number. Used by `hexgait compare` (a measured real-robot trajectory against a
-simulated run) and meant for the experiments too (a run against the basic motion).
+simulated run) and by the experiments (a run against the basic motion). The one home of
+deviation measures.
 
 Two measures, both in metres:
 
@@ -9,6 +10,9 @@ Two measures, both in metres:
   their mean and maximum, and the distance at the last common time ("final-position error").
   This is the measure of the experiments: it sees a robot that walks the same line but
   slower.
+- `sample_aligned`: the same for two simulated paths sampled on one clock (every episode of
+  a sweep is), sample by sample without interpolation; its mean and final distance are what
+  `hexgait sweep-sensor-errors` reports against the basic motion.
 - `path_distance`: for every point of one path the distance to the nearest point of the
   other path's polyline, mean and max. It ignores timing: the shape of the path alone, for
   when the clocks of the two cannot be aligned (a video without a time reference)."""
@@ -94,3 +98,19 @@ def path_distance(a: np.ndarray, b: np.ndarray) -> PathDistance:
     a, b = _as_txy(a, "first path"), _as_txy(b, "second path")
     d = distances_to_polyline(b[:, 1:3], a[:, 1:3])
     return PathDistance(float(d.mean()), float(d.max()), len(d))
+
+
+def sample_aligned(reference: np.ndarray, path: np.ndarray) -> tuple[float, float]:
+    """The experiments' measure: `time_aligned` for two simulated paths sampled on the same
+    clock, without interpolation: (mean, final) distance (m) between the torso positions of
+    equal times (rows t, x, y, yaw; t < 0 is settling and ignored). Only the common span
+    counts: an episode that stopped early (unstable) is compared up to where it stopped."""
+    a = reference[reference[:, 0] >= 0]
+    b = path[path[:, 0] >= 0]
+    n = min(len(a), len(b))
+    if n == 0:
+        return float("nan"), float("nan")
+    if not np.allclose(a[:n, 0], b[:n, 0]):
+        raise ValueError("paths are not sampled at the same times")
+    d = np.linalg.norm(a[:n, 1:3] - b[:n, 1:3], axis=1)
+    return float(d.mean()), float(d[-1])

@@ -29,6 +29,7 @@ from hexgait.names import JOINTS
 from hexgait.runs import COMPLETED, Run, open_run, read_manifest, resume_run
 from hexgait.sim.runner import BatchRun, run_episodes
 from hexgait.sim.world import EpisodeSpec, default_threads
+from hexgait.study.deviation import sample_aligned
 
 Progress = Callable[[int], None]  # called with the number of recall steps just finished
 
@@ -53,21 +54,6 @@ def spearman(x: np.ndarray, y: np.ndarray) -> float:
     if rx.std() == 0 or ry.std() == 0:
         return float("nan")
     return float(np.corrcoef(rx, ry)[0, 1])
-
-
-def path_deviation(reference: np.ndarray, path: np.ndarray) -> tuple[float, float]:
-    """(mean, final) distance (m) between time-aligned torso positions of two paths sampled at
-    the same times (rows t, x, y, yaw; t < 0 is settling and ignored). Only the common span
-    counts: an episode that stopped early (unstable) is compared up to where it stopped."""
-    a = reference[reference[:, 0] >= 0]
-    b = path[path[:, 0] >= 0]
-    n = min(len(a), len(b))
-    if n == 0:
-        return float("nan"), float("nan")
-    if not np.allclose(a[:n, 0], b[:n, 0]):
-        raise ValueError("paths are not sampled at the same times")
-    d = np.linalg.norm(a[:n, 1:3] - b[:n, 1:3], axis=1)
-    return float(d.mean()), float(d[-1])
 
 
 def first_full_step(similarity: np.ndarray) -> int | None:
@@ -252,7 +238,7 @@ def sweep_rows(config: ExperimentConfig, run_dir: Path) -> list[dict[str, Any]]:
             continue
         data = _load_condition(run_dir, c)
         for seed, path in enumerate(data["paths"]):
-            mean, final = path_deviation(reference["paths"][seed], path)
+            mean, final = sample_aligned(reference["paths"][seed], path)
             rows.append({"mode": mode, "k": c.count, "interval": c.interval, "seed": seed,
                          "mean_deviation_m": round(mean, 6), "final_error_m": round(final, 6),
                          "collided": int(data["collided"][seed]), "fell": int(data["fell"][seed]),

@@ -6,12 +6,16 @@ imports the simulation."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
+from hexgait.config import ExperimentConfig
 from hexgait.hardware.calibration import Calibration
 from hexgait.names import JOINTS
+
+if TYPE_CHECKING:
+    from hexgait.sim.robot import SimRobot
 
 
 class Body(Protocol):
@@ -66,14 +70,14 @@ class SimBody:
     in the config's start pose (as `hexgait simulate` starts), and RELAXED servos hold their
     last target (the simulated servos cannot go limp); the board still reports RELAXED."""
 
-    def __init__(self, robot: Any, calibration: Calibration) -> None:
+    def __init__(self, robot: SimRobot, calibration: Calibration) -> None:
         self.robot = robot
         self.calibration = calibration
         world = robot.world
         self.dt = float(world.dt * world.substeps)
 
     @classmethod
-    def from_config(cls, config: Any, calibration: Calibration) -> SimBody:
+    def from_config(cls, config: ExperimentConfig, calibration: Calibration) -> SimBody:
         """The MuJoCo robot of `config` (world, start pose, sensors) under the board."""
         from hexgait.sim.robot import SimRobot  # the one import of the simulation here
 

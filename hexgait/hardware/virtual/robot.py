@@ -9,9 +9,10 @@ from typing import Any
 
 import numpy as np
 
+from hexgait.config import ExperimentConfig
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import Calibration
-from hexgait.hardware.link import pipe_pair
+from hexgait.hardware.link import PipeEnd, pipe_pair
 from hexgait.hardware.virtual.board import VirtualBoard
 from hexgait.hardware.virtual.bodies import Body, SimBody
 from hexgait.hardware.virtual.faults import FaultyChannel, LinkFaults
@@ -86,8 +87,8 @@ class Lockstep:
     `sleep` runs the robot forward. Fast and deterministic, for tests."""
 
     robot: VirtualRobot
-    pc_end: Any = field(init=False)
-    _robot_end: Any = field(init=False)
+    pc_end: PipeEnd = field(init=False)
+    _robot_end: PipeEnd = field(init=False)
     t: float = field(init=False)
 
     def __post_init__(self) -> None:
@@ -105,8 +106,8 @@ class Lockstep:
             self._robot_end.write(out)
 
 
-def sim_virtual_robot(config: Any, calibration: Calibration, faults: LinkFaults | None = None,
-                      **board_options: Any) -> VirtualRobot:
+def sim_virtual_robot(config: ExperimentConfig, calibration: Calibration,
+                      faults: LinkFaults | None = None, **board_options: Any) -> VirtualRobot:
     """A virtual robot on the MuJoCo simulation of `config` (world, start pose, sensors)."""
     body = SimBody.from_config(config, calibration)
     return VirtualRobot(VirtualBoard(calibration, **board_options), body,
