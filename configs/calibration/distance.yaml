@@ -6,7 +6,7 @@
 # as in simulation: farther than the window -> nothing in range, nearer -> the near limit.
 #
 # These rows are the datasheet power fit d = 26.93 V^-1.197 cm (REFERENCE section 4) at a
-# 5 V reference, the same conversion hexgait.sensors uses, so a rehearsal on the virtual
+# 5 V reference, the same conversion hexgait.gait.sensors uses, so a rehearsal on the virtual
 # robot sees what `hexgait simulate` sees. Units differ: replace them with your sensor's
 # own (put a flat target at known distances, note the ADC value the report shows).
 vref_v: 5.0                   # ADC reference (Arduino Mega: the 5 V supply)

@@ -260,7 +260,7 @@ def first_at_or_after(pulses: list[Pulse], cycle: int) -> int:
 
 @dataclass(frozen=True)
 class Targets:
-    """The board's servo targets after a received frame (hexgait.virtual_robot.VirtualBoard
+    """The board's servo targets after a received frame (hexgait.hardware.virtual.board.VirtualBoard
     replaying the frames), from the cycle the frame's last byte arrived."""
 
     cycle: int

@@ -1,5 +1,5 @@
-/* hexgait_core.c: see hexgait_core.h. Mirrors hexgait/protocol.py (codec) and
- * hexgait/virtual_robot.py (VirtualBoard, the board's behaviour) line for line where it
+/* hexgait_core.c: see hexgait_core.h. Mirrors hexgait/hardware/protocol.py (codec) and
+ * hexgait/hardware/virtual/board.py (VirtualBoard, the board's behaviour) line for line where it
  * can; the host tests hold the two together. */
 #include "hexgait_core.h"
 

@@ -5,7 +5,7 @@
  * encoding. No Arduino header and no I/O: the sketch feeds it bytes and the millisecond
  * clock, and the pulse generator asks it for each channel's next pulse. The same file is
  * compiled by the host gcc for the tests (tests/test_firmware_core.py, through ctypes),
- * which hold it to hexgait/protocol.py, hexgait/virtual_robot.py and tests/golden/.
+ * which hold it to hexgait/hardware/protocol.py, hexgait/hardware/virtual/board.py and tests/golden/.
  *
  * Threading on the AVR: everything here runs in the main loop except hg_servo_next_us(),
  * which the pulse generator's timer interrupts call. The two share target_us, output_us
@@ -40,7 +40,7 @@ extern "C" {
 #define HG_ACCEPT_PC_TYPES 0    /* the board's decoder */
 #define HG_ACCEPT_BOARD_TYPES 1 /* the PC's decoder (host tests only) */
 
-/* Why a frame was dropped; the names are hexgait.protocol.DecodeStats' counters. */
+/* Why a frame was dropped; the names are hexgait.hardware.protocol.DecodeStats' counters. */
 enum hg_result {
     HG_OK = 0,
     HG_BAD_COBS = 1,

@@ -6,7 +6,7 @@
   interval, against the basic motion of the same seed.
 
 Every episode of an experiment advances in lockstep with the others on `mujoco.batch.Batch`
-(`hexgait.batch`); an episode's numbers do not depend on its batch (tests/test_batch.py), so a
+(`hexgait.sim.runner`); an episode's numbers do not depend on its batch (tests/test_batch.py), so a
 sweep can be cut into batches, interrupted and resumed without changing a number."""
 
 from __future__ import annotations
