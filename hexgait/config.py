@@ -1,22 +1,40 @@
 """Experiment configs: YAML files laid over the embedded default, loaded into frozen, typed
 objects. Every problem in a file is reported at once, each naming the file, the dotted key,
-the bad value and what is allowed (`ConfigError.problems`)."""
+the bad value and what is allowed (`ConfigError.problems`).
+
+Reading is bounded whatever a file holds (docs/config.md): only regular files of at most
+1 MiB, no more than 32 levels of nesting or 20,000 values (aliases counted as expanded),
+no duplicate keys, integers of at most 30 digits, and every number of a config finite and
+inside its range."""
 
 from __future__ import annotations
 
 import copy
+import math
+import os
+import stat
 from collections.abc import Mapping
+from datetime import date
 from importlib import resources
+from itertools import islice
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import (
+    AllowInfNan,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    Strict,
+    StrictBool,
+    ValidationError,
+)
 
 from hexgait.names import JOINT_KINDS, LEGS, LegName, LegState, leg_state_signs
 
 DEFAULT_SOURCE = "<embedded default>"
-
 
 class ConfigError(Exception):
     """A config that cannot be used; `problems` holds one line per problem."""
@@ -27,27 +45,51 @@ class ConfigError(Exception):
 
 
 class FrozenModel(BaseModel):
-    """The base of every config model: immutable, and unknown keys are errors."""
-    model_config = ConfigDict(frozen=True, extra="forbid", strict=False)
+    """The base of every config model: immutable, unknown keys are errors, and no number may
+    be NaN or infinite."""
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=False, allow_inf_nan=False)
 
 
-Sign = Literal[1, -1]
-Pair = tuple[float, float]
+def _one_of_signs(value: Any) -> Any:
+    # Literal[1, -1] alone takes True and 1.0 for 1.
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError("expected the integer 1 or -1")
+    return value
+
+
+#: Every float of a config: finite; ints are accepted, bools and strings are not.
+Float = Annotated[float, Strict(), AllowInfNan(False)]
+#: Every integer of a config: bools (`true` is not 1), floats and strings are refused.
+Int = Annotated[int, Strict()]
+
+
+#: The longest name (variable, segment, gait, pattern) a config may use.
+MAX_NAME = 64
+Name = Annotated[str, Field(min_length=1, max_length=MAX_NAME)]
+Identifier = Annotated[str, Field(min_length=1, max_length=MAX_NAME, pattern=r"^[a-z][a-z0-9_]*$")]
+Sign = Annotated[Literal[1, -1], BeforeValidator(_one_of_signs)]
+Flag = StrictBool
+#: Positions in the world, m: the arena is at most 200 m across.
+Coordinate = Annotated[Float, Field(ge=-100.0, le=100.0)]
+Pair = tuple[Coordinate, Coordinate]
+Angle = Annotated[Float, Field(ge=-90.0, le=90.0)]
+Heading = Annotated[Float, Field(ge=-360.0, le=360.0)]
+Extent = Annotated[Float, Field(gt=0.0, le=100.0)]
 
 
 class MemoryConfig(FrozenModel):
     learning: Literal["orthogonal", "correlation"] = "orthogonal"
-    zero_diagonal: bool = False
-    tolerance: Annotated[float, Field(ge=0.0, le=0.5)] = 1e-9
-    max_recall_steps: Annotated[int, Field(ge=1, le=1000)] = 20
+    zero_diagonal: Flag = False
+    tolerance: Annotated[Float, Field(ge=0.0, le=0.5)] = 1e-9
+    max_recall_steps: Annotated[Int, Field(ge=1, le=1000)] = 20
 
 
 class AngleTable(FrozenModel):
-    lift_up_deg: Annotated[float, Field(ge=-90, le=90)]
-    lift_down_deg: Annotated[float, Field(ge=-90, le=90)]
-    swing_front_deg: Annotated[float, Field(ge=-90, le=90)]
-    swing_back_deg: Annotated[float, Field(ge=-90, le=90)]
-    deadband_deg: Annotated[float, Field(ge=0, le=45)]
+    lift_up_deg: Angle
+    lift_down_deg: Angle
+    swing_front_deg: Angle
+    swing_back_deg: Angle
+    deadband_deg: Annotated[Float, Field(ge=0.0, le=45.0)]
 
 
 class VariableConfig(FrozenModel):
@@ -56,64 +98,64 @@ class VariableConfig(FrozenModel):
 
 
 class SegmentConfig(FrozenModel):
-    name: Annotated[str, Field(min_length=1, pattern=r"^[a-z][a-z0-9_]*$")]
+    name: Identifier
     kind: Literal["angles", "touch", "distance"]
     time: Literal["current", "next"] = "current"
-    thresholds_m: tuple[Annotated[float, Field(gt=0.0, le=10.0)], ...] | None = None
+    thresholds_m: Annotated[tuple[Annotated[Float, Field(gt=0.0, le=10.0)], ...],
+                            Field(max_length=64)] | None = None
 
 
 class LayoutConfig(FrozenModel):
     angles: AngleTable
-    variables: dict[Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$")], VariableConfig]
-    angle_code: tuple[tuple[str, ...], ...]
-    segments: tuple[SegmentConfig, ...]
+    #: At most 12: each variable carries at least one of the 12 joints, each joint one variable.
+    variables: Annotated[dict[Identifier, VariableConfig], Field(max_length=12)]
+    angle_code: Annotated[tuple[Annotated[tuple[Identifier, ...], Field(max_length=12)], ...],
+                          Field(max_length=64)]
+    segments: Annotated[tuple[SegmentConfig, ...], Field(max_length=16)]
 
 
 class GaitConfig(FrozenModel):
-    name: Annotated[str, Field(min_length=1)]
-    patterns: tuple[Annotated[str, Field(min_length=1)], ...]
-    distance_m: Annotated[float, Field(gt=0.0, le=10.0)]
-    legs: dict[LegName, tuple[LegState, ...]]
-
-
-Extent = Annotated[float, Field(gt=0.0, le=100.0)]
+    name: Name
+    patterns: Annotated[tuple[Name, ...], Field(max_length=32)]
+    distance_m: Annotated[Float, Field(gt=0.0, le=10.0)]
+    legs: dict[LegName, Annotated[tuple[LegState, ...], Field(max_length=32)]]
 
 
 class ObstacleConfig(FrozenModel):
     center: Pair
     size: tuple[Extent, Extent]
-    yaw_deg: Annotated[float, Field(ge=-360, le=360)] = 0.0
+    yaw_deg: Heading = 0.0
 
 
 class WorldConfig(FrozenModel):
-    obstacles: tuple[ObstacleConfig, ...] = ()
+    obstacles: Annotated[tuple[ObstacleConfig, ...], Field(max_length=100)] = ()
 
 
 class StartConfig(FrozenModel):
     position: Pair = (0.0, 0.0)
-    heading_deg: Annotated[float, Field(ge=-360, le=360)] = 180.0
+    heading_deg: Heading = 180.0
     #: "home" (the model's keyframe) or the name of a stored pattern whose current pose the
     #: robot starts in.
-    pose: Annotated[str, Field(min_length=1)] = "home"
+    pose: Name = "home"
 
 
 class TouchSensorConfig(FrozenModel):
-    on_n: Annotated[float, Field(gt=0.0, le=100.0)] = 0.5
-    off_n: Annotated[float, Field(ge=0.0, le=100.0)] = 0.2
+    on_n: Annotated[Float, Field(gt=0.0, le=100.0)] = 0.5
+    off_n: Annotated[Float, Field(ge=0.0, le=100.0)] = 0.2
 
 
 class DistanceSensorConfig(FrozenModel):
-    noise_v: Annotated[float, Field(ge=0.0, le=1.0)] = 0.02
-    period_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.038
-    window_m: tuple[Annotated[float, Field(gt=0.0, le=5.0)],
-                    Annotated[float, Field(gt=0.0, le=5.0)]] = (0.10, 0.80)
-    hold_s: Annotated[float, Field(ge=0.0, le=60.0)] = 0.0
+    noise_v: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.02
+    period_s: Annotated[Float, Field(ge=0.001, le=1.0)] = 0.038
+    window_m: tuple[Annotated[Float, Field(gt=0.0, le=5.0)],
+                    Annotated[Float, Field(gt=0.0, le=5.0)]] = (0.10, 0.80)
+    hold_s: Annotated[Float, Field(ge=0.0, le=60.0)] = 0.0
 
 
 class TouchFaultConfig(FrozenModel):
-    reversed: Annotated[int, Field(ge=0, le=6)] = 0
-    interval_steps: Annotated[int, Field(ge=1, le=10000)] = 1
-    legs: tuple[LegName, ...] | None = None
+    reversed: Annotated[Int, Field(ge=0, le=6)] = 0
+    interval_steps: Annotated[Int, Field(ge=1, le=10000)] = 1
+    legs: Annotated[tuple[LegName, ...], Field(max_length=6)] | None = None
 
 
 class SensorsConfig(FrozenModel):
@@ -123,54 +165,56 @@ class SensorsConfig(FrozenModel):
 
 
 class SimulationConfig(FrozenModel):
-    recall_steps: Annotated[int, Field(ge=1, le=100000)] = 120
-    phase_s: Annotated[float, Field(gt=0.0, le=10.0)] = 0.3
-    timestep_s: Annotated[float, Field(gt=0.0, le=0.01)] = 0.002
-    control_substeps: Annotated[int, Field(ge=1, le=100)] = 5
-    servo_speed_deg_s: Annotated[float, Field(gt=0.0, le=5000.0)] = 428.0
-    settle_s: Annotated[float, Field(ge=0.0, le=10.0)] = 0.5
-    fall_tilt_deg: Annotated[float, Field(gt=0.0, le=180.0)] = 45.0
-    obstacle_height_m: Annotated[float, Field(gt=0.0, le=10.0)] = 0.4
-    path_every_s: Annotated[float, Field(gt=0.0, le=10.0)] = 0.02
+    recall_steps: Annotated[Int, Field(ge=1, le=100000)] = 120
+    phase_s: Annotated[Float, Field(ge=0.001, le=10.0)] = 0.3
+    timestep_s: Annotated[Float, Field(ge=1e-4, le=0.01)] = 0.002
+    control_substeps: Annotated[Int, Field(ge=1, le=100)] = 5
+    servo_speed_deg_s: Annotated[Float, Field(ge=1.0, le=5000.0)] = 428.0
+    settle_s: Annotated[Float, Field(ge=0.0, le=10.0)] = 0.5
+    fall_tilt_deg: Annotated[Float, Field(gt=0.0, le=180.0)] = 45.0
+    obstacle_height_m: Annotated[Float, Field(gt=0.0, le=10.0)] = 0.4
+    path_every_s: Annotated[Float, Field(ge=0.001, le=10.0)] = 0.02
 
 
 class RecallExperimentConfig(FrozenModel):
     """Paper E1 (section 4.1, Fig. 5): recall from many random initial poses."""
 
-    poses: Annotated[int, Field(ge=1, le=100000)] = 100
-    steps: Annotated[int, Field(ge=1, le=100000)] = 30
-    within_steps: Annotated[int, Field(ge=1, le=100000)] = 10
-    drop_m: Annotated[float, Field(ge=0.0, le=1.0)] = 0.05
+    poses: Annotated[Int, Field(ge=1, le=100000)] = 100
+    steps: Annotated[Int, Field(ge=1, le=100000)] = 30
+    within_steps: Annotated[Int, Field(ge=1, le=100000)] = 10
+    drop_m: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.05
     #: The paper's section 4.1 has no obstacle (it is set in 4.2); with one, the walk meets
     #: the obstacle and the switch's "incomplete" recalls (docs/patterns.md) enter the curve.
-    with_obstacles: bool = False
+    with_obstacles: Flag = False
 
 
 class SweepExperimentConfig(FrozenModel):
     """Paper E3 and E4 (section 4.3, Figs. 7 and 8): reversed touch sensors."""
 
-    counts: tuple[Annotated[int, Field(ge=0, le=6)], ...] = (0, 1, 2, 3, 4, 5, 6)
-    intervals: tuple[Annotated[int, Field(ge=1, le=10000)], ...] = (1, 2, 3, 5, 10, 20)
-    interval_count: Annotated[int, Field(ge=1, le=6)] = 2
-    seeds: Annotated[int, Field(ge=1, le=10000)] = 10
+    counts: Annotated[tuple[Annotated[Int, Field(ge=0, le=6)], ...],
+                      Field(max_length=64)] = (0, 1, 2, 3, 4, 5, 6)
+    intervals: Annotated[tuple[Annotated[Int, Field(ge=1, le=10000)], ...],
+                         Field(max_length=64)] = (1, 2, 3, 5, 10, 20)
+    interval_count: Annotated[Int, Field(ge=1, le=6)] = 2
+    seeds: Annotated[Int, Field(ge=1, le=10000)] = 10
     #: None: the reversed sensors are drawn at random each time; or fixed legs for every
     #: condition (the first k of this list are reversed).
-    fixed_legs: tuple[LegName, ...] | None = None
-    min_rank_correlation: Annotated[float, Field(ge=0.0, le=1.0)] = 0.7
-    batch_episodes: Annotated[int, Field(ge=1, le=100000)] = 60
+    fixed_legs: Annotated[tuple[LegName, ...], Field(max_length=6)] | None = None
+    min_rank_correlation: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.7
+    batch_episodes: Annotated[Int, Field(ge=1, le=1000)] = 60
 
 
 class ExperimentsConfig(FrozenModel):
-    threads: Annotated[int, Field(ge=0, le=1024)] = 0  # 0: the machine's cores
+    threads: Annotated[Int, Field(ge=0, le=1024)] = 0  # 0: the machine's cores
     recall: RecallExperimentConfig = RecallExperimentConfig()
     sweep: SweepExperimentConfig = SweepExperimentConfig()
 
 
 class ExperimentConfig(FrozenModel):
-    seed: Annotated[int, Field(ge=0, le=2**32 - 1)] = 0
+    seed: Annotated[Int, Field(ge=0, le=2**32 - 1)] = 0
     memory: MemoryConfig
     layout: LayoutConfig
-    gaits: tuple[GaitConfig, ...]
+    gaits: Annotated[tuple[GaitConfig, ...], Field(max_length=16)]
     world: WorldConfig
     start: StartConfig
     sensors: SensorsConfig = SensorsConfig()
@@ -179,7 +223,27 @@ class ExperimentConfig(FrozenModel):
 
 
 # ---------------------------------------------------------------------------------------------
-# Loading
+# Reading limits: what any config file (experiment, hardware, calibration) may hold. They keep
+# the cost of reading and of reporting a bad file bounded whatever the file says.
+
+#: The largest file read, bytes.
+MAX_FILE_BYTES = 1 << 20
+#: The deepest nesting of mappings and lists.
+MAX_DEPTH = 32
+#: The most values (scalars, mappings, lists) a file may hold, each alias counted as the
+#: values it stands for: a few hundred bytes of nested aliases cannot expand to millions.
+MAX_VALUES = 20_000
+#: The most digits of an integer (YAML text or a value given to `config_from_mapping`).
+MAX_INT_DIGITS = 30
+#: The most problem lines reported for one file (then one line saying how many more).
+MAX_PROBLEMS = 50
+#: The longest problem line; longer ones are cut (the cut ends in "...").
+MAX_LINE = 360
+#: Bad values are shown cut to this many characters.
+MAX_SHOWN = 60
+
+_INT_TAG = "tag:yaml.org,2002:int"
+_MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
 def default_config_text() -> str:
@@ -188,7 +252,7 @@ def default_config_text() -> str:
 
 
 def _default_mapping() -> dict[str, Any]:
-    return yaml.safe_load(default_config_text())
+    return _parse_yaml(default_config_text(), DEFAULT_SOURCE)
 
 
 def default_config() -> ExperimentConfig:
@@ -207,32 +271,201 @@ def _merge(base: Any, override: Any) -> Any:
 
 def read_yaml_mapping(path: str | Path, *, empty: str | None = None) -> dict[str, Any]:
     """A YAML file's top-level mapping, or ConfigError with one line naming the file.
-    `empty`: the message for an empty file; None: an empty file is an empty mapping."""
+    `empty`: the message for an empty file; None: an empty file is an empty mapping.
+    Only a regular file of at most MAX_FILE_BYTES is read (a device, FIFO or socket is
+    refused before it is opened), and the YAML is read within the limits above."""
     path = Path(path)
     source = str(path)
-    if not path.exists():
-        raise ConfigError([f"{source}: no such file"])
-    if path.is_dir():
-        raise ConfigError([f"{source}: is a folder, expected a YAML file"])
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError([f"{source}: cannot be read as UTF-8 text ({exc})"]) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError([f"{source}: not valid YAML{where}: {problem}"]) from None
+    data = _parse_yaml(_read_text(path, source), source)
     if data is None:
         if empty is not None:
-            raise ConfigError([f"{source}: {empty}"])
+            raise ConfigError([_one_line(f"{source}: {empty}")])
         return {}
     if not isinstance(data, Mapping):
         raise ConfigError([f"{source}: the top level is a {type(data).__name__}, "
                            "expected a mapping of keys"])
     return dict(data)
+
+
+def _file_kind(mode: int) -> str:
+    for test, name in ((stat.S_ISCHR, "character device"), (stat.S_ISBLK, "block device"),
+                       (stat.S_ISFIFO, "FIFO (named pipe)"), (stat.S_ISSOCK, "socket")):
+        if test(mode):
+            return name
+    return "special file"
+
+
+def _check_regular(st: os.stat_result, source: str) -> None:
+    if stat.S_ISDIR(st.st_mode):
+        raise ConfigError([_one_line(f"{source}: is a folder, expected a YAML file")])
+    if not stat.S_ISREG(st.st_mode):
+        raise ConfigError([_one_line(f"{source}: is a {_file_kind(st.st_mode)}, not a regular "
+                                     "file; expected a YAML file")])
+    if st.st_size > MAX_FILE_BYTES:
+        raise ConfigError([_one_line(f"{source}: is {st.st_size} bytes; a config file may be "
+                                     f"at most 1 MiB ({MAX_FILE_BYTES} bytes)")])
+
+
+def _read_text(path: Path, source: str) -> str:
+    """The file's text: a regular file (after following links) of at most MAX_FILE_BYTES."""
+    try:
+        _check_regular(os.stat(path), source)  # before opening: a FIFO must not block
+        flags = (os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+                 | getattr(os, "O_BINARY", 0))
+        fd = os.open(path, flags)
+        try:
+            _check_regular(os.fstat(fd), source)  # the file may have been swapped meanwhile
+            chunks: list[bytes] = []
+            size = 0
+            while size <= MAX_FILE_BYTES:
+                chunk = os.read(fd, MAX_FILE_BYTES + 1 - size)
+                if not chunk:
+                    break
+                chunks.append(chunk)
+                size += len(chunk)
+        finally:
+            os.close(fd)
+    except (FileNotFoundError, NotADirectoryError):
+        raise ConfigError([_one_line(f"{source}: no such file")]) from None
+    except OSError as exc:
+        raise ConfigError([_one_line(f"{source}: cannot be read ({exc.strerror or exc})")]
+                          ) from None
+    if size > MAX_FILE_BYTES:
+        raise ConfigError([_one_line(f"{source}: is more than 1 MiB ({MAX_FILE_BYTES} bytes), "
+                                     "the most a config file may be")])
+    try:
+        return b"".join(chunks).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError([_one_line(f"{source}: cannot be read as UTF-8 text ({exc})")]
+                          ) from None
+
+
+class _LimitError(yaml.MarkedYAMLError):
+    """A file past a reading limit, or a value YAML cannot construct; `key` is its dotted key
+    ("" when unknown)."""
+
+    def __init__(self, problem: str, mark: Any, key: str = ""):
+        super().__init__(problem=problem, problem_mark=mark)
+        self.key = key
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """SafeLoader within the reading limits: nesting depth, values counted with aliases
+    expanded (a recursive alias is refused), duplicate keys, integer digits; a scalar its
+    constructor cannot read is a YAML error at its line instead of a ValueError."""
+
+    def __init__(self, stream: str):
+        super().__init__(stream)
+        self._path: list[Any] = []
+        self._sizes: dict[int, int] = {}  # id(node) -> values it stands for, expanded
+        self._values = 0
+
+    def _key(self, *more: Any) -> str:
+        return _dotted(tuple(p for p in (*self._path, *more) if p is not None))
+
+    def _count(self, n: int, mark: Any) -> None:
+        self._values += n
+        if self._values > MAX_VALUES:
+            raise _LimitError(f"holds more than {MAX_VALUES} values (aliases counted as the "
+                              "values they repeat)", mark, self._key())
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            target = self.anchors.get(event.anchor)
+            if target is not None:
+                size = self._sizes.get(id(target))
+                if size is None:
+                    raise _LimitError(f"the alias *{_cut(event.anchor, 40)} refers to a value "
+                                      "that contains it", event.start_mark, self._key())
+                self._count(size, event.start_mark)
+            return super().compose_node(parent, index)
+        if parent is None:
+            label = None  # the document
+        elif isinstance(index, int):
+            label = index
+        elif isinstance(index, yaml.ScalarNode):
+            label = index.value
+        elif index is None:
+            label = None  # a mapping key
+        else:
+            label = "<key>"
+        self._path.append(label)
+        try:
+            mark = self.peek_event().start_mark
+            if len(self._path) > MAX_DEPTH + 1:
+                raise _LimitError(f"nested deeper than {MAX_DEPTH} levels", mark,
+                                  _cut(self._key(), 80))
+            self._count(1, mark)
+            node = super().compose_node(parent, index)
+        finally:
+            self._path.pop()
+        if isinstance(node, yaml.SequenceNode):
+            size = 1 + sum(self._sizes[id(child)] for child in node.value)
+        elif isinstance(node, yaml.MappingNode):
+            size = 1 + sum(self._sizes[id(k)] + self._sizes[id(v)] for k, v in node.value)
+        else:
+            size = 1
+        self._sizes[id(node)] = size
+        return node
+
+    def compose_scalar_node(self, anchor: Any) -> Any:
+        node = super().compose_scalar_node(anchor)
+        if node.tag == _INT_TAG:
+            digits = node.value.lstrip("+-").replace("_", "")
+            if len(digits) > MAX_INT_DIGITS:
+                raise _LimitError(f"an integer of {len(digits)} digits; at most "
+                                  f"{MAX_INT_DIGITS} are allowed", node.start_mark,
+                                  self._key())
+        return node
+
+    def compose_mapping_node(self, anchor: Any) -> Any:
+        node = super().compose_mapping_node(anchor)
+        first: dict[tuple[str, str], int] = {}
+        for key_node, _ in node.value:
+            if not isinstance(key_node, yaml.ScalarNode) or key_node.tag == _MERGE_TAG:
+                continue
+            key = (key_node.tag, key_node.value)
+            if key in first:
+                raise _LimitError(f"duplicate key at line {key_node.start_mark.line + 1} "
+                                  f"(first at line {first[key] + 1}); each key may appear once",
+                                  key_node.start_mark, self._key(key_node.value))
+            first[key] = key_node.start_mark.line
+        return node
+
+    def construct_object(self, node: Any, deep: bool = False) -> Any:
+        try:
+            return super().construct_object(node, deep=deep)
+        except (ValueError, TypeError, KeyError, AttributeError, OverflowError,
+                IndexError) as exc:
+            tag = str(node.tag).rsplit(":", 1)[-1]
+            raise _LimitError(f"{_shown(node.value)} cannot be read as {_cut(tag, 40)} "
+                              f"({type(exc).__name__})", node.start_mark) from None
+
+
+def _parse_yaml(text: str, source: str) -> Any:
+    """The YAML document in `text`, read within the limits, or ConfigError naming `source`."""
+    try:
+        loader = _BoundedLoader(text)  # the reader checks the characters here
+        try:
+            return loader.get_single_data()
+        finally:
+            loader.dispose()
+    except _LimitError as exc:
+        mark = exc.problem_mark
+        line = f"line {mark.line + 1}" if mark else ""
+        where = f"{exc.key}: " if exc.key and exc.key != "<top level>" else ""
+        raise ConfigError([_one_line(f"{source}: {where}{exc.problem} ({line})" if where
+                                     else f"{source}: {line}: {exc.problem}")]) from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or (str(exc).splitlines() or ["?"])[0]
+        raise ConfigError([_one_line(f"{source}: not valid YAML{where}: {problem}")]
+                          ) from None
+    except RecursionError:
+        raise ConfigError([f"{source}: not valid YAML: nested too deeply to read (at most "
+                           f"{MAX_DEPTH} levels)"]) from None
 
 
 def load_config(path: str | Path | None = None) -> ExperimentConfig:
@@ -245,31 +478,164 @@ def load_config(path: str | Path | None = None) -> ExperimentConfig:
 
 
 def config_from_mapping(data: Mapping[str, Any], source: str) -> ExperimentConfig:
+    """A validated config from plain data (a file laid over the default, a run manifest's
+    config), or ConfigError with one line per problem."""
     config, problems = validate_model(ExperimentConfig, data, source)
     if problems:
         raise ConfigError(problems)
-    problems = [f"{source}: {key}: {message}" for key, message in semantic_problems(config)]
-    if problems:
-        raise ConfigError(problems)
+    try:
+        found = semantic_problems(config)
+    except RecursionError:  # pragma: no cover - the models bound every depth
+        raise ConfigError([f"{source}: nested too deeply to check"]) from None
+    if found:
+        raise ConfigError(_bounded([f"{source}: {key}: {message}" for key, message in found],
+                                   source))
     return config
 
 
 def validate_model(model: type[BaseModel], data: Mapping[str, Any], source: str
                    ) -> tuple[Any, list[str]]:
     """(the validated object, []) or (None, one line per problem naming file and key)."""
+    problems = _input_problems(data, source)
+    if problems:
+        return None, problems
     try:
         return model.model_validate(data), []
     except ValidationError as exc:
-        return None, [_format_error(model, source, err) for err in exc.errors()]
+        errors = exc.errors(include_url=False)
+        lines = [_format_error(model, source, err) for err in errors[:MAX_PROBLEMS]]
+        return None, _bounded(lines, source, exc.error_count())
+    except (RecursionError, ValueError, OverflowError) as exc:
+        return None, [_one_line(f"{source}: cannot be validated ({type(exc).__name__}: "
+                                f"{_cut(str(exc), 80)})")]
+
+
+def _input_problems(data: Any, source: str) -> list[str]:
+    """Problems of plain data that the models must never see: nesting past MAX_DEPTH, a value
+    that contains itself, more than MAX_VALUES values, integers past MAX_INT_DIGITS. Looks at
+    no more than MAX_VALUES values."""
+    problems: list[str] = []
+    budget = [MAX_VALUES]
+    ancestors: set[int] = set()
+
+    def walk(value: Any, loc: tuple[Any, ...]) -> None:
+        if problems and len(problems) >= 5:
+            return
+        budget[0] -= 1
+        if budget[0] < 0:
+            if budget[0] == -1:
+                problems.append(f"{source}: {_dotted(loc)}: holds more than {MAX_VALUES} values")
+            return
+        if isinstance(value, int) and not isinstance(value, bool):
+            if value.bit_length() > MAX_INT_DIGITS * 3.33:
+                problems.append(_one_line(f"{source}: {_dotted(loc)}: {_shown(value)}; at most "
+                                          f"{MAX_INT_DIGITS} digits are allowed"))
+            return
+        if isinstance(value, Mapping):
+            items: Any = value.items()
+        elif isinstance(value, list | tuple | set | frozenset):
+            items = enumerate(value)
+        else:
+            return
+        if len(loc) >= MAX_DEPTH:
+            problems.append(_one_line(f"{source}: {_cut(_dotted(loc), 80)}: nested deeper "
+                                      f"than {MAX_DEPTH} levels"))
+            return
+        if id(value) in ancestors:
+            problems.append(_one_line(f"{source}: {_dotted(loc)}: contains itself"))
+            return
+        ancestors.add(id(value))
+        try:
+            for key, item in items:
+                if budget[0] < 0 or len(problems) >= 5:
+                    break
+                if isinstance(value, Mapping):
+                    walk(key, (*loc, "<key>"))
+                walk(item, (*loc, key))
+        finally:
+            ancestors.discard(id(value))
+
+    walk(data, ())
+    return problems
+
+
+def _bounded(lines: list[str], source: str, total: int | None = None) -> list[str]:
+    """At most MAX_PROBLEMS single lines, then one saying how many more there are."""
+    total = len(lines) if total is None else total
+    out = [_one_line(line) for line in lines[:MAX_PROBLEMS]]
+    if total > len(out):
+        out.append(_one_line(f"{source}: ... and {total - len(out)} more problems"))
+    return out
+
+
+def _one_line(text: str, limit: int = MAX_LINE) -> str:
+    """`text` as one printable line of at most `limit` characters: line breaks and other
+    unprintable characters escaped, the end cut off ("...") past the limit."""
+    if len(text) <= limit and text.isprintable():
+        return text
+    out: list[str] = []
+    size = 0
+    for ch in islice(text, limit):
+        piece = ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii")
+        out.append(piece)
+        size += len(piece)
+        if size > limit:
+            break
+    line = "".join(out)
+    return line if size <= limit and len(text) <= limit else line[:limit - 3] + "..."
+
+
+def _cut(text: str, limit: int) -> str:
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _shown(value: Any, limit: int = MAX_SHOWN, level: int = 2) -> str:
+    """A short description of a bad value, costing the same whatever its size: the repr of a
+    small value, the start of a long string or list, or its type and size. Never calls repr
+    on a collection or on an object of an unknown type."""
+    if value is None or isinstance(value, bool | float | date):
+        return _cut(repr(value), limit)
+    if isinstance(value, int):
+        if value.bit_length() > MAX_INT_DIGITS * 3.33:
+            digits = (len(str(abs(value))) if value.bit_length() < 10_000
+                      else f"about {int(value.bit_length() * math.log10(2)) + 1}")
+            return f"an integer of {digits} digits"
+        return _cut(repr(value), limit)
+    if isinstance(value, str | bytes):
+        return _cut(repr(value[:limit]), limit)
+    if isinstance(value, Mapping | list | tuple | set | frozenset):
+        n = len(value)
+        if level <= 0 or n == 0 or (n > 4 and level < 2):
+            brackets = {dict: "{}", list: "[]", tuple: "()"}.get(type(value), "<>")
+            return (brackets if n == 0 else
+                    f"{brackets[0]}...{n} item{'s' if n != 1 else ''}...{brackets[1]}")
+        if isinstance(value, Mapping):
+            pieces = [f"{_shown(k, 20, level - 1)}: {_shown(v, 30, level - 1)}"
+                      for k, v in islice(value.items(), 4)]
+            opening, closing = "{", "}"
+        else:
+            pieces = [_shown(v, 30, level - 1) for v in islice(value, 4)]
+            opening, closing = ("(", ")") if isinstance(value, tuple) else ("[", "]")
+        if n > 4:
+            return _cut(f"a {type(value).__name__} of {n} items: {opening}"
+                        + ", ".join(pieces) + ", ...", limit)
+        return _cut(opening + ", ".join(pieces) + closing, limit)
+    return f"<{type(value).__name__}>"
+
+
+def _part(part: Any) -> str:
+    if isinstance(part, str):
+        return _cut(part, 40)
+    return _shown(part, 40, level=0)
 
 
 def _dotted(loc: tuple[Any, ...]) -> str:
     out = ""
     for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
+        if isinstance(part, int) and not isinstance(part, bool):
+            out += f"[{_shown(part, 40)}]"
         else:
-            out += ("." if out else "") + str(part)
+            out += ("." if out else "") + _part(part)
     return out or "<top level>"
 
 
@@ -279,7 +645,7 @@ def _model_at(root: type[BaseModel], loc: tuple[Any, ...]) -> type[BaseModel] | 
     for part in loc[:-1]:
         if isinstance(part, int) or not hasattr(model, "model_fields"):
             continue
-        field = model.model_fields.get(part)
+        field = model.model_fields.get(part) if isinstance(part, str) else None
         if field is None:
             continue  # a key of a mapping (servos.L1_swing): the model stays
         model = _inner_model(field.annotation)
@@ -306,25 +672,44 @@ def _format_error(root: type[BaseModel], source: str, err: Mapping[str, Any]) ->
     if kind == "extra_forbidden":
         model = _model_at(root, loc)
         allowed = ", ".join(model.model_fields) if model else "see `hexgait config`"
-        return f"{source}: {key}: unknown key; allowed keys here: {allowed}"
+        return _one_line(f"{source}: {key}: unknown key; allowed keys here: {allowed}")
     if kind == "missing":
-        return f"{source}: {key}: required key is missing"
-    message = err.get("msg", "invalid value")
-    shown = repr(value)
-    if len(shown) > 60:
-        shown = shown[:57] + "..."
-    return f"{source}: {key}: {message} (got {shown})"
+        return _one_line(f"{source}: {key}: required key is missing")
+    message = _cut(str(err.get("msg", "invalid value")), 160)
+    return _one_line(f"{source}: {key}: {message} (got {_shown(value)})")
 
 
 # ---------------------------------------------------------------------------------------------
 # Checks that span several keys
 
+#: The most physics steps one command may run, summed over its episodes: about 400 times the
+#: default sensor-error sweep (2.4 million), hours of computing at most, never unbounded.
+MAX_PHYSICS_STEPS = 10**9
+#: The most torso path samples one command may record, summed over its episodes.
+MAX_PATH_SAMPLES = 2 * 10**7
 
-def semantic_problems(config: ExperimentConfig) -> list[tuple[str, str]]:
+Problems = list[tuple[str, str]]
+
+
+def semantic_problems(config: ExperimentConfig) -> Problems:
     """(dotted key, message) for every cross-key inconsistency; empty when the config is usable."""
-    problems: list[tuple[str, str]] = []
-    layout = config.layout
-    angles = layout.angles
+    return [
+        *_angle_problems(config.layout.angles),
+        *_variable_problems(config.layout),
+        *_angle_code_problems(config.layout),
+        *_segment_problems(config.layout.segments),
+        *_sensor_problems(config.sensors),
+        *_timing_problems(config.simulation),
+        *_sweep_problems(config.experiments.sweep),
+        *_start_problems(config),
+        *_gait_problems(config.gaits),
+        *_run_size_problems(config),
+    ]
+
+
+def _angle_problems(angles: AngleTable) -> Problems:
+    """The dead band must leave room between the two sides of each joint's midpoint."""
+    problems: Problems = []
     if angles.lift_up_deg <= angles.lift_down_deg + 2 * angles.deadband_deg:
         problems.append(("layout.angles.lift_up_deg",
                          f"must exceed lift_down_deg + 2 * deadband_deg "
@@ -335,8 +720,12 @@ def semantic_problems(config: ExperimentConfig) -> list[tuple[str, str]]:
                          f"must exceed swing_back_deg + 2 * deadband_deg "
                          f"= {angles.swing_back_deg + 2 * angles.deadband_deg:g}, "
                          f"got {angles.swing_front_deg:g}"))
+    return problems
 
-    # Every joint is carried by exactly one variable, so the code decodes to all 12 angles.
+
+def _variable_problems(layout: LayoutConfig) -> Problems:
+    """Every joint is carried by exactly one variable, so the code decodes to all 12 angles."""
+    problems: Problems = []
     owner: dict[tuple[str, str], str] = {}
     for name, var in layout.variables.items():
         if not var.legs:
@@ -353,6 +742,12 @@ def semantic_problems(config: ExperimentConfig) -> list[tuple[str, str]]:
                 problems.append(("layout.variables",
                                  f"no variable carries {leg} {kind}; every one of the 12 joints "
                                  "needs exactly one"))
+    return problems
+
+
+def _angle_code_problems(layout: LayoutConfig) -> Problems:
+    """The angle code's elements name known variables, and each variable has its own one."""
+    problems: Problems = []
     singles = {terms[0] for terms in layout.angle_code if len(terms) == 1}
     if not layout.angle_code:
         problems.append(("layout.angle_code", "needs at least one element"))
@@ -371,9 +766,15 @@ def semantic_problems(config: ExperimentConfig) -> list[tuple[str, str]]:
             problems.append(("layout.angle_code",
                              f"variable {name!r} has no element of its own ([{name}]), so the "
                              "code could not be decoded back to angles"))
+    return problems
 
-    names = [s.name for s in layout.segments]
-    for i, seg in enumerate(layout.segments):
+
+def _segment_problems(segments: tuple[SegmentConfig, ...]) -> Problems:
+    """One segment of each kind, unique names, thresholds only on the distance one, the
+    next-angles segment last."""
+    problems: Problems = []
+    names = [s.name for s in segments]
+    for i, seg in enumerate(segments):
         if names.count(seg.name) > 1 and names.index(seg.name) == i:
             problems.append((f"layout.segments[{i}].name", f"{seg.name!r} is used twice"))
         if seg.kind == "distance":
@@ -386,7 +787,7 @@ def semantic_problems(config: ExperimentConfig) -> list[tuple[str, str]]:
         if seg.kind != "angles" and seg.time != "current":
             problems.append((f"layout.segments[{i}].time",
                              f"only angles can be the next state, not {seg.kind}"))
-    kinds = [(s.kind, s.time) for s in layout.segments]
+    kinds = [(s.kind, s.time) for s in segments]
     for need in (("angles", "current"), ("touch", "current"), ("distance", "current"),
                  ("angles", "next")):
         count = kinds.count(need)
@@ -398,27 +799,40 @@ def semantic_problems(config: ExperimentConfig) -> list[tuple[str, str]]:
         k != ("angles", "next") for k in kinds[kinds.index(("angles", "next")) + 1:]
     ):
         problems.append(("layout.segments", "the next-angles segment must come last"))
+    return problems
 
-    touch = config.sensors.touch
+
+def _sensor_problems(sensors: SensorsConfig) -> Problems:
+    """Touch hysteresis, the distance window's order, the reversed legs' count."""
+    problems: Problems = []
+    touch = sensors.touch
     if touch.off_n >= touch.on_n:
         problems.append(("sensors.touch.off_n",
                          f"must be below on_n = {touch.on_n:g} (hysteresis), got {touch.off_n:g}"))
-    near, far = config.sensors.distance.window_m
+    near, far = sensors.distance.window_m
     if near >= far:
         problems.append(("sensors.distance.window_m",
                          f"the near limit must be below the far one, got [{near:g}, {far:g}]"))
-    faults = config.sensors.touch_faults
+    faults = sensors.touch_faults
     if faults.legs is not None and len(faults.legs) != faults.reversed:
         problems.append(("sensors.touch_faults.legs",
                          f"lists {len(faults.legs)} legs for reversed = {faults.reversed}"))
-    sim = config.simulation
+    return problems
+
+
+def _timing_problems(sim: SimulationConfig) -> Problems:
+    """A phase lasts at least one control chunk."""
     chunk = sim.timestep_s * sim.control_substeps
     if sim.phase_s < chunk:
-        problems.append(("simulation.phase_s",
-                         f"must be at least one control chunk (timestep_s * control_substeps "
-                         f"= {chunk:g} s), got {sim.phase_s:g}"))
+        return [("simulation.phase_s",
+                 f"must be at least one control chunk (timestep_s * control_substeps "
+                 f"= {chunk:g} s), got {sim.phase_s:g}")]
+    return []
 
-    sweep = config.experiments.sweep
+
+def _sweep_problems(sweep: SweepExperimentConfig) -> Problems:
+    """Enough fixed legs for the largest count; the basic motion (count 0) is measured."""
+    problems: Problems = []
     if sweep.fixed_legs is not None:
         need = max([*sweep.counts, sweep.interval_count])
         if len(sweep.fixed_legs) < need or len(set(sweep.fixed_legs)) != len(sweep.fixed_legs):
@@ -428,16 +842,26 @@ def semantic_problems(config: ExperimentConfig) -> list[tuple[str, str]]:
     if 0 not in sweep.counts:
         problems.append(("experiments.sweep.counts",
                          "must include 0: the basic motion every deviation is measured against"))
+    return problems
 
+
+def _start_problems(config: ExperimentConfig) -> Problems:
+    """The start pose is home or a stored pattern."""
     pattern_names = [name for gait in config.gaits for name in gait.patterns]
     if config.start.pose != "home" and config.start.pose not in pattern_names:
-        problems.append(("start.pose", f"must be 'home' or a stored pattern "
-                                       f"({', '.join(pattern_names)}), got {config.start.pose!r}"))
+        return [("start.pose", f"must be 'home' or a stored pattern "
+                               f"({', '.join(pattern_names)}), got {config.start.pose!r}")]
+    return []
 
+
+def _gait_problems(gaits: tuple[GaitConfig, ...]) -> Problems:
+    """Each gait: at least 2 phases, unique pattern names, a full phase table per leg, at
+    least 3 legs on the ground in every phase."""
+    problems: Problems = []
     seen: dict[str, str] = {}
-    if not config.gaits:
+    if not gaits:
         problems.append(("gaits", "needs at least one gait"))
-    for g, gait in enumerate(config.gaits):
+    for g, gait in enumerate(gaits):
         n = len(gait.patterns)
         if n < 2:
             problems.append((f"gaits[{g}].patterns", "a gait needs at least 2 phases"))
@@ -461,6 +885,49 @@ def semantic_problems(config: ExperimentConfig) -> list[tuple[str, str]]:
                 problems.append((f"gaits[{g}].legs",
                                  f"phase {k + 1} ({gait.patterns[k]}) has only {len(down)} legs "
                                  "on the ground; a static gait needs at least 3"))
+    return problems
+
+
+def episode_seconds(sim: SimulationConfig, recall_steps: int) -> float:
+    """Simulated seconds of one episode: settling, then `recall_steps` phases."""
+    return sim.settle_s + recall_steps * sim.phase_s
+
+
+def run_sizes(config: ExperimentConfig) -> dict[str, tuple[str, int, float]]:
+    """(what, episodes, simulated seconds per episode) of each command, keyed by the config
+    key that sets its episode count: a simulation run, the recall experiment, the sweep."""
+    sim = config.simulation
+    recall = config.experiments.recall
+    sweep = config.experiments.sweep
+    conditions = len(sweep.counts) + len(sweep.intervals)
+    return {
+        "simulation.recall_steps": ("a simulation run", 1,
+                                    episode_seconds(sim, sim.recall_steps)),
+        "experiments.recall.poses": ("the recall experiment", recall.poses,
+                                     episode_seconds(sim, recall.steps)),
+        "experiments.sweep.seeds": ("the sensor-error sweep", conditions * sweep.seeds,
+                                    episode_seconds(sim, sim.recall_steps)),
+    }
+
+
+def _run_size_problems(config: ExperimentConfig) -> Problems:
+    """Every command's physics work (episodes * seconds / timestep_s) and torso path samples
+    (episodes * seconds / path_every_s) are bounded, whatever the single keys allow."""
+    sim = config.simulation
+    problems: Problems = []
+    for key, (what, episodes, seconds) in run_sizes(config).items():
+        steps = episodes * seconds / sim.timestep_s
+        samples = episodes * seconds / max(sim.path_every_s,
+                                           sim.timestep_s * sim.control_substeps)
+        if steps > MAX_PHYSICS_STEPS:
+            problems.append((key, f"{what} would take {steps:.3g} physics steps ({episodes} "
+                                  f"episodes of {seconds:g} s at timestep_s = "
+                                  f"{sim.timestep_s:g}); at most {MAX_PHYSICS_STEPS:.0e} "
+                                  "are allowed"))
+        elif samples > MAX_PATH_SAMPLES:
+            problems.append((key, f"{what} would record {samples:.3g} path samples ({episodes} "
+                                  f"episodes of {seconds:g} s every {sim.path_every_s:g} s); at "
+                                  f"most {MAX_PATH_SAMPLES:.0e} are allowed"))
     return problems
 
 

@@ -1,6 +1,8 @@
 # hexgait embedded default experiment config: the paper's basic motion (Sakai et al., Fig. 6).
 # Print it with `hexgait config`, edit a copy, check it with `hexgait validate FILE`.
 # A config file is laid over this one: keys it leaves out keep these values; lists are replaced.
+# Every number must be finite and inside its range; docs/config.md lists the ranges and the
+# reading limits (at most 1 MiB, 32 levels of nesting, no duplicate keys).
 seed: 0
 
 memory:
