@@ -330,6 +330,8 @@ def _read_text(path: Path, source: str) -> str:
     except OSError as exc:
         raise ConfigError([_one_line(f"{source}: cannot be read ({exc.strerror or exc})")]
                           ) from None
+    except ValueError as exc:  # a path no system call takes (a NUL character)
+        raise ConfigError([_one_line(f"{source}: cannot be read ({exc})")]) from None
     if size > MAX_FILE_BYTES:
         raise ConfigError([_one_line(f"{source}: is more than 1 MiB ({MAX_FILE_BYTES} bytes), "
                                      "the most a config file may be")])
@@ -455,8 +457,13 @@ def _parse_yaml(text: str, source: str) -> Any:
         mark = exc.problem_mark
         line = f"line {mark.line + 1}" if mark else ""
         where = f"{exc.key}: " if exc.key and exc.key != "<top level>" else ""
-        raise ConfigError([_one_line(f"{source}: {where}{exc.problem} ({line})" if where
-                                     else f"{source}: {line}: {exc.problem}")]) from None
+        if not where:
+            message = f"{line}: {exc.problem}"
+        elif "line" in str(exc.problem):
+            message = f"{where}{exc.problem}"
+        else:
+            message = f"{where}{exc.problem} ({line})"
+        raise ConfigError([_one_line(f"{source}: {message}")]) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -524,7 +531,8 @@ def _input_problems(data: Any, source: str) -> list[str]:
         budget[0] -= 1
         if budget[0] < 0:
             if budget[0] == -1:
-                problems.append(f"{source}: {_dotted(loc)}: holds more than {MAX_VALUES} values")
+                problems.append(_one_line(f"{source}: {_cut(_dotted(loc), 80)}: holds more "
+                                          f"than {MAX_VALUES} values"))
             return
         if isinstance(value, int) and not isinstance(value, bool):
             if value.bit_length() > MAX_INT_DIGITS * 3.33:

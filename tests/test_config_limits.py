@@ -275,8 +275,8 @@ def test_ints_where_floats_are_expected_and_floats_still_work(tmp_path):
 ])
 def test_duplicate_keys_are_refused(tmp_path, body, key, lines):
     line = one_line(write(tmp_path, body))
-    assert line.startswith(f"{tmp_path / 'c.yaml'}: {key}: duplicate key at line {lines[0]} "
-                           f"(first at line {lines[1]})"), line
+    assert line == (f"{tmp_path / 'c.yaml'}: {key}: duplicate key at line {lines[0]} "
+                    f"(first at line {lines[1]}); each key may appear once"), line
 
 
 def test_total_physics_work_is_bounded(tmp_path):
@@ -515,3 +515,8 @@ def test_property_random_yaml_text(tmp_path, text):
     finally:
         os.chdir(cwd)
 
+
+
+def test_a_path_no_system_call_takes_is_one_line():
+    (line,) = problems_of(load_config, "bad\x00name.yaml")
+    assert "cannot be read" in line and "\x00" not in line
