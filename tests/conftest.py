@@ -1,3 +1,7 @@
+import os
+import sys
+from pathlib import Path
+
 import pytest
 
 from hexgait.config import default_config
@@ -12,3 +16,22 @@ def config():
 @pytest.fixture(scope="session")
 def memory(config):
     return GaitMemory.from_config(config)
+
+
+@pytest.fixture(scope="session")
+def build(tmp_path_factory):
+    """The firmware ELF and the simavr harness, built once for the emulated-board tests; they
+    skip where the AVR toolchain is missing, and fail instead in CI
+    (HEXGAIT_REQUIRE_FIRMWARE=1)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "firmware" / "harness"))
+    import emulator as em
+
+    missing = em.missing_tools()
+    if missing and os.environ.get("HEXGAIT_REQUIRE_FIRMWARE") == "1":
+        pytest.fail("HEXGAIT_REQUIRE_FIRMWARE=1 but missing: " + " ".join(missing))
+    if missing:
+        pytest.skip("the AVR toolchain / simavr is not installed (apt-get install "
+                    + " ".join(missing) + "); .ci/run installs them")
+    out = tmp_path_factory.mktemp("firmware-build")
+    em.build(out, "firmware", "harness")
+    return out

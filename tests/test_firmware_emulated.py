@@ -45,19 +45,6 @@ def cal():
 
 
 @pytest.fixture(scope="module")
-def build(tmp_path_factory):
-    missing = em.missing_tools()
-    if missing and os.environ.get("HEXGAIT_REQUIRE_FIRMWARE") == "1":
-        pytest.fail("HEXGAIT_REQUIRE_FIRMWARE=1 but missing: " + " ".join(missing))
-    if missing:
-        pytest.skip("the AVR toolchain / simavr is not installed (apt-get install "
-                    + " ".join(missing) + "); .ci/run installs them")
-    out = tmp_path_factory.mktemp("firmware-build")
-    em.build(out, "firmware", "harness")
-    return out
-
-
-@pytest.fixture(scope="module")
 def metrics(tmp_path_factory):
     found: dict[str, object] = {}
     yield found

@@ -16,12 +16,10 @@ from __future__ import annotations
 
 import csv
 import itertools
-import os
 import sys
 import time
 from pathlib import Path
 
-import pytest
 import serial
 
 # the one place this file names the protocol module (it may move to hexgait.hardware.protocol)
@@ -35,19 +33,6 @@ HEARTBEATS = 600
 BURST = 512
 BYTE_CYCLES = em.F_CPU * 10 // 57600  # the harness's pace: the link's baud (hexgait_config.h)
 REPORT_PERIOD_MS = 1000  # the longest: the board is silent between its HELLO_ACK and REPORT
-
-
-@pytest.fixture(scope="module")
-def build(tmp_path_factory):
-    missing = em.missing_tools()
-    if missing and os.environ.get("HEXGAIT_REQUIRE_FIRMWARE") == "1":
-        pytest.fail("HEXGAIT_REQUIRE_FIRMWARE=1 but missing: " + " ".join(missing))
-    if missing:
-        pytest.skip("the AVR toolchain / simavr is not installed (apt-get install "
-                    + " ".join(missing) + "); .ci/run installs them")
-    out = tmp_path_factory.mktemp("firmware-build")
-    em.build(out, "firmware", "harness")
-    return out
 
 
 def rx_log(log_dir: Path) -> list[tuple[int, int]]:
