@@ -4,6 +4,9 @@ are imported inside the commands so that `hexgait --help` stays fast."""
 
 from __future__ import annotations
 
+import os
+import sys
+
 import typer
 
 from hexgait.cli import experiments, memory, robot
@@ -20,5 +23,36 @@ app.add_typer(experiments.app)  # simulate, recall, sweep-sensor-errors, check
 app.add_typer(robot.app)  # run-robot, virtual-robot, compare, firmware-header
 
 
+#: Set to 1 to let an unexpected exception end the program with its traceback.
+DEBUG_VARIABLE = "HEXGAIT_DEBUG"
+
+
 def main() -> None:
-    app()
+    """The `hexgait` program. Bad input is each command's one-line error (exit 2); an
+    exception no command expected is a bug: one line naming it and the file that keeps its
+    traceback, exit 3 (or the traceback itself with HEXGAIT_DEBUG=1)."""
+    try:
+        app()
+    except Exception as exc:
+        if os.environ.get(DEBUG_VARIABLE) == "1":
+            raise
+        typer.echo(f"error: internal error, {type(exc).__name__}: {_first_line(exc)} "
+                   f"(traceback in {_save_traceback()}; {DEBUG_VARIABLE}=1 shows it; "
+                   "please report it)", err=True)
+        sys.exit(3)
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    line = text[0] if text else ""
+    return line if len(line) <= 200 else line[:197] + "..."
+
+
+def _save_traceback() -> str:
+    import tempfile
+    import traceback
+
+    fd, path = tempfile.mkstemp(prefix="hexgait-traceback-", suffix=".txt")
+    with os.fdopen(fd, "w") as handle:
+        traceback.print_exc(file=handle)
+    return path
