@@ -114,3 +114,15 @@ def test_each_room_is_a_folder():
     assert rooms == {"gait", "sim", "hardware", "study", "cli"}
     flat = {p.stem for p in (REPO / "hexgait").glob("*.py")} - {"__init__"}
     assert flat == {"names", "config", "runs"}
+
+
+def test_gait_memory_is_a_gait_controller(memory):
+    from hexgait.gait.controller import GaitController
+
+    assert isinstance(memory, GaitController)
+    batch = memory.complete_batch(memory.codec.decode_state(memory.cue_of(0)).angles[None],
+                                  memory.codec.decode_state(memory.cue_of(0)).touch[None],
+                                  [memory.codec.decode_state(memory.cue_of(0)).distance_m])
+    one = memory.complete(memory.codec.decode_state(memory.cue_of(0)))
+    assert len(batch) == 1 and batch[0].nearest == one.nearest == 0
+    assert batch[0].similarity == one.similarity == 1.0

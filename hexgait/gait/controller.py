@@ -6,13 +6,35 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from hexgait.gait.memory import GaitMemory
-from hexgait.gait.patterns import RobotState
+from hexgait.gait.memory import Completion, Completions
+from hexgait.gait.patterns import PatternCodec, RobotState
 from hexgait.gait.robot import Robot
 from hexgait.gait.sensors import TouchFaults
+
+
+@runtime_checkable
+class GaitController(Protocol):
+    """What the loop needs from whatever chooses the next angles: the Associatron's
+    `GaitMemory` is one; a baseline controller plugs in beside it by giving the same answers
+    (a `Completion` whose recalled code the codec decodes into the next angles, and names for
+    its nearest pattern and gait). `complete_batch` serves the batched loop of `hexgait.sim`;
+    one completion is a batch of one, so single and batched runs agree."""
+
+    @property
+    def codec(self) -> PatternCodec: ...
+
+    def complete(self, state: RobotState) -> Completion: ...
+
+    def complete_batch(self, angles: np.ndarray, touch: np.ndarray, distance_m: np.ndarray
+                       ) -> Completions: ...
+
+    def pattern_name(self, index: int) -> str: ...
+
+    def gait_name(self, index: int) -> str: ...
 
 
 @dataclass(frozen=True)
@@ -43,7 +65,7 @@ def _bits(mask: np.ndarray) -> str:
     return "".join("1" if b else "0" for b in mask)
 
 
-def control_step(robot: Robot, memory: GaitMemory, step: int, faults: TouchFaults,
+def control_step(robot: Robot, memory: GaitController, step: int, faults: TouchFaults,
                  rng: np.random.Generator) -> tuple[StepRecord, RobotState]:
     """Read, fault, recall, command: one turn of the loop (without the wait)."""
     sensed = robot.sense()
@@ -67,7 +89,7 @@ def control_step(robot: Robot, memory: GaitMemory, step: int, faults: TouchFault
     return record, state
 
 
-def run_loop(robot: Robot, memory: GaitMemory, steps: int, phase_s: float,
+def run_loop(robot: Robot, memory: GaitController, steps: int, phase_s: float,
              faults: TouchFaults, rng: np.random.Generator,
              on_step: Callable[[StepRecord], None] | None = None) -> list[StepRecord]:
     """Run `steps` turns of the loop; `on_step` sees each record as soon as it is made (so an

@@ -13,6 +13,7 @@ import mujoco.batch
 import numpy as np
 
 from hexgait.config import ExperimentConfig
+from hexgait.gait.controller import GaitController
 from hexgait.gait.memory import GaitMemory
 from hexgait.names import LEGS
 from hexgait.sim.world import BatchWorld, EpisodeSpec
@@ -42,7 +43,7 @@ class BatchRun:
     steps: list[StepBatch] = field(default_factory=list)
 
 
-def control_step_batch(world: BatchWorld, memory: GaitMemory, step: int) -> StepBatch:
+def control_step_batch(world: BatchWorld, memory: GaitController, step: int) -> StepBatch:
     """`hexgait.gait.controller.control_step` for every episode at once: sense, fault,
     complete, command."""
     ids = np.flatnonzero(world.active)
@@ -59,7 +60,7 @@ def control_step_batch(world: BatchWorld, memory: GaitMemory, step: int) -> Step
 
 
 def run_episodes(config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
-                 memory: GaitMemory | None = None, *,
+                 memory: GaitController | None = None, *,
                  steps: int | None = None, nthread: int | None = None,
                  on_step: Callable[[StepBatch], None] | None = None,
                  model: mujoco.MjModel | None = None) -> BatchRun:
