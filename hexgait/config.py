@@ -152,16 +152,55 @@ class DistanceSensorConfig(FrozenModel):
     hold_s: Annotated[Float, Field(ge=0.0, le=60.0)] = 0.0
 
 
+#: How a touch fault is timed (docs/experiments.md): `periodic` every n-th recall from a
+#: random phase per episode (the paper's literal reading), `random` each recall with
+#: probability 1/n, `burst` n faulty recalls then n clean, `stuck` the sensors hold the
+#: reading they had for n recalls, then n free.
+FaultModel = Literal["periodic", "random", "burst", "stuck"]
+FAULT_MODELS: tuple[str, ...] = ("periodic", "random", "burst", "stuck")
+
+
 class TouchFaultConfig(FrozenModel):
-    reversed: Annotated[Int, Field(ge=0, le=6)] = 0
-    interval_steps: Annotated[Int, Field(ge=1, le=10000)] = 1
+    model: FaultModel = "periodic"
+    reversed: Annotated[Int, Field(ge=0, le=6)] = 0  # how many sensors a fault hits
+    interval_steps: Annotated[Int, Field(ge=1, le=10000)] = 1  # the model's n
     legs: Annotated[tuple[LegName, ...], Field(max_length=6)] | None = None
+
+
+class DistanceFaultConfig(FrozenModel):
+    """Faults of the distance sensor, per recall: a reading lost (reads as nothing, inf) or
+    a spurious near reading. Off by default."""
+
+    dropout_rate: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.0
+    spurious_rate: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.0
+    spurious_m: Annotated[Float, Field(gt=0.0, le=5.0)] = 0.15
 
 
 class SensorsConfig(FrozenModel):
     touch: TouchSensorConfig = TouchSensorConfig()
     distance: DistanceSensorConfig = DistanceSensorConfig()
     touch_faults: TouchFaultConfig = TouchFaultConfig()
+    distance_faults: DistanceFaultConfig = DistanceFaultConfig()
+
+
+Spread = Annotated[Float, Field(ge=0.0, le=0.5)]
+
+
+class RandomizationConfig(FrozenModel):
+    """What differs between the episodes of an experiment beyond the sensor noise, so that
+    seeds stand for independent trials (docs/simulation.md). Standard deviations; a spread
+    is relative (a factor exp(spread * z), z standard normal cut at 3). Each quantity draws
+    from its own stream of the episode's seed."""
+
+    in_experiments: Flag = True  # recall and sweep-sensor-errors episodes
+    in_simulate: Flag = False  # hexgait simulate: the nominal robot unless asked
+    start_position_m: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.02
+    start_heading_deg: Annotated[Float, Field(ge=0.0, le=45.0)] = 3.0
+    joint_angle_deg: Annotated[Float, Field(ge=0.0, le=30.0)] = 2.0
+    servo_speed_spread: Spread = 0.05
+    servo_gain_spread: Spread = 0.10
+    friction_spread: Spread = 0.10  # the feet's sliding friction (it wins over the floor's)
+    touch_threshold_spread: Spread = 0.10  # each foot's on and off thresholds together
 
 
 class SimulationConfig(FrozenModel):
@@ -219,6 +258,7 @@ class ExperimentConfig(FrozenModel):
     start: StartConfig
     sensors: SensorsConfig = SensorsConfig()
     simulation: SimulationConfig = SimulationConfig()
+    randomization: RandomizationConfig = RandomizationConfig()
     experiments: ExperimentsConfig = ExperimentsConfig()
 
 

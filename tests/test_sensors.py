@@ -6,7 +6,9 @@ import pytest
 from hexgait.gait.sensors import (
     CURVE_CM,
     CURVE_V,
+    DistanceFaults,
     DistanceSensor,
+    SensorFaults,
     TouchFaults,
     TouchSwitch,
     psd_distance_from_adc,
@@ -67,15 +69,86 @@ def test_touch_hysteresis():
     assert states == [False, False, True, True, True, False, False]
 
 
-def test_touch_faults_random_and_fixed():
-    rng = np.random.default_rng(0)
-    faults = TouchFaults(reversed=2, interval_steps=3)
-    masks = [faults.reversed_at(step, rng) for step in range(9)]
-    assert [int(m.sum()) for m in masks] == [2, 0, 0, 2, 0, 0, 2, 0, 0]
+def _faulty_steps(faults, steps, seed=0, touch=None):
+    process = SensorFaults.of(faults).start(np.random.default_rng(seed))
+    touch = np.array([True, True, True, False, False, False]) if touch is None else touch
+    seen = [process.touch(k, touch) for k in range(steps)]
+    return process, [k for k, s in enumerate(seen) if not np.array_equal(s, touch)], seen
+
+
+def test_periodic_faults_every_nth_step_from_a_phase_per_episode():
+    faults = TouchFaults(reversed=2, interval_steps=3, model="periodic")
+    phases = set()
+    for seed in range(20):
+        process, steps, seen = _faulty_steps(faults, 12, seed)
+        assert steps == [k for k in range(12) if (k + process.phase) % 3 == 0]
+        assert all(int((s != [True, True, True, False, False, False]).sum()) == 2
+                   for k, s in enumerate(seen) if k in steps)
+        phases.add(process.phase)
+    assert phases == {0, 1, 2}
+    # n = 1: every step, the legs drawn as the stream gives them (no phase draw)
+    _, steps, _ = _faulty_steps(TouchFaults(reversed=2, interval_steps=1), 5)
+    assert steps == [0, 1, 2, 3, 4]
+
+
+def test_random_faults_hit_each_step_with_probability_one_in_n():
+    _, steps, _ = _faulty_steps(TouchFaults(reversed=1, interval_steps=4, model="random"), 4000)
+    assert abs(len(steps) / 4000 - 0.25) < 0.03
+    gaps = np.diff(steps)
+    assert len(set(gaps.tolist())) > 5  # not periodic
+
+
+def test_burst_faults_n_on_then_n_off():
+    process, steps, _ = _faulty_steps(TouchFaults(reversed=2, interval_steps=3, model="burst"),
+                                      18, seed=4)
+    assert steps == [k for k in range(18) if ((k + process.phase) // 3) % 2 == 0]
+    assert len(steps) == 9
+
+
+def test_stuck_sensors_hold_the_reading_they_had():
+    faults = TouchFaults(reversed=1, interval_steps=2, legs=("L1",), model="stuck")
+    process = SensorFaults.of(faults).start(np.random.default_rng(0))
+    truth = [np.array([b, False, False, False, False, False]) for b in
+             (True, False, True, False, True, False, True, False)]
+    seen = [process.touch(k, t)[0] for k, t in enumerate(truth)]
+    held = [((k + process.phase) // 2) % 2 == 0 for k in range(8)]
+    expected, value = [], None
+    for k, t in enumerate(truth):
+        if held[k]:
+            value = bool(t[0]) if value is None else value
+            expected.append(value)
+        else:
+            value = None
+            expected.append(bool(t[0]))
+    assert seen == expected
+    assert seen != [bool(t[0]) for t in truth]  # it did hold a stale reading somewhere
+
+
+def test_fixed_legs_and_bounds():
     fixed = TouchFaults(reversed=2, interval_steps=1, legs=("L1", "R3"))
     touch = np.array([True, True, True, False, False, False])
-    flipped = fixed.apply(touch, 0, rng)
+    flipped = SensorFaults.of(fixed).start(np.random.default_rng(0)).touch(0, touch)
     np.testing.assert_array_equal(flipped, [False, True, True, False, False, True])
     with pytest.raises(ValueError):
         TouchFaults(reversed=7)
+    with pytest.raises(ValueError):
+        TouchFaults(reversed=1, model="sometimes")
     assert len(CURVE_CM) == len(CURVE_V)
+
+
+def test_distance_faults_rates_and_their_own_stream():
+    faults = SensorFaults(distance=DistanceFaults(dropout_rate=0.2, spurious_rate=0.1,
+                                                  spurious_m=0.12))
+    process = faults.start(np.random.default_rng(3))
+    seen = np.array([process.distance(0.5) for _ in range(5000)])
+    assert abs(np.isinf(seen).mean() - 0.2) < 0.02
+    assert abs((seen == 0.12).mean() - 0.1) < 0.015
+    assert ((seen == 0.5) | (seen == 0.12) | np.isinf(seen)).all()
+    # the touch faults' leg draws do not move when distance faults are switched on
+    touch = TouchFaults(reversed=2, interval_steps=1)
+    plain = SensorFaults(touch=touch).start(np.random.default_rng(9))
+    both = SensorFaults(touch=touch, distance=faults.distance).start(np.random.default_rng(9))
+    base = np.array([True] * 3 + [False] * 3)
+    for k in range(20):
+        both.distance(0.5)
+        np.testing.assert_array_equal(plain.touch(k, base), both.touch(k, base))

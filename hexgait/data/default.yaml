@@ -95,9 +95,16 @@ sensors:
     hold_s: 1.5               # report the nearest reading of the last 1.5 s (one turning
                               # cycle): the narrow beam loses a box at its edge too early
   touch_faults:               # the paper's reversed touch sensors (section 4.3)
-    reversed: 0               # how many sensors read the opposite of the truth
-    interval_steps: 1         # ... at every n-th recall step
+    model: periodic           # periodic: every n-th recall, from a random phase per episode;
+                              # random: each recall with probability 1/n; burst: n faulty
+                              # recalls, then n clean; stuck: hold the reading n, then n free
+    reversed: 0               # how many sensors a fault hits (they read the opposite)
+    interval_steps: 1         # the model's n
     legs: null                # null: drawn at random each time; or a fixed list, e.g. [L1, R2]
+  distance_faults:            # off by default
+    dropout_rate: 0.0         # probability per recall that the reading is lost (reads nothing)
+    spurious_rate: 0.0        # probability per recall of a spurious near reading ...
+    spurious_m: 0.15          # ... at this distance
 
 simulation:
   recall_steps: 120           # closed-loop recalls per run
@@ -109,6 +116,17 @@ simulation:
   fall_tilt_deg: 45.0         # torso tilt that counts as a fall
   obstacle_height_m: 0.4      # height of the obstacle boxes
   path_every_s: 0.02          # torso path sampling for plots and clearance
+
+randomization:               # what differs between episodes besides sensor noise (sd)
+  in_experiments: true        # recall and sweep-sensor-errors episodes
+  in_simulate: false          # hexgait simulate: the nominal robot
+  start_position_m: 0.02      # start x and y
+  start_heading_deg: 3.0
+  joint_angle_deg: 2.0        # each start joint angle
+  servo_speed_spread: 0.05    # relative, per servo
+  servo_gain_spread: 0.10     # relative, per servo (position loop kp)
+  friction_spread: 0.10       # relative, the feet's sliding friction
+  touch_threshold_spread: 0.10  # relative, each foot switch's on/off thresholds
 
 experiments:
   threads: 0                  # threads for mujoco.batch (0: the machine's cores)

@@ -13,7 +13,7 @@ import numpy as np
 from hexgait.gait.memory import Completion, Completions
 from hexgait.gait.patterns import PatternCodec, RobotState
 from hexgait.gait.robot import Robot
-from hexgait.gait.sensors import TouchFaults
+from hexgait.gait.sensors import FaultProcess, SensorFaults, TouchFaults
 
 
 @runtime_checkable
@@ -53,7 +53,7 @@ class StepRecord:
     recall_steps: int
     recall_status: int
     touch: str  # sensed touch states as the memory saw them, "1" touching, L1..R3
-    touch_reversed: str  # which of them a fault reversed
+    touch_reversed: str  # which of them a fault changed (reversed, or stuck at another value)
     distance_m: float
 
     @staticmethod
@@ -65,13 +65,12 @@ def _bits(mask: np.ndarray) -> str:
     return "".join("1" if b else "0" for b in mask)
 
 
-def control_step(robot: Robot, memory: GaitController, step: int, faults: TouchFaults,
-                 rng: np.random.Generator) -> tuple[StepRecord, RobotState]:
+def control_step(robot: Robot, memory: GaitController, step: int, faults: FaultProcess
+                 ) -> tuple[StepRecord, RobotState]:
     """Read, fault, recall, command: one turn of the loop (without the wait)."""
     sensed = robot.sense()
-    reversed_mask = faults.reversed_at(step, rng)
-    state = RobotState(sensed.angles, np.logical_xor(sensed.touch, reversed_mask),
-                       sensed.distance_m)
+    touch = faults.touch(step, sensed.touch)
+    state = RobotState(sensed.angles, touch, faults.distance(sensed.distance_m))
     completion = memory.complete(state)
     robot.command(memory.codec.decode_next(completion.state))
     pose = robot.torso_pose()
@@ -83,20 +82,23 @@ def control_step(robot: Robot, memory: GaitController, step: int, faults: TouchF
         gait=memory.gait_name(completion.nearest),
         similarity=completion.similarity, next_similarity=completion.next_similarity,
         recall_steps=completion.steps, recall_status=completion.status,
-        touch=_bits(state.touch), touch_reversed=_bits(reversed_mask),
+        touch=_bits(state.touch),
+        touch_reversed=_bits(np.logical_xor(touch, np.asarray(sensed.touch, dtype=bool))),
         distance_m=state.distance_m,
     )
     return record, state
 
 
 def run_loop(robot: Robot, memory: GaitController, steps: int, phase_s: float,
-             faults: TouchFaults, rng: np.random.Generator,
+             faults: SensorFaults | TouchFaults, rng: np.random.Generator,
              on_step: Callable[[StepRecord], None] | None = None) -> list[StepRecord]:
-    """Run `steps` turns of the loop; `on_step` sees each record as soon as it is made (so an
-    interrupted run keeps what it finished)."""
+    """Run `steps` turns of the loop with the faults drawn from `rng` (the episode's fault
+    stream); `on_step` sees each record as soon as it is made (so an interrupted run keeps
+    what it finished)."""
+    process = SensorFaults.of(faults).start(rng)
     records = []
     for step in range(steps):
-        record, _ = control_step(robot, memory, step, faults, rng)
+        record, _ = control_step(robot, memory, step, process)
         records.append(record)
         if on_step is not None:
             on_step(record)

@@ -12,10 +12,11 @@ the same seed gives the same readings."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import IntEnum
 
 import numpy as np
 
-from hexgait.config import TouchFaultConfig
+from hexgait.config import FAULT_MODELS, SensorsConfig, TouchFaultConfig
 from hexgait.names import LEGS
 
 # Typical output of the GP2Y0A21YK (REFERENCE section 4, read off the datasheet curve).
@@ -118,7 +119,7 @@ class TouchSwitch:
     state: np.ndarray = field(default_factory=lambda: np.zeros(len(LEGS), dtype=bool))
 
     def __post_init__(self) -> None:
-        if not self.off_n < self.on_n:
+        if not np.all(np.asarray(self.off_n) < np.asarray(self.on_n)):
             raise ValueError(f"touch hysteresis: off_n ({self.off_n}) must be below on_n "
                              f"({self.on_n})")
 
@@ -129,28 +130,52 @@ class TouchSwitch:
         return self.state.copy()
 
 
-#: An episode's random streams, by the last word of their seed: sensor noise, faults.
-NOISE_STREAM = 0
-FAULT_STREAM = 1
+class Stream(IntEnum):
+    """An episode's random streams, by the last word of their seed. Each quantity draws from
+    its own, so adding faults or one more randomized quantity shifts no other draw."""
+
+    NOISE = 0  # the distance sensor's noise
+    FAULT = 1  # sensor faults (which legs; phases and distance faults in child streams)
+    START = 2  # start position and heading jitter
+    JOINTS = 3  # start joint-angle noise
+    SERVO_SPEED = 4
+    SERVO_GAIN = 5
+    FRICTION = 6
+    TOUCH_THRESHOLD = 7
+
+
+NOISE_STREAM = Stream.NOISE
+FAULT_STREAM = Stream.FAULT
 
 
 def episode_rng(seed: int | tuple[int, ...], stream: int) -> np.random.Generator:
-    """The generator of one of an episode's streams (NOISE_STREAM, FAULT_STREAM): each stream
-    has its own, so adding faults does not change the noise. The one home of this seeding,
+    """The generator of one of an episode's streams (`Stream`). The one home of this seeding,
     for simulation, batches and the real robot alike."""
     words = (seed,) if isinstance(seed, int) else tuple(seed)
-    return np.random.default_rng([*words, stream])
+    return np.random.default_rng([*words, int(stream)])
 
+
+# -- sensor faults -------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class TouchFaults:
-    """Reverse `reversed` touch sensors at every `interval_steps`-th recall step (paper section
-    4.3). Which ones: `legs` when given (fixed sensors), otherwise drawn at random each time.
-    The fields are named as in the config's `sensors.touch_faults`."""
+    """Touch-sensor faults (paper section 4.3) of `reversed` sensors, timed by `model` with
+    period `interval_steps` = n (docs/experiments.md):
+
+    - periodic: reversed at every n-th recall, from a phase drawn per episode;
+    - random: reversed at each recall with probability 1/n;
+    - burst: reversed for n consecutive recalls, then n clean (phase drawn per episode);
+    - stuck: the sensors hold the reading they had when they stuck, for n recalls, then n
+      free (phase drawn per episode).
+
+    Which sensors: `legs` when given (fixed), otherwise drawn at random at each faulty recall
+    (for `stuck`, at the start of each stuck period). The fields are named as in the config's
+    `sensors.touch_faults`."""
 
     reversed: int = 0
     interval_steps: int = 1
     legs: tuple[str, ...] | None = None
+    model: str = "periodic"
 
     def __post_init__(self) -> None:
         if not 0 <= self.reversed <= len(LEGS):
@@ -162,22 +187,118 @@ class TouchFaults:
         if self.legs is not None and len(self.legs) != self.reversed:
             raise ValueError(f"touch faults: {len(self.legs)} fixed legs given for reversed "
                              f"{self.reversed}")
+        if self.model not in FAULT_MODELS:
+            raise ValueError(f"touch faults: model must be one of {', '.join(FAULT_MODELS)}, "
+                             f"got {self.model!r}")
 
     @classmethod
     def from_config(cls, faults: TouchFaultConfig) -> TouchFaults:
         """The faults of a config's `sensors.touch_faults`."""
-        return cls(faults.reversed, faults.interval_steps, faults.legs)
+        return cls(faults.reversed, faults.interval_steps, faults.legs, faults.model)
 
-    def reversed_at(self, step: int, rng: np.random.Generator) -> np.ndarray:
-        """Mask of the sensors reversed at recall step `step` (0-based)."""
+
+@dataclass(frozen=True)
+class DistanceFaults:
+    """Distance-sensor faults per recall: the reading lost (nothing in range, inf) with
+    probability `dropout_rate`, or a spurious near reading `spurious_m` with probability
+    `spurious_rate`."""
+
+    dropout_rate: float = 0.0
+    spurious_rate: float = 0.0
+    spurious_m: float = 0.15
+
+    def __post_init__(self) -> None:
+        for name in ("dropout_rate", "spurious_rate"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"distance faults: {name} must be in [0, 1], "
+                                 f"got {getattr(self, name)}")
+
+    @property
+    def active(self) -> bool:
+        return self.dropout_rate > 0 or self.spurious_rate > 0
+
+
+@dataclass(frozen=True)
+class SensorFaults:
+    """All of a run's sensor faults; `start(rng)` makes the process of one episode."""
+
+    touch: TouchFaults = field(default_factory=TouchFaults)
+    distance: DistanceFaults = field(default_factory=DistanceFaults)
+
+    @classmethod
+    def from_config(cls, sensors: SensorsConfig) -> SensorFaults:
+        d = sensors.distance_faults
+        return cls(TouchFaults.from_config(sensors.touch_faults),
+                   DistanceFaults(d.dropout_rate, d.spurious_rate, d.spurious_m))
+
+    @classmethod
+    def of(cls, faults: SensorFaults | TouchFaults) -> SensorFaults:
+        return faults if isinstance(faults, SensorFaults) else cls(touch=faults)
+
+    def start(self, rng: np.random.Generator) -> FaultProcess:
+        return FaultProcess(self, rng)
+
+
+class FaultProcess:
+    """The sensor faults of one episode as they unfold: the model's phase and stuck state, and
+    the episode's fault stream. Leg draws come from the stream itself (so `periodic` with
+    n = 1 draws exactly as before phases existed); the phase and the distance faults from
+    child streams of it, so they shift no leg draw."""
+
+    def __init__(self, faults: SensorFaults, rng: np.random.Generator) -> None:
+        self.faults = faults
+        self.rng = rng
+        phase_rng, self.distance_rng = rng.spawn(2)
+        touch = faults.touch
+        n = touch.interval_steps
+        self.phase = int(phase_rng.integers(n)) if touch.model != "random" and n > 1 else 0
+        self._fixed = (None if touch.legs is None
+                       else np.isin(np.arange(len(LEGS)), [LEGS.index(g) for g in touch.legs]))
+        self._stuck: tuple[np.ndarray, np.ndarray] | None = None  # (mask, held readings)
+
+    def _faulty(self, step: int) -> bool:
+        touch = self.faults.touch
+        n, k = touch.interval_steps, step + self.phase
+        if touch.model == "periodic":
+            return k % n == 0
+        if touch.model == "random":
+            return n == 1 or bool(self.rng.random() < 1.0 / n)
+        return (k // n) % 2 == 0  # burst, stuck: n on, n off
+
+    def _legs(self) -> np.ndarray:
+        if self._fixed is not None:
+            return self._fixed.copy()
         mask = np.zeros(len(LEGS), dtype=bool)
-        if self.reversed == 0 or step % self.interval_steps != 0:
-            return mask
-        if self.legs is not None:
-            mask[[LEGS.index(leg) for leg in self.legs]] = True
-        else:
-            mask[rng.choice(len(LEGS), size=self.reversed, replace=False)] = True
+        mask[self.rng.choice(len(LEGS), size=self.faults.touch.reversed, replace=False)] = True
         return mask
 
-    def apply(self, touch: np.ndarray, step: int, rng: np.random.Generator) -> np.ndarray:
-        return np.logical_xor(np.asarray(touch, dtype=bool), self.reversed_at(step, rng))
+    def touch(self, step: int, touch: np.ndarray) -> np.ndarray:
+        """The touch states (L1..R3) the memory sees at recall `step` (0-based)."""
+        touch = np.asarray(touch, dtype=bool)
+        faults = self.faults.touch
+        if faults.reversed == 0:
+            return touch.copy()
+        faulty = self._faulty(step)
+        if faults.model == "stuck":
+            if not faulty:
+                self._stuck = None
+                return touch.copy()
+            if self._stuck is None:
+                mask = self._legs()
+                self._stuck = (mask, touch[mask].copy())
+            seen = touch.copy()
+            seen[self._stuck[0]] = self._stuck[1]
+            return seen
+        return np.logical_xor(touch, self._legs()) if faulty else touch.copy()
+
+    def distance(self, distance_m: float) -> float:
+        """The distance (m) the memory sees."""
+        d = self.faults.distance
+        if not d.active:
+            return distance_m
+        u = float(self.distance_rng.random())
+        if u < d.dropout_rate:
+            return float("inf")
+        if u < d.dropout_rate + d.spurious_rate:
+            return d.spurious_m
+        return distance_m

@@ -18,7 +18,9 @@ class SimRobot:
     def __init__(self, config: ExperimentConfig, spec: EpisodeSpec | None = None,
                  model: mujoco.MjModel | None = None):
         self.config = config
-        self.world = BatchWorld(config, [spec or EpisodeSpec(seed=config.seed)], nthread=1,
+        spec = spec or EpisodeSpec(seed=config.seed,
+                                   randomize=config.randomization.in_simulate)
+        self.world = BatchWorld(config, [spec], nthread=1,
                                 model=model)
 
     @classmethod

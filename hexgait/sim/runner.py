@@ -15,6 +15,7 @@ import numpy as np
 from hexgait.config import ExperimentConfig
 from hexgait.gait.controller import GaitController
 from hexgait.gait.memory import GaitMemory
+from hexgait.gait.sensors import FaultProcess, SensorFaults
 from hexgait.names import LEGS
 from hexgait.sim.world import BatchWorld, EpisodeSpec
 
@@ -43,15 +44,16 @@ class BatchRun:
     steps: list[StepBatch] = field(default_factory=list)
 
 
-def control_step_batch(world: BatchWorld, memory: GaitController, step: int) -> StepBatch:
+def control_step_batch(world: BatchWorld, memory: GaitController, step: int,
+                       faults: Sequence[FaultProcess]) -> StepBatch:
     """`hexgait.gait.controller.control_step` for every episode at once: sense, fault,
-    complete, command."""
+    complete, command. `faults`: each episode's fault process."""
     ids = np.flatnonzero(world.active)
-    distance = world.sense_distance()
-    reversed_mask = np.array([e.faults.reversed_at(step, rng) for e, rng
-                              in zip(world.episodes, world.fault_rng, strict=True)]
-                             ).reshape(world.nsim, len(LEGS))
-    touch = np.logical_xor(world.touch, reversed_mask)
+    sensed = world.sense_distance()
+    touch = np.array([f.touch(step, t) for f, t in zip(faults, world.touch, strict=True)]
+                     ).reshape(world.nsim, len(LEGS))
+    reversed_mask = np.logical_xor(touch, world.touch)
+    distance = np.array([f.distance(float(d)) for f, d in zip(faults, sensed, strict=True)])
     done = memory.complete_batch(world.joint_angles(), touch, distance)
     world.command(memory.codec.decode_next(done.states)[ids], ids)
     return StepBatch(step, world.time, world.torso_poses(), done.nearest, done.similarity,
@@ -68,10 +70,12 @@ def run_episodes(config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
     memory = memory or GaitMemory.from_config(config)
     world = BatchWorld(config, episodes, nthread=nthread, model=model)
     run = BatchRun(world)
+    faults = [SensorFaults.of(e.faults).start(rng)
+              for e, rng in zip(world.episodes, world.fault_rng, strict=True)]
     for k in range(steps if steps is not None else config.simulation.recall_steps):
         if not world.active.any():
             break
-        record = control_step_batch(world, memory, k)
+        record = control_step_batch(world, memory, k, faults)
         run.steps.append(record)
         if on_step is not None:
             on_step(record)

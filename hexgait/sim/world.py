@@ -25,12 +25,14 @@ from hexgait.gait.sensors import (
     FAULT_STREAM,
     NOISE_STREAM,
     DistanceSensor,
+    SensorFaults,
     TouchFaults,
     TouchSwitch,
     episode_rng,
 )
 from hexgait.names import DISTANCE_SENSOR, JOINTS, LEGS, ORIENTATION_SENSOR
 from hexgait.sim.model import OBSTACLE_PREFIX, build_model
+from hexgait.sim.randomization import EpisodeVariation
 
 POSITION_SENSOR = "torso_position"
 TORSO_POSE_COLUMNS = ("x", "y", "z", "yaw", "tilt")
@@ -49,13 +51,20 @@ def default_threads() -> int:
 class EpisodeSpec:
     """What differs between the episodes of one batch."""
 
-    seed: int | tuple[int, ...]  # sensor noise and touch faults draw from streams of it
-    faults: TouchFaults = field(default_factory=TouchFaults)
+    seed: int | tuple[int, ...]  # sensor noise, faults and variations draw from streams of it
+    faults: SensorFaults | TouchFaults = field(default_factory=SensorFaults)
     #: Start joint angles (rad, names.JOINTS order); None: the config's start pose.
     joint_angles: np.ndarray | None = None
     #: Extra height (m) the robot is dropped from, above the standing height.
     drop_m: float = 0.0
     label: str = ""
+    #: Draw the config's `randomization` for this episode (start jitter, servo, friction,
+    #: touch thresholds); False: the nominal robot.
+    randomize: bool = False
+
+    def variation(self, config: ExperimentConfig) -> EpisodeVariation:
+        return (EpisodeVariation.draw(self.seed, config.randomization) if self.randomize
+                else EpisodeVariation.nominal())
 
 
 class BatchWorld:
@@ -96,11 +105,15 @@ class BatchWorld:
         sim = config.simulation
         self.dt = float(m.opt.timestep)
         self.substeps = sim.control_substeps
-        self.max_delta = math.radians(sim.servo_speed_deg_s) * self.dt * self.substeps
+        self.variations = [e.variation(config) for e in self.episodes]
+        # per episode and servo (B, 12): the speed limit as a step per control chunk
+        self.max_delta = (math.radians(sim.servo_speed_deg_s) * self.dt * self.substeps
+                          * np.array([v.servo_speed_factor for v in self.variations]))
         self.path_every = max(1, round(sim.path_every_s / (self.dt * self.substeps)))
         self.fall_tilt = math.radians(sim.fall_tilt_deg)
         s = config.sensors
-        self.touch_switch = TouchSwitch(s.touch.on_n, s.touch.off_n,
+        thresholds = np.array([v.touch_threshold_factor for v in self.variations])
+        self.touch_switch = TouchSwitch(s.touch.on_n * thresholds, s.touch.off_n * thresholds,
                                         np.zeros((self.nsim, len(LEGS)), dtype=bool))
         self.distance = [DistanceSensor(s.distance.noise_v, s.distance.period_s,
                                         window_m=tuple(s.distance.window_m),
@@ -126,12 +139,15 @@ class BatchWorld:
 
         # start: keyframe, then position, heading, joint angles, drop height
         self.batch.reset(keyframe=m.keyframe("home").id, stage=mujoco.mjtStage.mjSTAGE_NONE)
-        heading = math.radians(config.start.heading_deg)
-        self.qpos[:, 0:2] = config.start.position
-        self.qpos[:, 3:7] = [math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)]
         default_angles = start_joint_angles(config)
-        for i, e in enumerate(self.episodes):
+        if any(e.randomize for e in self.episodes):
+            self._vary_model(m)
+        for i, (e, v) in enumerate(zip(self.episodes, self.variations, strict=True)):
+            heading = math.radians(config.start.heading_deg) + v.heading_offset_rad
+            self.qpos[i, 0:2] = np.asarray(config.start.position) + v.start_offset_m
+            self.qpos[i, 3:7] = [math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)]
             angles = default_angles if e.joint_angles is None else np.asarray(e.joint_angles)
+            angles = angles + v.joint_noise_rad
             self.qpos[i, self.joint_qpos] = np.clip(angles, self.joint_range[:, 0],
                                                     self.joint_range[:, 1])
             self.qpos[i, 2] += e.drop_m
@@ -143,6 +159,18 @@ class BatchWorld:
         self._sample_path()
         if config.simulation.settle_s > 0:
             self.wait(config.simulation.settle_s)
+
+    def _vary_model(self, m: mujoco.MjModel) -> None:
+        """Per-simulation servo gains (the position loop's kp: gain and bias together) and
+        the feet's sliding friction (the feet's friction wins over the floor's)."""
+        gain = self.batch.expand("actuator_gainprm")
+        bias = self.batch.expand("actuator_biasprm")
+        friction = self.batch.expand("geom_friction")
+        feet = np.array([m.geom(f"{leg}_foot").id for leg in LEGS])
+        for i, v in enumerate(self.variations):
+            gain[i, :, 0] *= v.servo_gain_factor
+            bias[i, :, 1] *= v.servo_gain_factor
+            friction[i, feet, 0] *= v.friction_factor
 
     # -- readouts -------------------------------------------------------------------------------
     @property
@@ -212,8 +240,8 @@ class BatchWorld:
             ids = np.flatnonzero(self.active)
             if ids.size == 0:
                 return
-            self.ctrl[ids] += np.clip(self.target[ids] - self.ctrl[ids], -self.max_delta,
-                                      self.max_delta)
+            self.ctrl[ids] += np.clip(self.target[ids] - self.ctrl[ids], -self.max_delta[ids],
+                                      self.max_delta[ids])
         try:
             self.batch.step(ids=ids, nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
         except mujoco.batch.SimulationError as exc:
