@@ -1,0 +1,92 @@
+"""The statistics of the experiments, from scipy.stats rather than by hand: a condition's
+mean with its Student-t confidence interval, Spearman's rank correlation with its p-value, a
+bootstrap interval where no normal approximation should be trusted, and the number of
+distinct outcomes among a condition's seeds (how independent its trials really were)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy import stats
+
+#: Confidence level of every interval the experiments report.
+CONFIDENCE = 0.95
+
+
+@dataclass(frozen=True)
+class MeanCI:
+    """n, mean, sample sd and the Student-t interval of the mean (nan below n = 2)."""
+
+    n: int
+    mean: float
+    sd: float
+    ci_low: float
+    ci_high: float
+
+    def as_dict(self, prefix: str = "") -> dict[str, float | int]:
+        return {f"{prefix}{k}": v for k, v in asdict(self).items()}
+
+
+def mean_ci(values: Sequence[float] | np.ndarray, confidence: float = CONFIDENCE) -> MeanCI:
+    """The mean of the finite values with its t interval: mean ± t(n-1) · sd / sqrt(n)."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    n = int(x.size)
+    if n == 0:
+        return MeanCI(0, math.nan, math.nan, math.nan, math.nan)
+    mean = float(x.mean())
+    if n == 1:
+        return MeanCI(1, mean, math.nan, math.nan, math.nan)
+    if np.all(x == x[0]):
+        return MeanCI(n, float(x[0]), 0.0, float(x[0]), float(x[0]))
+    sd = float(x.std(ddof=1))
+    low, high = stats.t.interval(confidence, n - 1, loc=mean, scale=sd / math.sqrt(n))
+    return MeanCI(n, mean, sd, float(low), float(high))
+
+
+def bootstrap_ci(values: Sequence[float] | np.ndarray, statistic=np.median, *,
+                 confidence: float = CONFIDENCE, resamples: int = 2000, seed: int = 0
+                 ) -> tuple[float, float]:
+    """A BCa bootstrap interval of `statistic` (scipy.stats.bootstrap), seeded; nan when
+    fewer than 3 finite values or all equal."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size < 3 or np.all(x == x[0]):
+        return (math.nan, math.nan)
+    result = stats.bootstrap((x,), statistic, confidence_level=confidence,
+                             n_resamples=resamples, method="BCa",
+                             rng=np.random.default_rng(seed))
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+@dataclass(frozen=True)
+class Correlation:
+    rho: float
+    p: float
+    n: int
+
+    def as_dict(self) -> dict[str, float | int]:
+        return asdict(self)
+
+
+def spearman(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> Correlation:
+    """Spearman's rho and its two-sided p-value (scipy.stats.spearmanr) over the pairs where
+    both are finite; nan when a side is constant or fewer than 3 pairs remain."""
+    a, b = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    keep = np.isfinite(a) & np.isfinite(b)
+    a, b = a[keep], b[keep]
+    n = int(a.size)
+    if n < 3 or np.all(a == a[0]) or np.all(b == b[0]):
+        return Correlation(math.nan, math.nan, n)
+    result = stats.spearmanr(a, b)
+    return Correlation(float(result.statistic), float(result.pvalue), n)
+
+
+def distinct_outcomes(values: Sequence[float] | np.ndarray, decimals: int = 4) -> int:
+    """How many different values (rounded to `decimals`, 0.1 mm for metres) a condition's
+    seeds gave: 10 seeds with 2 distinct outcomes are 2 trials, not 10."""
+    x = np.asarray(values, dtype=float)
+    return int(np.unique(np.round(x[np.isfinite(x)], decimals)).size)
