@@ -80,17 +80,19 @@ def sweep_sensor_errors(
                       ] = None,
 ) -> None:
     """Paper E3 and E4 (Figs. 7, 8): reversed touch sensors by count and by interval."""
-    from hexgait.runs import is_run
+    if resume is not None:
+        from hexgait.runs import RunFolderError, read_manifest
 
-    if resume is not None and not is_run(resume):
-        typer.echo(f"error: --resume {resume}: not a hexgait run folder", err=True)
-        raise typer.Exit(2)
-    if resume is not None and config is None:
-        from hexgait.config import config_from_mapping
-        from hexgait.runs import read_manifest
+        try:
+            read_manifest(resume)
+            if config is None:
+                from hexgait.study.experiments import sweep_resume_config
 
-        cfg = config_from_mapping(read_manifest(resume)["config"], f"{resume}/manifest.json")
-    else:
+                cfg = sweep_resume_config(resume)
+        except RunFolderError as exc:
+            typer.echo(f"error: --resume {resume}: {exc}", err=True)
+            raise typer.Exit(2) from None
+    if resume is None or config is not None:
         cfg = load_config(config)
     from hexgait.study.experiments import run_sweep, total_recall_steps
 
@@ -101,13 +103,17 @@ def sweep_sensor_errors(
 
 @app.command()
 def check(run_dir: Annotated[Path, typer.Argument(help="A run folder.")]) -> None:
-    """Exit 0 when every claim of the run holds, 1 (one line per failure) when one fails,
-    2 when the folder is not a hexgait run."""
+    """Verify a run folder: every file against the SHA-256 its manifest recorded, and every
+    claim of the command recomputed from its data file.
+
+    Exit 0 when everything is verified, 1 (one line per failure) when a file or claim fails
+    or the run did not complete, 2 (one line) when the folder is not a hexgait run or its
+    manifest is malformed."""
     from hexgait.study.experiments import check_run
 
     code, lines = check_run(run_dir)
     for line in lines:
         typer.echo(line, err=code != 0)
     if code == 0:
-        typer.echo(f"{run_dir}: every claim holds")
+        typer.echo(f"{run_dir}: every file and every claim verified")
     raise typer.Exit(code)

@@ -60,7 +60,7 @@ def load_run(run_dir: str | Path) -> tuple[ExperimentConfig, np.ndarray, dict[st
     """The config and the torso path (t >= 0: after settling) of a simulate or
     virtual-robot run folder."""
     from hexgait.config import ConfigError, config_from_mapping
-    from hexgait.runs import read_manifest
+    from hexgait.runs import RunFolderError, read_manifest
 
     run_dir = Path(run_dir)
     if not (run_dir / "manifest.json").is_file():
@@ -68,7 +68,10 @@ def load_run(run_dir: str | Path) -> tuple[ExperimentConfig, np.ndarray, dict[st
     if not (run_dir / "path.csv").is_file():
         raise CompareError(f"{run_dir}: has no path.csv (torso path); compare needs a "
                            "`hexgait simulate` or `hexgait virtual-robot` run")
-    manifest = read_manifest(run_dir)
+    try:
+        manifest = read_manifest(run_dir)
+    except RunFolderError as exc:
+        raise CompareError(str(exc)) from None
     try:
         config = config_from_mapping(manifest["config"], str(run_dir / "manifest.json"))
     except (KeyError, ConfigError) as exc:
@@ -87,7 +90,7 @@ def compare(run_dir: str | Path, measured_csv: str | Path, out_dir: str | Path =
     """Compare and write `results/compare-<stamp>/`: compare.png/.svg (simulation black,
     measurement red, as Fig. 10), distances.csv (the time-aligned distance at each common
     time) and the deviation in manifest.json."""
-    from hexgait.runs import file_sha256, open_run
+    from hexgait.runs import atomic_write, file_sha256, open_run
 
     config, simulated, _ = load_run(run_dir)
     measured = load_measured(measured_csv)
@@ -104,8 +107,9 @@ def compare(run_dir: str | Path, measured_csv: str | Path, out_dir: str | Path =
         sim_xy = np.column_stack([np.interp(t, simulated[:, 0], simulated[:, i]) for i in (1, 2)])
         meas_xy = np.column_stack([np.interp(t, measured[:, 0], measured[:, i]) for i in (1, 2)])
         distance = np.linalg.norm(sim_xy - meas_xy, axis=1)
-        np.savetxt(run.path / "distances.csv", np.column_stack([t, distance]), delimiter=",",
-                   header="t,distance_m", comments="", fmt="%.6f")
+        with atomic_write(run.path / "distances.csv") as handle:
+            np.savetxt(handle, np.column_stack([t, distance]), delimiter=",",
+                       header="t,distance_m", comments="", fmt="%.6f")
         from hexgait.study.plots import top_view
 
         top_view(config, {"simulation": simulated, "measured": measured}, run.path / "compare",

@@ -18,7 +18,7 @@ from hexgait.gait.memory import GaitMemory
 from hexgait.gait.paths import after_start, net_displacement, path_length
 from hexgait.gait.sensors import TouchFaults
 from hexgait.gait.switching import gait_switches, turning_gaits
-from hexgait.runs import open_run
+from hexgait.runs import atomic_write, create_exclusive, open_run
 
 if TYPE_CHECKING:
     from hexgait.sim.robot import SimRobot
@@ -134,7 +134,7 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
     started = time.perf_counter()
     with open_run(out_dir, "simulate", config, model_path=model_file()) as run:
         csv_path = run.path / "trajectory.csv"
-        with csv_path.open("w", newline="") as handle:
+        with create_exclusive(csv_path) as handle:
             writer = csv.DictWriter(handle, fieldnames=StepRecord.columns())
             writer.writeheader()
 
@@ -143,8 +143,9 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
                 handle.flush()  # an interrupted run keeps every finished step
 
             result = run_episode(config, memory, on_step=write_row)
-        np.savetxt(run.path / "path.csv", result.path, delimiter=",", header="t,x,y,yaw",
-                   comments="", fmt="%.6f")
+        with atomic_write(run.path / "path.csv") as handle:
+            np.savetxt(handle, result.path, delimiter=",", header="t,x,y,yaw", comments="",
+                       fmt="%.6f")
         s = result.summary
         plots.trajectory_plot(config, result.path, result.records, run.path / "trajectory",
                               title=f"walked {s.distance_walked_m:.2f} m, collision: "

@@ -13,6 +13,7 @@ import numpy as np
 from hexgait.config import ExperimentConfig
 from hexgait.gait.paths import path_summary
 from hexgait.hardware.virtual.robot import VirtualRobot
+from hexgait.runs import atomic_write
 
 
 def write_virtual_run(run_path: Path, config: ExperimentConfig, robot: VirtualRobot
@@ -26,9 +27,9 @@ def write_virtual_run(run_path: Path, config: ExperimentConfig, robot: VirtualRo
     path = np.array(sim.path if sim is not None else [], dtype=float).reshape(-1, 4).copy()
     offset = robot.first_arm_s if robot.first_arm_s is not None else 0.0
     path[:, 0] -= offset
-    np.savetxt(run_path / "path.csv", path, delimiter=",", header="t,x,y,yaw", comments="",
-               fmt="%.6f")
-    with (run_path / "events.csv").open("w", newline="") as handle:
+    with atomic_write(run_path / "path.csv") as handle:
+        np.savetxt(handle, path, delimiter=",", header="t,x,y,yaw", comments="", fmt="%.6f")
+    with atomic_write(run_path / "events.csv", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(("t_s", "event", "detail"))
         for ms, what, detail in robot.board.events:
