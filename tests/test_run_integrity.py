@@ -162,7 +162,7 @@ def test_sweep_csv_edited_with_forged_hashes_is_caught_by_recomputing(runs, tmp_
     the episodes disagree."""
     run = _copy(runs["sweep"], tmp_path)
     rows = list(csv.DictReader((run / "sweep.csv").open(newline="")))
-    rows[-1]["mean_deviation_m"] = "0.0"
+    rows[-1]["mean_deviation_m"] = str(float(rows[-1]["mean_deviation_m"]) + 0.5)
     with (run / "sweep.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()

@@ -19,11 +19,14 @@ from hexgait.config import ExperimentConfig
 from hexgait.gait.controller import StepRecord
 from hexgait.gait.paths import after_start
 from hexgait.gait.switching import gait_switches, turning_gaits
+from hexgait.runs import atomic_write
 
 
 def _save(fig, stem: Path) -> None:
-    fig.savefig(stem.with_suffix(".png"), dpi=150)
-    fig.savefig(stem.with_suffix(".svg"))
+    """PNG and SVG, each written whole through a temporary file (never through a link)."""
+    for suffix, options in ((".png", {"dpi": 150}), (".svg", {})):
+        with atomic_write(stem.with_suffix(suffix), "wb") as handle:
+            fig.savefig(handle, format=suffix[1:], **options)
     plt.close(fig)
 
 

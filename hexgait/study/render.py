@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from hexgait.config import ExperimentConfig
+from hexgait.runs import atomic_write
 
 
 class RenderUnavailable(RuntimeError):
@@ -62,6 +63,7 @@ def snapshot_strip(config: ExperimentConfig, qpos: np.ndarray, patterns: Sequenc
         ax.set_title(f"recall {k}, {patterns[k]}", fontsize=8)
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(out_png, dpi=120)
+    with atomic_write(out_png, "wb") as handle:
+        fig.savefig(handle, format="png", dpi=120)
     plt.close(fig)
     return out_png
