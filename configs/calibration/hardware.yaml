@@ -6,8 +6,12 @@ pose_rate_hz: 50              # POSE frames per second while armed (heartbeats w
 report_period_ms: 20          # the board reports every 20 ms (sent in HELLO)
 watchdog_ms: 300              # the board's watchdog: no valid frame -> safe stance (in ARM)
 link_timeout_s: 0.5           # no valid report for this long -> link lost, disarm, stop
-handshake_timeout_s: 0.5      # wait this long for HELLO_ACK ...
-handshake_tries: 3            # ... this many times
-arm_timeout_s: 1.0            # wait this long for a report that says ARMED
+handshake_timeout_s: 0.25     # wait this long for HELLO_ACK ...
+handshake_tries: 8            # ... this many times (a new HELLO each time)
+arm_timeout_s: 0.3            # wait this long for a report that says ARMED ...
+arm_tries: 8                  # ... this many times (a new ARM each time)
+disarm_timeout_s: 0.1         # wait this long for a report that says SAFE_STANCE ...
+disarm_tries: 8               # ... this many times (a new DISARM each time)
+data_age_margin_ms: 30        # warn when sensor data is older than 2 report periods + this
 max_link_load: 0.6            # refuse rates that need more of the UART than this
 calibration_dir: null         # folder with servos.yaml, distance.yaml, board.yaml; null: configs/calibration

@@ -52,11 +52,21 @@ class HardwareSettings(FrozenModel):
     watchdog_ms: Annotated[int, Field(ge=p.WATCHDOG_MIN_MS, le=p.WATCHDOG_MAX_MS)] = \
         p.WATCHDOG_DEFAULT_MS
     link_timeout_s: Annotated[float, Field(ge=0.05, le=10.0)] = 0.5
-    handshake_timeout_s: Annotated[float, Field(ge=0.05, le=10.0)] = 0.5
-    handshake_tries: Annotated[int, Field(ge=1, le=20)] = 3
-    arm_timeout_s: Annotated[float, Field(ge=0.05, le=10.0)] = 1.0
+    handshake_timeout_s: Annotated[float, Field(ge=0.05, le=10.0)] = 0.25  # per try
+    handshake_tries: Annotated[int, Field(ge=1, le=20)] = 8
+    arm_timeout_s: Annotated[float, Field(ge=0.05, le=10.0)] = 0.3  # per try
+    arm_tries: Annotated[int, Field(ge=1, le=20)] = 8
+    disarm_timeout_s: Annotated[float, Field(ge=0.02, le=10.0)] = 0.1  # per try
+    disarm_tries: Annotated[int, Field(ge=1, le=20)] = 8
+    data_age_margin_ms: Annotated[int, Field(ge=0, le=1000)] = 30
     max_link_load: Annotated[float, Field(gt=0.0, le=1.0)] = 0.6
     calibration_dir: str | None = None
+
+    @property
+    def data_age_bound_s(self) -> float:
+        """Sensor data older than this at a decision gets a warning: two report periods (one
+        report lost) plus `data_age_margin_ms` for the radio and the UARTs."""
+        return (2 * self.report_period_ms + self.data_age_margin_ms) / 1000.0
 
 
 class ServoCalibration(FrozenModel):

@@ -68,6 +68,15 @@ class RobotDisarmed(LinkError):
     """The board left the armed state by itself (its watchdog fired, or it was reset)."""
 
 
+class ArmFailed(LinkError):
+    """No report said ARMED after any of the ARM tries."""
+
+
+class DisarmNotConfirmed(LinkError):
+    """The session ended, but no report said SAFE_STANCE after any of the DISARM tries: the
+    run is not a success (the board's watchdog moves the robot to the safe stance alone)."""
+
+
 # -- transports ---------------------------------------------------------------------------------
 
 
@@ -119,10 +128,14 @@ class SerialTransport:
 
 @dataclass
 class PipeEnd:
+    """One end of an in-memory pipe. `max_read`: at most this many bytes per read (as a pty
+    gives at most 4096), the rest waits for the next read."""
+
     inbox: deque[bytes]
     outbox: deque[bytes]
     lock: threading.Lock
     closed: bool = False
+    max_read: int | None = None
 
     def write(self, data: bytes) -> None:
         if self.closed:
@@ -134,6 +147,9 @@ class PipeEnd:
         with self.lock:
             data = b"".join(self.inbox)
             self.inbox.clear()
+            if self.max_read is not None and len(data) > self.max_read:
+                self.inbox.append(data[self.max_read:])
+                data = data[:self.max_read]
         return data
 
     def close(self) -> None:
@@ -310,6 +326,18 @@ class Link:
                 self.log.write(t, "rx", frame.type.name, frame.seq,
                                encode_frame(frame.msg, frame.seq), frame.msg.describe())
             out.append((t, frame))
+        return out
+
+    def drain(self, max_reads: int = 64) -> list[tuple[float, Frame]]:
+        """Everything the transport holds now: reads until a read comes back empty (a pty
+        gives at most 4096 bytes a read), at most `max_reads` reads so that a flood cannot
+        hold the PC here; the last report returned is then the newest that had arrived."""
+        out: list[tuple[float, Frame]] = []
+        for _ in range(max_reads):
+            before = self.stats.rx_bytes
+            out += self.poll()
+            if self.stats.rx_bytes == before:
+                break
         return out
 
     def _log_bad(self, reason: str, raw: bytes) -> None:
