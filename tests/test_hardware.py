@@ -327,7 +327,7 @@ def test_link_loss_disarms_within_the_timeout(cal, tmp_path):
     assert manifest["summary"]["disarmed_confirmed"] is False
     silenced = robot.first_arm_s + 2.0
     disarms = board_events(robot, "disarm")
-    assert len(disarms) == 3  # unconfirmed (no reports), so the PC repeats it
+    assert len(disarms) == settings.disarm_tries  # unconfirmed (no reports): repeated
     disarm = disarms[0]
     # reports stop at `silenced`; the PC sends DISARM once link_timeout_s has passed
     assert 0.5 - 0.03 <= disarm - silenced <= 0.5 + 2 / settings.pose_rate_hz

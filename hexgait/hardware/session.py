@@ -21,7 +21,7 @@ from hexgait.gait.sensors import FAULT_STREAM, TouchFaults, episode_rng
 from hexgait.gait.switching import gait_switches, turning_gaits
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import Calibration, HardwareSettings, check_link_budget
-from hexgait.hardware.link import FrameLog, Link, open_port
+from hexgait.hardware.link import DisarmNotConfirmed, FrameLog, Link, open_port
 from hexgait.hardware.robot import HardwareRobot
 from hexgait.names import JOINTS, LEGS
 from hexgait.runs import Run, open_run
@@ -131,11 +131,16 @@ def session_summary(config: ExperimentConfig, robot: HardwareRobot, link: Link,
 def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration: Calibration,
               port: str, *, steps: int | None = None, dry_run: bool = False,
               out_dir: str | Path = "results", echo: Callable[[str], None] = print,
-              transport: Any = None, clock: Callable[[], float] = time.monotonic,
+              warn: Callable[[str], None] | None = None, transport: Any = None,
+              clock: Callable[[], float] = time.monotonic,
               sleep: Callable[[float], None] = time.sleep) -> Path:
     """Handshake, arm, the gait loop for `steps` recalls, and disarm on every way out. Writes
     a run folder: manifest.json, frames.csv (every frame), sensors.csv (every report),
-    trajectory.csv (every recall). `transport` replaces opening `port` (tests)."""
+    trajectory.csv (every recall). `transport` replaces opening `port` (tests); `warn`
+    (default: `echo`) gets one-line warnings (sensor data older than its bound).
+
+    A session that ends without a confirmed disarm raises DisarmNotConfirmed (after the
+    summary is written), so the run folder says FAILED and the command exits non-zero."""
     budget = check_link_budget(settings)
     steps = config.simulation.recall_steps if steps is None else steps
     memory = warm_memory(config)
@@ -152,7 +157,8 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
             files = SessionFiles(run.path)
             sensing = config.sensors.distance
             robot = HardwareRobot(link, calibration, settings, tuple(sensing.window_m),
-                                  sensing.hold_s, dry_run, sleep, files.on_report)
+                                  sensing.hold_s, dry_run, sleep, files.on_report,
+                                  warn or echo)
             error: BaseException | None = None
             try:
                 connect(robot, run, port, dry_run, echo)
@@ -171,15 +177,32 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
                 if error is not None and stopped is not None:
                     echo("disarmed to the safe stance: " + ("confirmed" if stopped else
                          "NOT confirmed (the board's watchdog moves it there on its own)"))
+                if error is None:
+                    _echo_result(echo, summary, files, link, port, stopped, run.path)
+                if error is None and stopped is False:
+                    raise DisarmNotConfirmed(
+                        f"the disarm was NOT confirmed: no report said SAFE_STANCE after "
+                        f"{robot.stats.disarm_tries} DISARM tries ({settings.disarm_timeout_s:g}"
+                        f" s each); the board's watchdog moves the robot to the safe stance "
+                        f"within {settings.watchdog_ms} ms; check it before walking again "
+                        f"(run recorded FAILED: {run.path})")
     finally:
         transport.close()  # once more, harmlessly, when the session got to close it
+    return run.path
+
+
+def _echo_result(echo: Callable[[str], None], summary: dict[str, Any], files: SessionFiles,
+                 link: Link, port: str, stopped: bool | None, path: Path) -> None:
     first_turn = summary["first_turn_step"]
     echo(f"ran {len(files.records)} recalls in {summary['wall_seconds']:.1f} s on {port}; "
          f"frames sent {link.stats.tx_frames}, received {link.stats.rx_frames}, bad "
          f"{link.decoder.stats.bad}, lost {link.stats.frames_lost}")
     echo("turning gait: " + (f"first selected at recall {first_turn}" if first_turn is not None
                              else "never selected"))
+    if summary.get("data_age_median_ms") is not None:
+        echo(f"sensor data age at the recalls: median {summary['data_age_median_ms']:.1f} ms, "
+             f"max {summary['data_age_max_ms']:.1f} ms (bound {summary['data_age_bound_ms']:.0f}"
+             f" ms, over it {summary['data_age_over_bound']} times)")
     echo("dry run: nothing was armed" if stopped is None else "disarmed to the safe stance: "
          + ("confirmed" if stopped else "NOT confirmed (the board's watchdog holds it)"))
-    echo(f"run folder: {run.path}")
-    return run.path
+    echo(f"run folder: {path}")
