@@ -16,7 +16,13 @@ from hexgait.names import JOINTS, LEGS
 @dataclass
 class VirtualBoard:
     """What the Arduino firmware does with frames and time (docs/protocol.md, "Behaviour").
-    Time is the board's millisecond clock, passed in."""
+    Time is the board's millisecond clock, passed in.
+
+    Misbehaviours, for the PC's safety tests (all off by default): `ignore_arm` (ARM frames
+    have no effect), `ignore_disarm` (DISARM frames have no effect), `freeze_ack_after_arm_ms`
+    (from this long after arming on, its reports keep the last_rx_seq they had: it reports
+    ARMED but stops acknowledging), `flood` (this many extra REPORT frames on every tick,
+    whatever the period)."""
 
     calibration: Calibration
     protocol_version: int = p.PROTOCOL_VERSION
@@ -35,6 +41,12 @@ class VirtualBoard:
     targets_us: np.ndarray = field(init=False)
     outputs_us: np.ndarray | None = None  # None: relaxed (50 us pulses)
     frames_sent: int = 0
+    ignore_arm: bool = False
+    ignore_disarm: bool = False
+    freeze_ack_after_arm_ms: int | None = None
+    flood: int = 0
+    _armed_at_ms: int | None = None
+    _frozen_ack: int | None = None
     _seq: int = 0
     _last_pose_seq: int = 0
     _next_report_ms: int = 0
@@ -89,6 +101,9 @@ class VirtualBoard:
             self._event(now_ms, "hello", f"report_period_ms={msg.report_period_ms}")
             return self._frame(ack)
         if isinstance(msg, p.Arm):
+            if self.ignore_arm:
+                self._event(now_ms, "arm_ignored")
+                return b""
             if not self.hello_done:
                 self._event(now_ms, "arm_refused", "no accepted HELLO")
                 return b""
@@ -97,9 +112,14 @@ class VirtualBoard:
                 self._to_safe_stance()
                 self.state = p.BoardState.ARMED
                 self._last_pose_seq = frame.seq
+                if self._armed_at_ms is None:
+                    self._armed_at_ms = now_ms
             self.flags &= ~p.ReportFlag.WATCHDOG
             self._event(now_ms, "arm", f"watchdog_ms={self.watchdog_ms}")
         elif isinstance(msg, p.Disarm):
+            if self.ignore_disarm:
+                self._event(now_ms, "disarm_ignored")
+                return b""
             if self.state == p.BoardState.ARMED:
                 self._leave_armed(now_ms, "disarm")
             if msg.mode == p.DisarmMode.RELAX:
@@ -142,11 +162,25 @@ class VirtualBoard:
             if self.outputs_us is not None:
                 self.outputs_us = self.outputs_us + np.clip(self.targets_us - self.outputs_us,
                                                             -self.slew_us, self.slew_us)
-        if not self.hello_done or now_ms < self._next_report_ms:
+        if not self.hello_done:
             return b""
-        self._next_report_ms = max(self._next_report_ms + self.report_period_ms,
-                                   now_ms + 1)
+        due = now_ms >= self._next_report_ms
+        if not due and not self.flood:
+            return b""
+        if due:
+            self._next_report_ms = max(self._next_report_ms + self.report_period_ms,
+                                       now_ms + 1)
         touch, adc = read_sensors()
-        return self._frame(p.Report(touch, adc, self.last_rx_seq, int(self.state), self.flags,
-                                    self.rx_errors, now_ms & 0xFFFFFFFF))
+        report = p.Report(touch, adc, self._ack(now_ms), int(self.state), self.flags,
+                          self.rx_errors, now_ms & 0xFFFFFFFF)
+        return b"".join(self._frame(report) for _ in range(int(due) + self.flood))
+
+    def _ack(self, now_ms: int) -> int:
+        """The last_rx_seq a report carries (frozen by `freeze_ack_after_arm_ms`)."""
+        freeze = self.freeze_ack_after_arm_ms
+        if freeze is None or self._armed_at_ms is None or now_ms - self._armed_at_ms < freeze:
+            return self.last_rx_seq
+        if self._frozen_ack is None:
+            self._frozen_ack = self.last_rx_seq
+        return self._frozen_ack
 

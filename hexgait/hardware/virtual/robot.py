@@ -84,15 +84,27 @@ class VirtualRobot:
 @dataclass
 class Lockstep:
     """The PC side and a virtual robot in one process on one simulated clock: the PC's
-    `sleep` runs the robot forward. Fast and deterministic, for tests."""
+    `sleep` runs the robot forward. Fast and deterministic, for tests.
+
+    Options that make the PC's input slow, as a real one can be: `pc_read_max` (bytes per
+    read, as a pty gives 4096), `to_pc_bytes_per_s` (the bytes reach the PC at this rate: a
+    UART, or the pace at which the PC decodes and logs frames) with a buffer of
+    `to_pc_buffer_bytes` in front of it (None: unbounded; when full, newer bytes are lost)."""
 
     robot: VirtualRobot
+    pc_read_max: int | None = None
+    to_pc_bytes_per_s: float | None = None
+    to_pc_buffer_bytes: int | None = None
+    overflow_bytes: int = 0
     pc_end: PipeEnd = field(init=False)
     _robot_end: PipeEnd = field(init=False)
     t: float = field(init=False)
+    _backlog: bytearray = field(default_factory=bytearray)
+    _budget: float = 0.0
 
     def __post_init__(self) -> None:
         self.pc_end, self._robot_end = pipe_pair()
+        self.pc_end.max_read = self.pc_read_max
         self.t = self.robot.time
 
     def clock(self) -> float:
@@ -100,10 +112,23 @@ class Lockstep:
 
     def sleep(self, seconds: float) -> None:
         self.robot.receive(self._robot_end.read_available())
-        self.t += max(seconds, 0.0)
+        dt = max(seconds, 0.0)
+        self.t += dt
         out = self.robot.advance_to(self.t)
-        if out:
-            self._robot_end.write(out)
+        if self.to_pc_bytes_per_s is None:
+            if out:
+                self._robot_end.write(out)
+            return
+        room = (len(out) if self.to_pc_buffer_bytes is None
+                else max(0, self.to_pc_buffer_bytes - len(self._backlog)))
+        self._backlog += out[:room]
+        self.overflow_bytes += len(out) - min(room, len(out))
+        self._budget = min(self._budget + dt * self.to_pc_bytes_per_s, len(self._backlog))
+        n = int(self._budget)
+        if n:
+            self._robot_end.write(bytes(self._backlog[:n]))
+            del self._backlog[:n]
+            self._budget -= n
 
 
 def sim_virtual_robot(config: ExperimentConfig, calibration: Calibration,
