@@ -14,8 +14,10 @@ ConfigArg = Annotated[
                         "none: the default.", show_default=False),
 ]
 OutOpt = Annotated[Path, typer.Option("--out", help="Parent folder of the new run folder.")]
-ThreadsOpt = Annotated[int, typer.Option("--threads", help="Threads for the batch physics "
-                                                          "(0: the config's, else all cores).")]
+MAX_THREADS = 1024
+ThreadsOpt = Annotated[int, typer.Option("--threads", min=0, max=MAX_THREADS,
+                                         help="Threads for the batch physics (0: the config's, "
+                                              "else all cores; at most 1024).")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress bar (for CI).")]
 CalibrationOpt = Annotated[
     Path | None,

@@ -4,6 +4,7 @@ commands."""
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from pathlib import Path
@@ -25,7 +26,13 @@ from hexgait.cli.common import (
 app = new_app()
 
 
+#: HardwareSettings fields that have a command-line option, and the option as typed.
+OPTION_OF_FIELD = {"baud": "--baud", "link_timeout_s": "--link-timeout"}
+
+
 def _load_hardware(hardware: Path | None, calibration: Path | None, **overrides: Any):
+    """Settings and calibration; `overrides` are HardwareSettings fields given on the command
+    line (None: not given), and their errors name the option (OPTION_OF_FIELD)."""
     from pydantic import ValidationError
 
     from hexgait.config import ConfigError
@@ -43,7 +50,8 @@ def _load_hardware(hardware: Path | None, calibration: Path | None, **overrides:
                 settings = HardwareSettings.model_validate(settings.model_dump() | given)
             except ValidationError as exc:
                 for err in exc.errors():
-                    option = "--" + str(err["loc"][0]).replace("_", "-")
+                    name = str(err["loc"][0]) if err["loc"] else ""
+                    option = OPTION_OF_FIELD.get(name, "--" + name.replace("_", "-"))
                     typer.echo(f"error: {option}: {err['msg']} (got {err.get('input')!r})",
                                err=True)
                 raise typer.Exit(2) from None
@@ -52,6 +60,44 @@ def _load_hardware(hardware: Path | None, calibration: Path | None, **overrides:
         return settings, load_calibration(folder)
     except ConfigError as exc:
         raise problems(exc) from None
+
+
+def link_problem(link: Path) -> str | None:
+    """Why `--link` cannot be made at `link` (a one-line message), or None."""
+    if link.is_symlink():
+        return (f"--link {link}: a symlink already exists there (to {os.readlink(link)}); "
+                "refusing to replace it: remove it yourself or choose another path")
+    if link.exists():
+        return f"--link {link}: exists and is not a symlink; refusing to replace it"
+    if not link.parent.is_dir():
+        return f"--link {link}: the folder {link.parent} does not exist"
+    return None
+
+
+def make_link(link: Path, target: str) -> str | None:
+    """Make the symlink `link` -> `target`, never replacing anything; a one-line message
+    when it cannot be made, else None."""
+    problem = link_problem(link)
+    if problem:
+        return problem
+    try:
+        link.symlink_to(target)  # fails, rather than replaces, if something appeared there
+    except FileExistsError:
+        return f"--link {link}: something appeared there meanwhile; refusing to replace it"
+    except OSError as exc:
+        return f"--link {link}: cannot make the symlink ({exc.strerror or exc})"
+    return None
+
+
+def remove_link(link: Path, target: str) -> bool:
+    """Remove the symlink this command made, only if it still points to `target`."""
+    try:
+        if link.is_symlink() and os.readlink(link) == target:
+            link.unlink()
+            return True
+    except OSError:
+        pass
+    return False
 
 
 def _sigterm_as_interrupt() -> None:
@@ -100,7 +146,7 @@ def run_robot(
     _sigterm_as_interrupt()
     try:
         session(cfg, settings, cal, port, steps=steps, dry_run=dry_run, out_dir=out,
-                echo=typer.echo)
+                echo=typer.echo, warn=lambda line: typer.echo(f"warning: {line}", err=True))
     except KeyboardInterrupt:
         typer.echo("interrupted: disarmed; the run folder keeps what was logged "
                    "(status INCOMPLETE)", err=True)
@@ -173,16 +219,22 @@ def virtual_robot(
         except (ValueError, OSError) as exc:
             raise fail(f"--tcp {tcp}: {exc}", 2) from None
     else:
+        if link is not None:
+            problem = link_problem(link)
+            if problem:
+                raise fail(problem, 2)
         transport = PtyTransport()
     made_link = False
     if link is not None and tcp is None:
-        if link.is_symlink():
-            link.unlink()
-        elif link.exists():
+        problem = make_link(link, transport.path)
+        if problem:
             transport.close()
-            raise fail(f"--link {link}: exists and is not a symlink; refusing to replace it", 2)
-        link.symlink_to(transport.path)
+            raise fail(problem, 2)
         made_link = True
+    elif link is not None:
+        transport.close()
+        raise fail(f"--link {link}: only for a pty; with --tcp, run-robot takes "
+                   f"--port {transport.path}", 2)
     robot = sim_virtual_robot(cfg, cal, faults,
                               protocol_version=protocol_version or p.PROTOCOL_VERSION)
     where = f"{transport.path}" + (f" (link {link})" if made_link else "")
@@ -200,8 +252,8 @@ def virtual_robot(
             run.update(summary=summary, serve=result.__dict__)
     finally:
         transport.close()
-        if made_link and link is not None and link.is_symlink():
-            link.unlink()
+        if made_link and link is not None:
+            remove_link(link, transport.path)
     lines = [f"stopped: {result.ended_by} after {result.wall_seconds:.1f} s "
              f"({result.sim_seconds:.1f} s simulated, {result.lag_resyncs} lag resyncs)"]
     if summary.get("first_arm_s") is not None:
