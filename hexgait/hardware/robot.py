@@ -348,21 +348,22 @@ class HardwareRobot:
             if now - self.report_t > timeout:
                 raise LinkLost(f"link lost: no valid report for {now - self.report_t:.2f} s "
                                f"(link_timeout_s {timeout:g})")
+            data_age = self.data_age()
+            late = (f"link lost: the newest report is {data_age:.2f} s old by the board's "
+                    f"clock (reports arrive late, behind a backlog; link_timeout_s {timeout:g})")
             if math.isfinite(self.ack_sent_t):
                 ack_age = now - self.ack_sent_t
                 self.stats.ack_age_max_s = max(self.stats.ack_age_max_s, ack_age)
                 # while reports come; when they stop, the report age says so a moment later
                 if ack_age > timeout and now - self.report_t <= self.settings.data_age_bound_s:
+                    if data_age > self.settings.data_age_bound_s:
+                        raise LinkLost(late)  # late reports carry late acknowledgements
                     raise LinkLost(
                         f"link lost: the robot's reports acknowledge no frame sent in the last "
                         f"{ack_age:.2f} s (their last_rx_seq stopped advancing; "
                         f"link_timeout_s {timeout:g})")
-            data_age = self.data_age()
             if math.isfinite(data_age) and data_age > timeout:
-                raise LinkLost(
-                    f"link lost: the newest report is {data_age:.2f} s old by the "
-                    f"board's clock (reports arrive late, behind a backlog; link_timeout_s "
-                    f"{timeout:g})")
+                raise LinkLost(late)
         r = self.report
         if check_state and self.armed and r is not None and r.state != p.BoardState.ARMED:
             why = ("its watchdog fired: it got no valid frame for "
