@@ -388,8 +388,11 @@ def _tracked(run: Run) -> Iterator[Run]:
     try:
         yield run
     except (KeyboardInterrupt, SystemExit):
-        run.end(INCOMPLETE, note="interrupted; the files written so far are complete up to "
-                                 "this point")
+        # a run that already knows it failed (a robot whose disarm was not confirmed) stays
+        # FAILED when it is interrupted too
+        failed = run.manifest.get("status") == FAILED
+        run.end(FAILED if failed else INCOMPLETE,
+                note="interrupted; the files written so far are complete up to this point")
         raise
     except BaseException as exc:
         run.end(FAILED, error=f"{type(exc).__name__}: {exc}")

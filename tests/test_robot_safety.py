@@ -91,6 +91,29 @@ def test_unconfirmed_disarm_fails_the_run(cal, tmp_path):
     assert summary["disarm_tries"] == HardwareSettings().disarm_tries
     assert len(events(robot, "disarm_ignored")) == HardwareSettings().disarm_tries
     assert "disarmed to the safe stance: NOT confirmed (the board's watchdog holds it)" in lines
+    assert summary["ended_by"] == "DisarmNotConfirmed" and manifest["disarm"] == "NOT confirmed"
+
+
+def test_ctrl_c_with_an_unconfirmed_disarm_is_failed_not_incomplete(cal, tmp_path,
+                                                                      monkeypatch):
+    import hexgait.gait.controller as controller
+
+    real, calls = controller.control_step, {"n": 0}
+
+    def interrupt_at_three(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(controller, "control_step", interrupt_at_three)
+    _, ls = kinematic(cal, ignore_disarm=True)
+    with pytest.raises(KeyboardInterrupt):
+        session(cal, ls, tmp_path, echo=lambda _: None)
+    _, manifest = the_run(tmp_path)
+    assert manifest["status"] == FAILED
+    assert manifest["summary"]["disarmed_confirmed"] is False
+    assert manifest["summary"]["ended_by"] == "KeyboardInterrupt"
 
 
 def test_confirmed_disarm_still_completes(cal, tmp_path):

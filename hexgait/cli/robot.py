@@ -148,8 +148,8 @@ def run_robot(
         session(cfg, settings, cal, port, steps=steps, dry_run=dry_run, out_dir=out,
                 echo=typer.echo, warn=lambda line: typer.echo(f"warning: {line}", err=True))
     except KeyboardInterrupt:
-        typer.echo("interrupted: disarmed; the run folder keeps what was logged "
-                   "(status INCOMPLETE)", err=True)
+        typer.echo("interrupted: the run folder keeps what was logged (status INCOMPLETE, or "
+                   "FAILED when the disarm was not confirmed: see the line above)", err=True)
         raise typer.Exit(130) from None
     except LinkError as exc:
         raise fail(str(exc)) from None

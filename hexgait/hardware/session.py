@@ -24,7 +24,7 @@ from hexgait.hardware.calibration import Calibration, HardwareSettings, check_li
 from hexgait.hardware.link import DisarmNotConfirmed, FrameLog, Link, open_port
 from hexgait.hardware.robot import HardwareRobot
 from hexgait.names import JOINTS, LEGS
-from hexgait.runs import Run, open_run
+from hexgait.runs import FAILED, Run, open_run
 
 SENSOR_COLUMNS = ("t_s", "board_seq", "board_ms", "touch", "distance_adc", "distance_m",
                   "state", "flags", "last_rx_seq", "rx_errors")
@@ -171,6 +171,10 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
                 stopped = robot.safe_stop()
                 summary = session_summary(config, robot, link, files.records,
                                           clock() - started, stopped, error)
+                if stopped is False:  # however the session ended: never a success
+                    summary["ended_by"] = (summary["ended_by"] if error is not None
+                                           else "DisarmNotConfirmed")
+                    run.update(status=FAILED, disarm="NOT confirmed")
                 run.update(summary=summary)
                 link.close()
                 files.close()
