@@ -154,10 +154,10 @@ class DistanceSensorConfig(FrozenModel):
 
 #: How a touch fault is timed (docs/experiments.md): `periodic` every n-th recall from a
 #: random phase per episode (the paper's literal reading), `random` each recall with
-#: probability 1/n, `burst` n faulty recalls then n clean, `stuck` the sensors hold the
-#: reading they had for n recalls, then n free.
+#: probability 1/n, `burst` n faulty recalls then n clean, `stuck` the sensors hold their
+#: last reading (the previous recall's) for n recalls, then n free.
 FaultModel = Literal["periodic", "random", "burst", "stuck"]
-FAULT_MODELS: tuple[str, ...] = ("periodic", "random", "burst", "stuck")
+FAULT_MODELS: tuple[FaultModel, ...] = ("periodic", "random", "burst", "stuck")
 
 
 class TouchFaultConfig(FrozenModel):
@@ -228,14 +228,20 @@ class RecallExperimentConfig(FrozenModel):
 
 
 class SweepExperimentConfig(FrozenModel):
-    """Paper E3 and E4 (section 4.3, Figs. 7 and 8): reversed touch sensors."""
+    """Paper E3 and E4 (section 4.3, Figs. 7 and 8): touch-sensor faults by count and by
+    interval, under each fault model."""
+
+    fault_models: Annotated[tuple[FaultModel, ...], Field(min_length=1, max_length=4)] = \
+        FAULT_MODELS  # swept side by side
 
     counts: Annotated[tuple[Annotated[Int, Field(ge=0, le=6)], ...],
                       Field(max_length=64)] = (0, 1, 2, 3, 4, 5, 6)
     intervals: Annotated[tuple[Annotated[Int, Field(ge=1, le=10000)], ...],
                          Field(max_length=64)] = (1, 2, 3, 5, 10, 20)
+    #: E3's faults hit every n-th recall (the model's n); 1: every recall.
+    count_interval: Annotated[Int, Field(ge=1, le=10000)] = 1
     interval_count: Annotated[Int, Field(ge=1, le=6)] = 2
-    seeds: Annotated[Int, Field(ge=1, le=10000)] = 10
+    seeds: Annotated[Int, Field(ge=1, le=10000)] = 30
     #: None: the reversed sensors are drawn at random each time; or fixed legs for every
     #: condition (the first k of this list are reversed).
     fixed_legs: Annotated[tuple[LegName, ...], Field(max_length=6)] | None = None
@@ -947,7 +953,7 @@ def run_sizes(config: ExperimentConfig) -> dict[str, tuple[str, int, float]]:
     sim = config.simulation
     recall = config.experiments.recall
     sweep = config.experiments.sweep
-    conditions = len(sweep.counts) + len(sweep.intervals)
+    conditions = len(sweep.fault_models) * (len(sweep.counts) + len(sweep.intervals))
     return {
         "simulation.recall_steps": ("a simulation run", 1,
                                     episode_seconds(sim, sim.recall_steps)),

@@ -10,17 +10,13 @@ import numpy as np
 import pytest
 
 from hexgait.config import load_config
-from hexgait.runs import COMPLETED, INCOMPLETE, read_manifest
+from hexgait.runs import read_manifest
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import EpisodeSpec
+from hexgait.study.check import check_run
 from hexgait.study.deviation import sample_aligned
-from hexgait.study.experiments import (
-    check_run,
-    first_full_step,
-    run_recall,
-    run_sweep,
-    spearman,
-)
+from hexgait.study.recall import first_full_step, run_recall
+from hexgait.study.sweep import run_sweep
 
 REPO = Path(__file__).resolve().parents[1]
 QUIET = {"echo": lambda *_: None}
@@ -37,11 +33,7 @@ def small(tmp_path_factory):
     return load_config(path)
 
 
-def test_spearman_and_first_full_step():
-    assert spearman(np.arange(5), np.arange(5) ** 2) == pytest.approx(1.0)
-    assert spearman(np.arange(5), -np.arange(5)) == pytest.approx(-1.0)
-    assert spearman(np.array([1, 2, 3, 4]), np.array([1, 3, 2, 4])) == pytest.approx(0.8)
-    assert np.isnan(spearman(np.ones(4), np.arange(4)))
+def test_first_full_step():
     assert first_full_step(np.array([0.5, 1.0, 0.8, 1.0, 1.0])) == 3
     assert first_full_step(np.array([1.0, 1.0])) == 0
     assert first_full_step(np.array([1.0, 0.9])) is None
@@ -79,56 +71,63 @@ def test_recall_writes_curves_and_claim(small, tmp_path):
         manifest["physics_steps"] * 6 / manifest["experiment_seconds"], rel=1e-3)
 
 
+MODELS = ("periodic", "random", "burst", "stuck")
+
+
 def test_sweep_rows_claims_and_check(small, tmp_path):
     run_dir = run_sweep(small, tmp_path, **QUIET)
-    rows = list(csv.DictReader((run_dir / "sweep.csv").open()))
-    # count mode k = 0, 2, 6 and interval mode 1, 5, two seeds each
-    assert len(rows) == (3 + 2) * 2
-    assert set(rows[0]) >= {"mode", "k", "interval", "seed", "mean_deviation_m",
-                            "final_error_m", "collided", "fell"}
+    rows = list(csv.DictReader((run_dir / "episodes.csv").open()))
+    # per fault model: count mode k = 0, 2, 6 and interval mode 1, 5; two seeds each
+    assert len(rows) == 4 * (3 + 2) * 2
+    assert {r["fault_model"] for r in rows} == set(MODELS)
     basic = [float(r["mean_deviation_m"]) for r in rows if r["mode"] == "count" and r["k"] == "0"]
-    assert basic == [0.0, 0.0]  # the basic motion against itself
-    six = [float(r["mean_deviation_m"]) for r in rows if r["mode"] == "count" and r["k"] == "6"]
+    assert basic == [0.0] * 8  # each seed's fault-free run against itself
+    six = [float(r["mean_deviation_m"]) for r in rows
+           if r["mode"] == "count" and r["k"] == "6" and r["fault_model"] == "periodic"]
     assert min(six) > 0.05  # all six sensors reversed: the walk departs from basic motion
+    # random at n = 1 is periodic at n = 1 (both every recall): the same episodes
+    same = {(r["k"], r["seed"]): r["mean_deviation_m"] for r in rows
+            if r["mode"] == "count" and r["fault_model"] == "periodic"}
+    assert same == {(r["k"], r["seed"]): r["mean_deviation_m"] for r in rows
+                    if r["mode"] == "count" and r["fault_model"] == "random"}
     claims = read_manifest(run_dir)["claims"]
-    assert [c["name"][:9] for c in claims] == ["deviation", "deviation"]
+    assert [c["name"][:2] for c in claims] == ["E3", "E4"] * 4
+    assert [c["fault_model"] for c in claims] == [m for m in MODELS for _ in (0, 1)]
+    assert all({"p", "n", "rho_condition_means", "p_condition_means"} <= set(c) for c in claims)
     code, lines = check_run(run_dir)
     assert code == (0 if all(c["pass"] for c in claims) else 1)
     assert len(lines) == sum(not c["pass"] for c in claims)
-    for name in ("trajectories_count.png", "trajectories_interval.svg", "deviation_count.png",
-                 "deviation_interval.png"):
-        assert (run_dir / name).is_file()
+    for model in MODELS:
+        for name in (f"trajectories_{model}_count.png", f"trajectories_{model}_interval.svg",
+                     f"deviation_{model}_count.png", f"deviation_{model}_interval.png"):
+            assert (run_dir / name).is_file()
+    assert (run_dir / "deviation_interval_models.png").is_file()
 
 
-def test_interrupted_sweep_resumes_to_the_same_numbers(small, tmp_path, monkeypatch):
-    import hexgait.study.experiments as experiments
-
-    whole = run_sweep(small, tmp_path / "whole", **QUIET)
-    real = experiments.run_episodes
-    calls = {"n": 0}
-
-    def stop_on_third_batch(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] == 3:
-            raise KeyboardInterrupt
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(experiments, "run_episodes", stop_on_third_batch)
-    with pytest.raises(KeyboardInterrupt):
-        run_sweep(small, tmp_path / "cut", **QUIET)
-    (cut,) = (tmp_path / "cut").iterdir()
-    assert read_manifest(cut)["status"] == INCOMPLETE
-    done = sorted(p.name for p in (cut / "episodes").glob("*.npz"))
-    assert done == ["k0_i1.npz", "k2_i1.npz"]  # two finished batches, one condition each
-    assert len(list(csv.DictReader((cut / "sweep.csv").open()))) == 3 * 2  # k2_i1 twice
-
-    monkeypatch.setattr(experiments, "run_episodes", real)
-    calls["n"] = 0
-    run_sweep(small, resume=cut, **QUIET)
-    manifest = read_manifest(cut)
-    assert manifest["status"] == COMPLETED and len(manifest["resumed"]) == 1
-    assert (cut / "sweep.csv").read_text() == (whole / "sweep.csv").read_text()
-    assert manifest["claims"] == read_manifest(whole)["claims"]
+def test_seeds_are_independent_trials_with_t_intervals(tmp_path):
+    """With the randomization on, the seeds of a faulty condition end in different places,
+    and sweep.csv's interval is Student's t for n = 6 (2.5706 sd / sqrt(6))."""
+    path = tmp_path / "six.yaml"
+    path.write_text("simulation: {recall_steps: 40}\n"
+                    "experiments:\n"
+                    "  sweep: {fault_models: [random], counts: [0, 2], intervals: [3],\n"
+                    "          seeds: 6, batch_episodes: 18}\n")
+    run_dir = run_sweep(load_config(path), tmp_path / "r", **QUIET)
+    table = list(csv.DictReader((run_dir / "sweep.csv").open()))
+    episodes = list(csv.DictReader((run_dir / "episodes.csv").open()))
+    faulty = [r for r in table if r["k"] != "0"]
+    assert len(faulty) == 2
+    for r in faulty:
+        assert int(r["n"]) == 6 and int(r["distinct_outcomes"]) >= 5
+        d = np.array([float(e["mean_deviation_m"]) for e in episodes
+                      if (e["mode"], e["k"], e["interval"]) == (r["mode"], r["k"], r["interval"])])
+        half = 2.570581836 * d.std(ddof=1) / np.sqrt(6)
+        assert float(r["mean_deviation_m"]) == pytest.approx(d.mean(), abs=1e-6)
+        assert float(r["ci_high_m"]) - float(r["mean_deviation_m"]) == pytest.approx(half,
+                                                                                   rel=1e-4)
+    # the fault-free seeds vary too: different start poses, servos, friction
+    reference = [r for r in table if r["k"] == "0"]
+    assert all(int(r["distinct_outcomes"]) == 6 for r in reference)
 
 
 def test_unstable_episode_is_recorded_and_the_rest_go_on(config, tmp_path, monkeypatch):

@@ -1,8 +1,9 @@
 """Run folders keep their word: nothing is lost, nothing lies.
 
 - `check` verifies every file against the SHA-256 its manifest recorded, and recomputes each
-  claim from the data files (E1 from similarity.csv, E3/E4 from sweep.csv, itself recomputed
-  from episodes/*.npz); a malformed folder is one line and exit 2, a failure exit 1.
+  claim from the data files (E1 from similarity.csv, E3/E4 from episodes.csv, itself
+  recomputed from episodes/*.npz, and sweep.csv from episodes.csv); a malformed folder is one
+  line and exit 2, a failure exit 1.
 - `--resume` reports a bad manifest in one line, and runs again an episode file that does not
   match the hash recorded when it was written.
 - No write follows a link out of the run folder.
@@ -40,14 +41,17 @@ from hexgait.runs import (
     open_run,
     read_manifest,
 )
-from hexgait.study.experiments import check_run, run_recall, run_sweep
+from hexgait.study.check import check_run
+from hexgait.study.recall import run_recall
+from hexgait.study.sweep import run_sweep
 
 REPO = Path(__file__).resolve().parents[1]
 QUIET = {"echo": lambda *_: None}
 TINY = ("simulation: {recall_steps: 16}\n"
         "experiments:\n"
         "  recall: {poses: 2, steps: 12}\n"
-        "  sweep: {counts: [0, 6], intervals: [1, 8], interval_count: 6, seeds: 1,\n"
+        "  sweep: {fault_models: [periodic], counts: [0, 6], intervals: [1, 8],\n"
+        "          interval_count: 6, seeds: 1,\n"
         "          min_rank_correlation: 0.0, batch_episodes: 1}\n")
 
 
@@ -130,62 +134,62 @@ def test_every_run_records_its_files(runs):
         for rel, rec in files.items():
             assert rec == file_record(run / rel)
         assert manifest["manifest_sha256"] == manifest_digest(manifest)
-    assert "sweep.csv" in read_manifest(runs["sweep"])["files"]
-    assert "episodes/k6_i8.npz" in read_manifest(runs["sweep"])["files"]
+    assert "episodes.csv" in read_manifest(runs["sweep"])["files"]
+    assert "episodes/periodic_k6_i8.npz" in read_manifest(runs["sweep"])["files"]
 
 
 @pytest.mark.parametrize("how", ["truncate", "append", "delete"])
 def test_check_fails_a_changed_sweep_csv(runs, tmp_path, how):
     run = _copy(runs["sweep"], tmp_path)
-    data = (run / "sweep.csv").read_bytes()
+    data = (run / "episodes.csv").read_bytes()
     if how == "truncate":
-        (run / "sweep.csv").write_bytes(data[: len(data) // 2])
+        (run / "episodes.csv").write_bytes(data[: len(data) // 2])
     elif how == "append":
-        (run / "sweep.csv").write_bytes(data + b"count,6,1,0,9.9,9.9,0,0,0,0.1\r\n")
+        (run / "episodes.csv").write_bytes(data + b"count,6,1,0,9.9,9.9,0,0,0,0.1\r\n")
     else:
-        (run / "sweep.csv").unlink()
+        (run / "episodes.csv").unlink()
     code, lines = check_run(run)
     assert code == 1 and _one_line_each(lines)
-    assert any("sweep.csv" in line for line in lines)
+    assert any("episodes.csv" in line for line in lines)
 
 
 def test_check_fails_a_changed_episode_file(runs, tmp_path):
     run = _copy(runs["sweep"], tmp_path)
-    npz = run / "episodes" / "k6_i8.npz"
+    npz = run / "episodes" / "periodic_k6_i8.npz"
     npz.write_bytes(npz.read_bytes()[:-100])
     code, lines = check_run(run)
-    assert code == 1 and any("episodes/k6_i8.npz" in line for line in lines)
+    assert code == 1 and any("episodes/periodic_k6_i8.npz" in line for line in lines)
 
 
 def test_sweep_csv_edited_with_forged_hashes_is_caught_by_recomputing(runs, tmp_path):
-    """The manifest's hashes updated to match an edited sweep.csv: the rows recomputed from
+    """The manifest's hashes updated to match an edited episodes.csv: the rows recomputed from
     the episodes disagree."""
     run = _copy(runs["sweep"], tmp_path)
-    rows = list(csv.DictReader((run / "sweep.csv").open(newline="")))
+    rows = list(csv.DictReader((run / "episodes.csv").open(newline="")))
     rows[-1]["mean_deviation_m"] = str(float(rows[-1]["mean_deviation_m"]) + 0.5)
-    with (run / "sweep.csv").open("w", newline="") as f:
+    with (run / "episodes.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    _forge(run, "sweep.csv")
+    _forge(run, "episodes.csv")
     code, lines = check_run(run)
     assert code == 1 and _one_line_each(lines)
-    assert lines[0].startswith("FAIL: claims not recomputed: sweep.csv: line")
+    assert lines[0].startswith("FAIL: claims not recomputed: episodes.csv: line")
 
 
 def test_truncated_sweep_csv_with_forged_hashes_is_caught(runs, tmp_path):
     run = _copy(runs["sweep"], tmp_path)
-    lines_ = (run / "sweep.csv").read_text().splitlines(keepends=True)
-    (run / "sweep.csv").write_text("".join(lines_[:-1]))
-    _forge(run, "sweep.csv")
+    lines_ = (run / "episodes.csv").read_text().splitlines(keepends=True)
+    (run / "episodes.csv").write_text("".join(lines_[:-1]))
+    _forge(run, "episodes.csv")
     code, lines = check_run(run)
-    assert code == 1 and "sweep.csv: 3 rows, the episodes give 4" in lines[0]
+    assert code == 1 and "episodes.csv: 3 rows, episodes/*.npz give 4" in lines[0]
 
 
 def test_deleted_episode_with_forged_hashes_is_caught(runs, tmp_path):
     run = _copy(runs["sweep"], tmp_path)
-    (run / "episodes" / "k6_i8.npz").unlink()
-    _forge(run, "episodes/k6_i8.npz")
+    (run / "episodes" / "periodic_k6_i8.npz").unlink()
+    _forge(run, "episodes/periodic_k6_i8.npz")
     code, lines = check_run(run)
     assert code == 1 and "episodes/: 1 of the config's 4 episodes are missing" in lines[0]
 
@@ -433,24 +437,24 @@ def test_resume_non_utf8_manifest_is_one_line(runs, tmp_path):
 @pytest.mark.parametrize("damage", ["truncate", "unrecorded", "other-condition"])
 def test_resume_runs_a_damaged_episode_file_again(runs, tiny, tmp_path, damage):
     run = _interrupted(runs["sweep"], tmp_path)
-    npz = run / "episodes" / "k6_i8.npz"
+    npz = run / "episodes" / "periodic_k6_i8.npz"
     if damage == "truncate":
         npz.write_bytes(npz.read_bytes()[:200])  # np.load: BadZipFile
     elif damage == "unrecorded":
         manifest = _manifest(run)
-        del manifest["episodes"]["k6_i8"]
+        del manifest["episodes"]["periodic_k6_i8"]
         _write_manifest(run, manifest)
     else:  # a whole, loadable file, but not the one this condition wrote
-        shutil.copy(run / "episodes" / "k6_i1.npz", npz)
+        shutil.copy(run / "episodes" / "periodic_k6_i1.npz", npz)
     said = []
     run_sweep(tiny, resume=run, echo=said.append)
-    assert any(x.startswith("resume: episodes/k6_i8.npz: ") and "running the condition again"
-               in x for x in said), said
-    assert not any("k0_i1" in x or "k6_i1.npz:" in x for x in said)
+    assert any(x.startswith("resume: episodes/periodic_k6_i8.npz: ")
+               and "running the condition again" in x for x in said), said
+    assert not any("none_k0_i1" in x or "periodic_k6_i1.npz:" in x for x in said)
     manifest = read_manifest(run)
     assert manifest["status"] == COMPLETED
-    assert (run / "sweep.csv").read_bytes() == (runs["sweep"] / "sweep.csv").read_bytes()
-    assert npz.read_bytes() == (runs["sweep"] / "episodes" / "k6_i8.npz").read_bytes()
+    assert (run / "episodes.csv").read_bytes() == (runs["sweep"] / "episodes.csv").read_bytes()
+    assert npz.read_bytes() == (runs["sweep"] / "episodes" / "periodic_k6_i8.npz").read_bytes()
     assert manifest["claims"] == read_manifest(runs["sweep"])["claims"]
     assert check_run(run) == (0, [])
 
@@ -461,10 +465,11 @@ def test_resume_runs_a_damaged_episode_file_again(runs, tiny, tmp_path, damage):
 
 def test_planted_links_are_not_followed_by_resume(runs, tiny, tmp_path):
     run = _interrupted(runs["sweep"], tmp_path / "runs")
-    (run / "episodes" / "k6_i8.npz").unlink()  # one condition left to run
+    (run / "episodes" / "periodic_k6_i8.npz").unlink()  # one condition left to run
     victims = {}
-    for name in ("sweep.tmp", "manifest.json.tmp", "episodes/k6_i8.tmp.npz", "sweep.csv",
-                 "deviation_count.png", "episodes/k6_i8.npz"):
+    for name in ("sweep.tmp", "manifest.json.tmp", "episodes/periodic_k6_i8.tmp.npz",
+                 "episodes.csv",
+                 "deviation_periodic_count.png", "episodes/periodic_k6_i8.npz"):
         victim = tmp_path / f"victim-{name.replace('/', '_')}"
         victim.write_text("precious")
         target = run / name
@@ -479,7 +484,7 @@ def test_planted_links_are_not_followed_by_resume(runs, tiny, tmp_path):
     assert manifest["status"] == COMPLETED
     assert set(victims) <= set(manifest["removed_at_resume"])
     assert not [p for p in run.rglob("*") if p.is_symlink()]
-    assert (run / "sweep.csv").read_bytes() == (runs["sweep"] / "sweep.csv").read_bytes()
+    assert (run / "episodes.csv").read_bytes() == (runs["sweep"] / "episodes.csv").read_bytes()
     assert check_run(run) == (0, [])
 
 
@@ -664,3 +669,19 @@ def test_tampering_never_passes_check_and_never_raises(runs, which, ops):
             if code == 2:
                 assert len(lines) == 1
         assert check_run(untouched) == (0, [])
+
+
+def test_condition_table_edited_with_forged_hashes_is_caught(runs, tmp_path):
+    """sweep.csv (n, mean, sd, t interval, distinct outcomes per condition) must be the
+    statistics of episodes.csv."""
+    run = _copy(runs["sweep"], tmp_path)
+    rows = list(csv.DictReader((run / "sweep.csv").open(newline="")))
+    rows[1]["mean_deviation_m"] = str(float(rows[1]["mean_deviation_m"]) + 0.25)
+    with (run / "sweep.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    _forge(run, "sweep.csv")
+    code, lines = check_run(run)
+    assert code == 1 and _one_line_each(lines)
+    assert lines[0].startswith("FAIL: claims not recomputed: sweep.csv: line 3 differs")

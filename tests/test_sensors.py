@@ -105,23 +105,34 @@ def test_burst_faults_n_on_then_n_off():
     assert len(steps) == 9
 
 
-def test_stuck_sensors_hold_the_reading_they_had():
+def test_stuck_sensors_hold_their_last_reading():
     faults = TouchFaults(reversed=1, interval_steps=2, legs=("L1",), model="stuck")
-    process = SensorFaults.of(faults).start(np.random.default_rng(0))
-    truth = [np.array([b, False, False, False, False, False]) for b in
-             (True, False, True, False, True, False, True, False)]
-    seen = [process.touch(k, t)[0] for k, t in enumerate(truth)]
-    held = [((k + process.phase) // 2) % 2 == 0 for k in range(8)]
-    expected, value = [], None
-    for k, t in enumerate(truth):
-        if held[k]:
-            value = bool(t[0]) if value is None else value
-            expected.append(value)
-        else:
-            value = None
-            expected.append(bool(t[0]))
-    assert seen == expected
-    assert seen != [bool(t[0]) for t in truth]  # it did hold a stale reading somewhere
+    for seed in range(4):
+        process = SensorFaults.of(faults).start(np.random.default_rng(seed))
+        truth = [bool(b) for b in (1, 0, 1, 0, 1, 1, 0, 0, 1, 0)]
+        seen = [bool(process.touch(k, np.array([b, 0, 0, 0, 0, 0], dtype=bool))[0])
+                for k, b in enumerate(truth)]
+        expected, held = [], None
+        for k, b in enumerate(truth):
+            if ((k + process.phase) // 2) % 2 == 0:  # stuck
+                if held is None:
+                    held = truth[k - 1] if k > 0 else b  # the last reading before it stuck
+                expected.append(held)
+            else:
+                held = None
+                expected.append(b)
+        assert seen == expected
+        assert seen != truth
+    # n = 1 still bites: every other recall repeats the previous one's reading
+    process, steps, _ = _faulty_steps(TouchFaults(reversed=6, interval_steps=1, model="stuck"),
+                                      8, touch=None)
+    assert steps == []  # a constant truth: holding the previous reading changes nothing
+    process = SensorFaults.of(TouchFaults(reversed=6, interval_steps=1, model="stuck")).start(
+        np.random.default_rng(0))
+    alternating = [np.full(6, k % 2 == 0) for k in range(8)]
+    changed = [k for k, t in enumerate(alternating)
+               if not np.array_equal(process.touch(k, t), t)]
+    assert changed == [k for k in range(1, 8) if (k + process.phase) % 2 == 0]
 
 
 def test_fixed_legs_and_bounds():

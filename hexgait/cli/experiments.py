@@ -64,9 +64,9 @@ def recall(config: ConfigArg = None, out: OutOpt = Path("results"), threads: Thr
            quiet: QuietOpt = False) -> None:
     """Paper E1 (Fig. 5): closed-loop recall from random initial poses."""
     cfg = load_config(config)
-    from hexgait.study.experiments import run_recall, total_recall_steps
+    from hexgait.study.recall import run_recall, total_recall_steps
 
-    with _progress(total_recall_steps(cfg, "recall"), quiet, "recall") as advance:
+    with _progress(total_recall_steps(cfg), quiet, "recall") as advance:
         _run_experiment(run_recall, cfg, out, threads=threads or None, progress=advance,
                         echo=typer.echo)
 
@@ -79,14 +79,15 @@ def sweep_sensor_errors(
                                                                  "sweep in this run folder.")
                       ] = None,
 ) -> None:
-    """Paper E3 and E4 (Figs. 7, 8): reversed touch sensors by count and by interval."""
+    """Paper E3 and E4 (Figs. 7, 8): touch-sensor faults by count and by interval, under
+    each fault model (periodic, random, burst, stuck)."""
     if resume is not None:
         from hexgait.runs import RunFolderError, read_manifest
 
         try:
             read_manifest(resume)
             if config is None:
-                from hexgait.study.experiments import sweep_resume_config
+                from hexgait.study.sweep import sweep_resume_config
 
                 cfg = sweep_resume_config(resume)
         except RunFolderError as exc:
@@ -94,9 +95,9 @@ def sweep_sensor_errors(
             raise typer.Exit(2) from None
     if resume is None or config is not None:
         cfg = load_config(config)
-    from hexgait.study.experiments import run_sweep, total_recall_steps
+    from hexgait.study.sweep import run_sweep, total_recall_steps
 
-    with _progress(total_recall_steps(cfg, "sweep"), quiet, "sweep") as advance:
+    with _progress(total_recall_steps(cfg), quiet, "sweep") as advance:
         _run_experiment(run_sweep, cfg, out, resume=resume, threads=threads or None,
                         progress=advance, echo=typer.echo)
 
@@ -109,7 +110,7 @@ def check(run_dir: Annotated[Path, typer.Argument(help="A run folder.")]) -> Non
     Exit 0 when everything is verified, 1 (one line per failure) when a file or claim fails
     or the run did not complete, 2 (one line) when the folder is not a hexgait run or its
     manifest is malformed."""
-    from hexgait.study.experiments import check_run
+    from hexgait.study.check import check_run
 
     code, lines = check_run(run_dir)
     for line in lines:

@@ -97,7 +97,7 @@ sensors:
   touch_faults:               # the paper's reversed touch sensors (section 4.3)
     model: periodic           # periodic: every n-th recall, from a random phase per episode;
                               # random: each recall with probability 1/n; burst: n faulty
-                              # recalls, then n clean; stuck: hold the reading n, then n free
+                              # recalls, then n clean; stuck: hold the last reading n, then n free
     reversed: 0               # how many sensors a fault hits (they read the opposite)
     interval_steps: 1         # the model's n
     legs: null                # null: drawn at random each time; or a fixed list, e.g. [L1, R2]
@@ -137,10 +137,12 @@ experiments:
     drop_m: 0.05              # m, dropped onto the floor from this much above standing
     with_obstacles: false     # section 4.1 has no obstacle; true: the config's world
   sweep:                      # `hexgait sweep-sensor-errors`: paper E3 (Fig. 7), E4 (Fig. 8)
-    counts: [0, 1, 2, 3, 4, 5, 6]    # (a) k sensors reversed at every step
-    intervals: [1, 2, 3, 5, 10, 20]  # (b) interval_count sensors reversed every n steps
+    fault_models: [periodic, random, burst, stuck]  # each swept, side by side
+    counts: [0, 1, 2, 3, 4, 5, 6]    # (a) E3: k sensors faulty ...
+    count_interval: 1                #     ... with the model's n = 1 (every recall)
+    intervals: [1, 2, 3, 5, 10, 20]  # (b) E4: interval_count sensors with n = each of these
     interval_count: 2
-    seeds: 10                 # episodes per condition
+    seeds: 30                 # episodes per condition (each its own randomization)
     fixed_legs: null          # null: reversed sensors drawn at random each time; or e.g.
                               # [L1, R2, L3, R1, L2, R3]: the first k are reversed
     min_rank_correlation: 0.7 # the claims' threshold on |Spearman rho|

@@ -165,8 +165,8 @@ class TouchFaults:
     - periodic: reversed at every n-th recall, from a phase drawn per episode;
     - random: reversed at each recall with probability 1/n;
     - burst: reversed for n consecutive recalls, then n clean (phase drawn per episode);
-    - stuck: the sensors hold the reading they had when they stuck, for n recalls, then n
-      free (phase drawn per episode).
+    - stuck: the sensors hold their last reading from before they stuck (the previous
+      recall's), for n recalls, then n free (phase drawn per episode).
 
     Which sensors: `legs` when given (fixed), otherwise drawn at random at each faulty recall
     (for `stuck`, at the start of each stuck period). The fields are named as in the config's
@@ -255,6 +255,7 @@ class FaultProcess:
         self._fixed = (None if touch.legs is None
                        else np.isin(np.arange(len(LEGS)), [LEGS.index(g) for g in touch.legs]))
         self._stuck: tuple[np.ndarray, np.ndarray] | None = None  # (mask, held readings)
+        self._last: np.ndarray | None = None  # the previous recall's true touch states
 
     def _faulty(self, step: int) -> bool:
         touch = self.faults.touch
@@ -280,12 +281,13 @@ class FaultProcess:
             return touch.copy()
         faulty = self._faulty(step)
         if faults.model == "stuck":
+            last, self._last = self._last, touch.copy()
             if not faulty:
                 self._stuck = None
                 return touch.copy()
             if self._stuck is None:
                 mask = self._legs()
-                self._stuck = (mask, touch[mask].copy())
+                self._stuck = (mask, (touch if last is None else last)[mask].copy())
             seen = touch.copy()
             seen[self._stuck[0]] = self._stuck[1]
             return seen

@@ -151,7 +151,7 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
                               title=f"walked {s.distance_walked_m:.2f} m, collision: "
                                     f"{'yes' if s.collided else 'no'}, fall: "
                                     f"{'yes' if s.fell else 'no'}")
-        plots.similarity_plot(result.records, run.path / "similarity")
+        plots.similarity_plot(result.records, run.path / "similarity", turning_gaits(config))
         wall = time.perf_counter() - started
         run.update(summary=asdict(result.summary), physics_steps=result.physics_steps,
                    wall_seconds=round(wall, 3), timing_notes=result.timing_notes)

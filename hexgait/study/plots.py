@@ -88,18 +88,27 @@ def trajectory_plot(config: ExperimentConfig, path: np.ndarray, records: Sequenc
              heading_deg=config.start.heading_deg)
 
 
-def similarity_plot(records: Sequence[StepRecord], stem: Path) -> None:
-    """Similarity to the nearest stored pattern at each recall step."""
+def similarity_plot(records: Sequence[StepRecord], stem: Path,
+                    turning: frozenset[str] | None = None) -> None:
+    """Similarity to the nearest stored pattern at each recall step, on an axis that shows
+    its range; a line where the turning gait was selected."""
     steps = [r.step for r in records]
+    whole = [100 * r.similarity for r in records]
+    nxt = [100 * r.next_similarity for r in records]
     fig, ax = plt.subplots(figsize=(7, 3))
-    ax.plot(steps, [100 * r.similarity for r in records], lw=1.2, label="whole pattern")
-    ax.plot(steps, [100 * r.next_similarity for r in records], lw=1.0, ls="--",
-            label="next angles")
+    ax.plot(steps, whole, lw=1.2, label="whole pattern")
+    ax.plot(steps, nxt, lw=1.0, ls="--", label="next angles")
+    if turning is not None:
+        for k in gait_switches([r.gait for r in records], turning).steps:
+            ax.axvline(k, color="tab:red", lw=1, ls=":", label="turning selected")
     ax.set_xlabel("recall step")
     ax.set_ylabel("similarity [%]")
-    ax.set_ylim(-105, 105)
+    low = min([*whole, *nxt, 100.0]) if records else 0.0
+    ax.set_ylim(max(-105.0, low - 0.1 * (105 - low) - 1), 102)
+    handles, labels = ax.get_legend_handles_labels()
+    unique = dict(zip(labels, handles, strict=True))
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(unique.values(), unique.keys(), fontsize=8)
     fig.tight_layout()
     _save(fig, stem)
 
@@ -117,7 +126,7 @@ def recall_plot(result, stem: Path, within_steps: int) -> None:
     ax.axvline(within_steps, color="tab:red", ls="--", lw=1, label=f"step {within_steps}")
     ax.set_xlabel("recall step")
     ax.set_ylabel("similarity to the nearest stored pattern [%]")
-    ax.set_ylim(-105, 105)
+    ax.set_ylim(max(-105.0, float(np.nanmin(sim)) - 5), 102)
     ax.set_title(f"{sim.shape[0]} random initial poses", fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
@@ -125,52 +134,125 @@ def recall_plot(result, stem: Path, within_steps: int) -> None:
     _save(fig, stem)
 
 
-def sweep_plots(config: ExperimentConfig, run_dir: Path, rows: list[dict],
-                episodes: dict[str, dict], conditions: Sequence[tuple[str, Any]]) -> None:
-    """Trajectory overlays per condition against the basic motion (Figs. 7 and 8), and the
-    deviation against k and against the interval with 95 % confidence intervals.
-    `conditions`: (mode, condition) pairs, the first the fault-free reference; each condition
-    has `key`, `count` and `interval`."""
-    reference = episodes[conditions[0][1].key]
-    for mode, title in (("count", "k touch sensors reversed at every step"),
-                        ("interval", f"{config.experiments.sweep.interval_count} sensors "
-                                     "reversed every n steps")):
-        chosen = [c for m, c in conditions if m == mode]
-        fig, axes = plt.subplots(1, len(chosen), figsize=(2.6 * len(chosen), 3.2), sharey=True,
-                                 squeeze=False)
-        for ax, c in zip(axes[0], chosen, strict=True):
-            draw_obstacles(ax, config)
-            for path in episodes[c.key]["paths"]:
-                p = path[path[:, 0] >= 0]
-                ax.plot(p[:, 1], p[:, 2], color="tab:red", lw=0.6, alpha=0.6)
-            ref = reference["paths"][0]
-            ref = ref[ref[:, 0] >= 0]
-            ax.plot(ref[:, 1], ref[:, 2], color="k", lw=1.2, label="basic motion")
-            ax.set_title(f"k={c.count}" if mode == "count" else f"every {c.interval}",
-                         fontsize=9)
-            ax.set_aspect("equal", adjustable="datalim")
-            ax.grid(True, alpha=0.3)
-            ax.set_xlabel("x [m]")
-        axes[0][0].set_ylabel("y [m]")
-        fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
-        _save(fig, run_dir / f"trajectories_{mode}")
+MODE_TEXT = {"count": ("k", "faulty touch sensors k"),
+             "interval": ("interval", "fault interval n [recalls]")}
 
-        var = "k" if mode == "count" else "interval"
-        sel = [r for r in rows if r["mode"] == mode]
-        xs = sorted({r[var] for r in sel})
-        means, halves = [], []
-        for x in xs:
-            d = np.array([r["mean_deviation_m"] for r in sel if r[var] == x])
-            means.append(d.mean())
-            halves.append(1.96 * d.std(ddof=1) / np.sqrt(len(d)) if len(d) > 1 else 0.0)
-        fig, ax = plt.subplots(figsize=(4.5, 3.2))
-        ax.errorbar(xs, means, yerr=halves, fmt="o-", capsize=3)
-        ax.set_xlabel("reversed sensors k" if mode == "count" else "interval [steps]")
-        ax.set_ylabel("mean deviation from basic motion [m]")
-        if mode == "interval":
-            ax.set_xscale("log")
+
+def sweep_plots(config: ExperimentConfig, run_dir: Path, rows: Sequence[dict[str, Any]],
+                conditions: Sequence[dict[str, Any]], claims: Sequence[dict[str, Any]],
+                episodes: dict[str, dict[str, Any]], modes: Sequence[tuple[str, Any]],
+                reference: Any) -> None:
+    """For each fault model and mode: the trajectory overlays (Figs. 7 and 8), each seed's
+    faulted path over its own fault-free run (the path its deviation is measured against),
+    and the deviation trend with Student-t intervals, Spearman's rho, p and the threshold.
+    `rows`: the episodes; `conditions`: their per-condition statistics; `episodes`: the
+    paths by condition key; `modes`: (mode, condition) pairs, each condition with `model`,
+    `count`, `interval` and `runs_as()`; `reference`: the fault-free condition."""
+    s = config.experiments.sweep
+    base = episodes[reference.key]["paths"]
+    for model in s.fault_models:
+        for mode in ("count", "interval"):
+            chosen = [c for m, c in modes if m == mode and c.model == model]
+            if not chosen:
+                continue
+            _overlay(config, run_dir / f"trajectories_{model}_{mode}", chosen, episodes, base,
+                     f"{model} faults: " + (f"k sensors, n = {s.count_interval}"
+                                            if mode == "count" else
+                                            f"{s.interval_count} sensors, every n recalls"),
+                     mode)
+            cond = [r for r in conditions if r["fault_model"] == model and r["mode"] == mode]
+            found = [c for c in claims if c.get("fault_model") == model
+                     and c["name"].startswith("E3" if mode == "count" else "E4")]
+            _trend(run_dir / f"deviation_{model}_{mode}", cond, found[0] if found else None,
+                   mode, model)
+    for mode in ("count", "interval"):
+        _trend_by_model(run_dir / f"deviation_{mode}_models", conditions, claims, mode)
+
+
+def _overlay(config: ExperimentConfig, stem: Path, chosen: Sequence[Any],
+             episodes: dict[str, dict[str, Any]], base: Sequence[np.ndarray], title: str,
+             mode: str) -> None:
+    fig, axes = plt.subplots(1, len(chosen), figsize=(2.6 * len(chosen), 3.4), sharey=True,
+                             squeeze=False)
+    for ax, c in zip(axes[0], chosen, strict=True):
+        draw_obstacles(ax, config)
+        for path in base:
+            ref = after_start(path)
+            ax.plot(ref[:, 1], ref[:, 2], color="k", lw=0.5, alpha=0.5,
+                    label="each seed's fault-free run")
+        for path in episodes[c.runs_as().key]["paths"]:
+            p = after_start(path)
+            ax.plot(p[:, 1], p[:, 2], color="tab:red", lw=0.6, alpha=0.6,
+                    label=f"with faults ({len(base)} seeds)")
+        ax.set_title(f"k = {c.count}" if mode == "count" else f"n = {c.interval}", fontsize=9)
+        ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
-        ax.set_title("mean over seeds, 95 % confidence interval", fontsize=9)
-        fig.tight_layout()
-        _save(fig, run_dir / f"deviation_{mode}")
+        ax.set_xlabel("x [m]")
+    axes[0][0].set_ylabel("y [m]")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    unique = dict(zip(labels, handles, strict=True))
+    fig.legend(unique.values(), unique.keys(), loc="lower center", ncol=3, fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    _save(fig, stem)
+
+
+def _claim_text(claim: dict[str, Any] | None) -> str:
+    if claim is None:
+        return ""
+    return (f"rho = {claim['value']:+.2f} (p = {claim['p']:.2g}) over {claim['n']} episodes; "
+            f"threshold {claim['threshold']:+.2f}: {'PASS' if claim['pass'] else 'FAIL'}\n"
+            f"rho over condition means {claim['rho_condition_means']:+.2f} "
+            f"(p = {claim['p_condition_means']:.2g})")
+
+
+def _trend(stem: Path, cond: Sequence[dict[str, Any]], claim: dict[str, Any] | None, mode: str,
+           model: str) -> None:
+    var, label = MODE_TEXT[mode]
+    cond = sorted(cond, key=lambda r: r[var])
+    xs = np.arange(len(cond))  # the values themselves as tick labels, evenly spaced
+    means = np.array([r["mean_deviation_m"] for r in cond], dtype=float)
+    low = means - np.array([r["ci_low_m"] for r in cond], dtype=float)
+    high = np.array([r["ci_high_m"] for r in cond], dtype=float) - means
+    fig, ax = plt.subplots(figsize=(5.2, 3.6))
+    ax.errorbar(xs, means, yerr=np.nan_to_num(np.vstack([low, high])), fmt="o-", capsize=3,
+                label=f"mean over seeds, {int(100 * 0.95)} % t interval")
+    ax.set_xticks(xs, [str(r[var]) for r in cond])
+    ax.set_xlabel(label)
+    ax.set_ylabel("mean deviation from the fault-free run [m]")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(f"{'E3' if mode == 'count' else 'E4'}, {model} faults", fontsize=10)
+    ax.text(0.02, 0.98, _claim_text(claim), transform=ax.transAxes, va="top", fontsize=7,
+            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.8"})
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    _save(fig, stem)
+
+
+def _trend_by_model(stem: Path, conditions: Sequence[dict[str, Any]],
+                    claims: Sequence[dict[str, Any]], mode: str) -> None:
+    var, label = MODE_TEXT[mode]
+    models = list(dict.fromkeys(r["fault_model"] for r in conditions))
+    fig, ax = plt.subplots(figsize=(5.6, 3.8))
+    for j, model in enumerate(models):
+        cond = sorted((r for r in conditions if r["fault_model"] == model and r["mode"] == mode),
+                      key=lambda r: r[var])
+        if not cond:
+            continue
+        xs = np.arange(len(cond)) + 0.06 * (j - (len(models) - 1) / 2)
+        means = np.array([r["mean_deviation_m"] for r in cond], dtype=float)
+        err = np.nan_to_num(np.vstack([means - np.array([r["ci_low_m"] for r in cond]),
+                                       np.array([r["ci_high_m"] for r in cond]) - means]))
+        found = [c for c in claims if c.get("fault_model") == model
+                 and c["name"].startswith("E3" if mode == "count" else "E4")]
+        rho = f", rho {found[0]['value']:+.2f}" if found else ""
+        ax.errorbar(xs, means, yerr=err, fmt="o-", capsize=2, ms=3, label=f"{model}{rho}")
+        ax.set_xticks(np.arange(len(cond)), [str(r[var]) for r in cond])
+    ax.set_xlabel(label)
+    ax.set_ylabel("mean deviation from the fault-free run [m]")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(f"{'E3' if mode == 'count' else 'E4'} by fault model (95 % t intervals)",
+                 fontsize=10)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    _save(fig, stem)

@@ -74,15 +74,17 @@ class Correlation:
 
 def spearman(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> Correlation:
     """Spearman's rho and its two-sided p-value (scipy.stats.spearmanr) over the pairs where
-    both are finite; nan when a side is constant or fewer than 3 pairs remain."""
+    both are finite; nan when a side is constant or fewer than 2 pairs remain (with 2 pairs
+    rho is +-1 and p is nan)."""
     a, b = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     keep = np.isfinite(a) & np.isfinite(b)
     a, b = a[keep], b[keep]
     n = int(a.size)
-    if n < 3 or np.all(a == a[0]) or np.all(b == b[0]):
+    if n < 2 or np.all(a == a[0]) or np.all(b == b[0]):
         return Correlation(math.nan, math.nan, n)
     result = stats.spearmanr(a, b)
-    return Correlation(float(result.statistic), float(result.pvalue), n)
+    rho = float(np.clip(result.statistic, -1.0, 1.0))
+    return Correlation(rho, float(result.pvalue) if n > 2 else math.nan, n)
 
 
 def distinct_outcomes(values: Sequence[float] | np.ndarray, decimals: int = 4) -> int:
