@@ -184,3 +184,42 @@ def test_without_the_distance_hold_the_robot_clips_the_corner(config):
     s = run_episode(no_hold).summary
     assert s.collided
     assert s.turn_selections > 1
+
+
+def _with(config, **sections):
+    """The config with some sections' keys replaced, e.g.
+    _with(c, sensors={"distance_faults": {...}})."""
+    data = config.model_dump(mode="json")
+    for section, values in sections.items():
+        for key, value in values.items():
+            if isinstance(value, dict):
+                data[section][key] = {**data[section][key], **value}
+            else:
+                data[section][key] = value
+    from hexgait.config import config_from_mapping
+
+    return config_from_mapping(data, "<test>")
+
+
+def test_distance_faults_change_what_the_memory_sees(config, basic):
+    short = _with(config, simulation={"recall_steps": 40})
+    dropped = run_episode(_with(short, sensors={"distance_faults": {"dropout_rate": 1.0}}))
+    assert all(r.distance_m == float("inf") for r in dropped.records)
+    assert dropped.summary.first_turn_step is None  # the box is never seen: no turn
+    ghosts = run_episode(_with(short, sensors={"distance_faults": {"spurious_rate": 1.0,
+                                                                   "spurious_m": 0.15}}))
+    assert all(r.distance_m == 0.15 for r in ghosts.records)
+    # a spurious near reading everywhere turns at the first shared pose, long before the box
+    assert ghosts.summary.first_turn_step is not None
+    assert ghosts.summary.first_turn_step < basic.summary.first_turn_step
+
+
+def test_a_randomized_simulate_is_reproducible_and_differs_from_the_nominal(config, basic):
+    varied = _with(config, randomization={"in_simulate": True},
+                   simulation={"recall_steps": 30})
+    a, b = run_episode(varied), run_episode(varied)
+    assert np.array_equal(a.path, b.path)
+    nominal = run_episode(_with(config, simulation={"recall_steps": 30}))
+    assert not np.array_equal(a.path, nominal.path)
+    other_seed = run_episode(varied.model_copy(update={"seed": 1}))
+    assert not np.array_equal(a.path, other_seed.path)

@@ -17,7 +17,7 @@ from hexgait.config import ExperimentConfig
 from hexgait.gait.controller import StepRecord, run_loop
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.patterns import RobotState, start_joint_angles
-from hexgait.gait.sensors import FAULT_STREAM, TouchFaults, episode_rng
+from hexgait.gait.sensors import FAULT_STREAM, SensorFaults, episode_rng
 from hexgait.gait.switching import gait_switches, turning_gaits
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import Calibration, HardwareSettings, check_link_budget
@@ -108,10 +108,10 @@ def stand_up(robot: HardwareRobot, config: ExperimentConfig, calibration: Calibr
 
 def walk(robot: HardwareRobot, memory: GaitMemory, config: ExperimentConfig, steps: int,
          on_step: Callable[[StepRecord], None]) -> None:
-    """The controller loop, with the config's touch faults from the fault stream of its seed
-    (as in simulation)."""
+    """The controller loop, with the config's sensor faults (touch and distance) from the
+    fault stream of its seed, as in simulation."""
     run_loop(robot, memory, steps, config.simulation.phase_s,
-             TouchFaults.from_config(config.sensors.touch_faults),
+             SensorFaults.from_config(config.sensors),
              episode_rng(config.seed, FAULT_STREAM), on_step=on_step)
 
 

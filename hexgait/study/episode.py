@@ -16,7 +16,7 @@ from hexgait.config import ExperimentConfig
 from hexgait.gait.controller import StepRecord, run_loop
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.paths import after_start, net_displacement, path_length
-from hexgait.gait.sensors import TouchFaults
+from hexgait.gait.sensors import SensorFaults
 from hexgait.gait.switching import gait_switches, turning_gaits
 from hexgait.runs import atomic_write, create_exclusive, open_run
 
@@ -99,7 +99,7 @@ def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
 
     memory = memory or GaitMemory.from_config(config)
     robot = robot or SimRobot.from_config(config)
-    faults = TouchFaults.from_config(config.sensors.touch_faults)
+    faults = SensorFaults.from_config(config.sensors)
     # the faults draw from a stream of their own, so adding faults does not change the noise
     fault_rng = robot.fault_rng
     records: list[StepRecord] = []
