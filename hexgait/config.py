@@ -736,8 +736,8 @@ def _format_error(root: type[BaseModel], source: str, err: Mapping[str, Any]) ->
 # ---------------------------------------------------------------------------------------------
 # Checks that span several keys
 
-#: The most physics steps one command may run, summed over its episodes: about 400 times the
-#: default sensor-error sweep (2.4 million), hours of computing at most, never unbounded.
+#: The most physics steps one command may run, summed over its episodes: about 45 times the
+#: default sensor-error sweep (21 million), hours of computing at most, never unbounded.
 MAX_PHYSICS_STEPS = 10**9
 #: The most torso path samples one command may record, summed over its episodes.
 MAX_PATH_SAMPLES = 2 * 10**7
@@ -953,7 +953,10 @@ def run_sizes(config: ExperimentConfig) -> dict[str, tuple[str, int, float]]:
     sim = config.simulation
     recall = config.experiments.recall
     sweep = config.experiments.sweep
-    conditions = len(sweep.fault_models) * (len(sweep.counts) + len(sweep.intervals))
+    # the fault-free reference once, then each model's faulty conditions (an upper bound:
+    # conditions that are the same episodes run once)
+    conditions = 1 + len(sweep.fault_models) * (len([k for k in sweep.counts if k])
+                                                + len(sweep.intervals))
     return {
         "simulation.recall_steps": ("a simulation run", 1,
                                     episode_seconds(sim, sim.recall_steps)),

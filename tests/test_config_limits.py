@@ -287,7 +287,8 @@ def test_total_physics_work_is_bounded(tmp_path):
     assert "simulation.recall_steps: a simulation run would take 1e+10 physics steps" in text
     assert "experiments.sweep.seeds: the sensor-error sweep would take" in text
     (line,) = problems_of(load_config, write(tmp_path, "experiments: {sweep: {seeds: 10000}}\n"))
-    assert "experiments.sweep.seeds: the sensor-error sweep would take 2.37e+09" in line
+    # (1 reference + 4 models x 12 faulty conditions) x 10000 seeds x 36.5 s / 0.002 s
+    assert "experiments.sweep.seeds: the sensor-error sweep would take 8.94e+09" in line
     (line,) = problems_of(load_config, write(tmp_path, "experiments: {recall: {poses: 100000,"
                                                       " steps: 10000}}\n"))
     assert line.startswith(f"{tmp_path / 'c.yaml'}: experiments.recall.poses: the recall "
@@ -306,7 +307,7 @@ def test_path_samples_are_bounded(tmp_path):
 
 def test_default_is_well_inside_the_work_bound(config):
     for _what, episodes, seconds in cfgmod.run_sizes(config).values():
-        assert episodes * seconds / config.simulation.timestep_s < cfgmod.MAX_PHYSICS_STEPS / 100
+        assert episodes * seconds / config.simulation.timestep_s < cfgmod.MAX_PHYSICS_STEPS / 30
 
 
 def test_problem_lines_are_capped(tmp_path):

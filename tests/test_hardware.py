@@ -607,7 +607,7 @@ def test_cli_ctrl_c_disarms_over_a_real_pty(cal, tmp_path, sig):
         pty.close()
     assert proc.returncode == 130, err
     assert "Traceback" not in err
-    assert err.strip().splitlines()[-1].startswith("interrupted: disarmed")
+    assert err.strip().splitlines()[-1].startswith("interrupted: the run folder keeps")
     assert robot.board.state == p.BoardState.SAFE_STANCE
     assert [why for _, kind, why in robot.board.events if kind == "disarmed"] == ["disarm"]
     (run_dir,) = tmp_path.iterdir()
