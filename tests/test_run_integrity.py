@@ -161,17 +161,22 @@ def test_check_fails_a_changed_episode_file(runs, tmp_path):
     assert code == 1 and any("episodes/periodic_k6_i8.npz" in line for line in lines)
 
 
+def _shift_deviation(run, name, row, delta):
+    """Add `delta` to one row's mean_deviation_m in a CSV and forge the manifest's hashes."""
+    rows = list(csv.DictReader((run / name).open(newline="")))
+    rows[row]["mean_deviation_m"] = str(float(rows[row]["mean_deviation_m"]) + delta)
+    with (run / name).open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    _forge(run, name)
+
+
 def test_sweep_csv_edited_with_forged_hashes_is_caught_by_recomputing(runs, tmp_path):
     """The manifest's hashes updated to match an edited episodes.csv: the rows recomputed from
     the episodes disagree."""
     run = _copy(runs["sweep"], tmp_path)
-    rows = list(csv.DictReader((run / "episodes.csv").open(newline="")))
-    rows[-1]["mean_deviation_m"] = str(float(rows[-1]["mean_deviation_m"]) + 0.5)
-    with (run / "episodes.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    _forge(run, "episodes.csv")
+    _shift_deviation(run, "episodes.csv", -1, 0.5)
     code, lines = check_run(run)
     assert code == 1 and _one_line_each(lines)
     assert lines[0].startswith("FAIL: claims not recomputed: episodes.csv: line")
@@ -675,13 +680,7 @@ def test_condition_table_edited_with_forged_hashes_is_caught(runs, tmp_path):
     """sweep.csv (n, mean, sd, t interval, distinct outcomes per condition) must be the
     statistics of episodes.csv."""
     run = _copy(runs["sweep"], tmp_path)
-    rows = list(csv.DictReader((run / "sweep.csv").open(newline="")))
-    rows[1]["mean_deviation_m"] = str(float(rows[1]["mean_deviation_m"]) + 0.25)
-    with (run / "sweep.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    _forge(run, "sweep.csv")
+    _shift_deviation(run, "sweep.csv", 1, 0.25)
     code, lines = check_run(run)
     assert code == 1 and _one_line_each(lines)
     assert lines[0].startswith("FAIL: claims not recomputed: sweep.csv: line 3 differs")
