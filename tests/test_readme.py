@@ -55,3 +55,20 @@ def test_the_docs_check_catches_a_stale_name():
     assert _resolves("hexgait.gait.memory.GaitMemory")
     assert not _resolves("hexgait.batch.BatchWorld")  # moved to hexgait.sim.world
     assert not _resolves("hexgait.sim.world.NoSuchThing")
+
+
+def test_scripts_and_benchmarks_name_only_modules_that_exist():
+    """Also inside strings (a benchmark's subprocess code), where no import checks them."""
+    root = README.parent
+    files = [*sorted((root / "scripts").glob("*.py")), *sorted((root / "benchmarks").glob("*.py")),
+             root / "firmware" / "harness" / "emulator.py"]
+    missing = []
+    for path in files:
+        text = path.read_text()
+        for package, names in re.findall(r"from (hexgait(?:\.\w+)*) import ([\w, ]+)", text):
+            for name in (n.strip().split(" as ")[0] for n in names.split(",")):
+                if name and not _resolves(f"{package}.{name}"):
+                    missing.append(f"{path.name}: {package}.{name}")
+        missing += [f"{path.name}: {m}" for m in re.findall(r"hexgait(?:\.[A-Za-z_]\w*)+", text)
+                    if not _resolves(m)]
+    assert missing == []
