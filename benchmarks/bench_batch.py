@@ -144,7 +144,8 @@ def main() -> int:
     t_pass = startup_seconds([python, "-c", "pass"], 5)
     t_help = startup_seconds([python, "-m", "hexgait.cli", "--help"], 5)
 
-    code = ("import numpy as np, time; t=time.perf_counter(); from hexgait.gait import associatron as a;"
+    code = ("import numpy as np, time; t=time.perf_counter(); "
+            "from hexgait.gait import associatron as a;"
             "M=a.learn(np.eye(4,dtype=np.int8)); a.recall(M, np.ones(4,dtype=np.int8));"
             "a.recall_batch(M, np.ones((2,4),dtype=np.int8)); "
             "a.nearest_pattern_batch(np.ones((2,4),dtype=np.int8), np.eye(4,dtype=np.int8));"

@@ -28,12 +28,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hexgait.config import ConfigError, ExperimentConfig, load_config
+from hexgait.config import ExperimentConfig, load_config
 from hexgait.gait.analysis import gait_distance, pose_state
 from hexgait.gait.memory import Completions, GaitMemory
 from hexgait.gait.patterns import RobotState
 from hexgait.gait.sensors import SensorFaults
 from hexgait.names import LEGS
+from hexgait.reading import ConfigError
 
 INTERVALS = (1, 2, 3, 5, 10, 20)
 MODELS = ("periodic", "random")

@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="link settings YAML (default: the built-in defaults)")
     parser.add_argument("--out", type=Path, default=HEADER, help=f"default: {HEADER}")
     args = parser.parse_args(argv)
-    from hexgait.config import ConfigError
+    from hexgait.reading import ConfigError
 
     try:
         text = generate(args.calibration, args.hardware)

@@ -28,10 +28,11 @@ import sys
 
 import numpy as np
 
-from hexgait.config import ConfigError, ExperimentConfig, load_config
+from hexgait.config import ExperimentConfig, load_config
 from hexgait.gait import associatron
 from hexgait.gait.memory import Completions, GaitMemory
 from hexgait.names import JOINTS, LEGS, joint_index
+from hexgait.reading import ConfigError
 
 STATUS = {associatron.FIXED_POINT: "fixed_point", associatron.TWO_CYCLE: "two_cycle",
           associatron.STEP_CAP: "step_cap"}

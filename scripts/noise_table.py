@@ -10,9 +10,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from hexgait.config import ConfigError, load_config
+from hexgait.config import load_config
 from hexgait.gait import analysis
 from hexgait.gait.memory import GaitMemory
+from hexgait.reading import ConfigError
 
 
 def table(config_path: str | None, max_flips: int, samples: int, seed: int) -> str:

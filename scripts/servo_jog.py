@@ -25,11 +25,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def main(argv: list[str] | None = None) -> int:
-    from hexgait.config import ConfigError
     from hexgait.hardware import protocol as p
     from hexgait.hardware.calibration import load_calibration
     from hexgait.hardware.link import Link, LinkError, open_port
     from hexgait.names import JOINTS
+    from hexgait.reading import ConfigError
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--port", required=True, help="serial device or pyserial URL")

@@ -21,10 +21,11 @@ import sys
 
 import numpy as np
 
-from hexgait.config import ConfigError, ExperimentConfig, load_config
+from hexgait.config import ExperimentConfig, load_config
 from hexgait.gait.analysis import pose_state
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.switching import gait_switches, turning_gaits
+from hexgait.reading import ConfigError
 
 OFF_GAIT = "off"
 

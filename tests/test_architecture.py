@@ -113,7 +113,7 @@ def test_each_room_is_a_folder():
              if p.is_dir() and (p / "__init__.py").exists()}
     assert rooms == {"gait", "sim", "hardware", "study", "cli"}
     flat = {p.stem for p in (REPO / "hexgait").glob("*.py")} - {"__init__"}
-    assert flat == {"names", "config", "runs"}
+    assert flat == {"names", "config", "reading", "runs"}
 
 
 def test_gait_memory_is_a_gait_controller(memory):

@@ -7,7 +7,8 @@ import textwrap
 import pytest
 from pydantic import ValidationError
 
-from hexgait.config import ConfigError, config_to_yaml, default_config, load_config
+from hexgait.config import config_to_yaml, default_config, load_config
+from hexgait.reading import ConfigError
 
 HEXGAIT = [sys.executable, "-m", "hexgait.cli"]
 

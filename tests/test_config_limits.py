@@ -14,15 +14,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hexgait import config as cfgmod
+from hexgait import reading
 from hexgait.config import (
-    MAX_FILE_BYTES,
-    ConfigError,
     ExperimentConfig,
     _default_mapping,
     config_from_mapping,
     load_config,
-    read_yaml_mapping,
 )
+from hexgait.reading import MAX_FILE_BYTES, ConfigError, read_yaml_mapping
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "config.md"
 
@@ -110,8 +109,8 @@ def test_format_error_never_reprs_a_giant_value():
     for _ in range(7):  # 10**8 elements when expanded, shared lists in memory
         big = [big] * 10
     start = time.perf_counter()
-    shown = cfgmod._shown(big)
-    line = cfgmod._format_error(ExperimentConfig, "src",
+    shown = reading._shown(big)
+    line = reading._format_error(ExperimentConfig, "src",
                                 {"loc": ("seed",), "type": "int_type", "input": big,
                                  "msg": "Input should be a valid integer"})
     assert time.perf_counter() - start < 0.1
@@ -313,7 +312,7 @@ def test_default_is_well_inside_the_work_bound(config):
 def test_problem_lines_are_capped(tmp_path):
     body = "gaits: [" + ", ".join(["{name: 1, patterns: 2, distance_m: x, legs: 3}"] * 16) + "]\n"
     lines = problems_of(load_config, write(tmp_path, body))
-    assert len(lines) == cfgmod.MAX_PROBLEMS + 1
+    assert len(lines) == reading.MAX_PROBLEMS + 1
     assert lines[-1].endswith("more problems")
 
 

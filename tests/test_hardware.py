@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexgait.config import ConfigError
 from hexgait.gait.sensors import psd_distance_from_adc
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import (
@@ -45,6 +44,7 @@ from hexgait.hardware.virtual.faults import LinkFaults
 from hexgait.hardware.virtual.robot import Lockstep, VirtualRobot
 from hexgait.hardware.virtual.server import PtyTransport, serve
 from hexgait.names import JOINTS
+from hexgait.reading import ConfigError
 from hexgait.runs import FAILED, INCOMPLETE, read_manifest
 
 REPO = Path(__file__).resolve().parents[1]

@@ -53,8 +53,8 @@ def problems(exc: Any, code: int = 2) -> typer.Exit:
 
 def load_config(path: Path | None):
     """The config at `path` (None: the embedded default), or exit 2 with its problems."""
-    from hexgait.config import ConfigError
     from hexgait.config import load_config as load
+    from hexgait.reading import ConfigError
 
     try:
         return load(path)

@@ -35,12 +35,12 @@ def _load_hardware(hardware: Path | None, calibration: Path | None, **overrides:
     line (None: not given), and their errors name the option (OPTION_OF_FIELD)."""
     from pydantic import ValidationError
 
-    from hexgait.config import ConfigError
     from hexgait.hardware.calibration import (
         HardwareSettings,
         load_calibration,
         load_hardware_settings,
     )
+    from hexgait.reading import ConfigError
 
     try:
         settings = load_hardware_settings(hardware)

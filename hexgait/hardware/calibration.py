@@ -17,12 +17,13 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field
 
-from hexgait.config import ConfigError, FrozenModel, read_yaml_mapping, validate_model
+from hexgait.config import FrozenModel
 from hexgait.hardware import protocol as p
 from hexgait.hardware.link import (
     LinkError,
 )
 from hexgait.names import JOINTS, LEGS, LegName
+from hexgait.reading import ConfigError, read_yaml_mapping, validate_model
 
 CALIBRATION_FILES = ("servos.yaml", "distance.yaml", "board.yaml")
 

@@ -59,7 +59,8 @@ def load_measured(path: str | Path) -> np.ndarray:
 def load_run(run_dir: str | Path) -> tuple[ExperimentConfig, np.ndarray, dict[str, Any]]:
     """The config and the torso path (t >= 0: after settling) of a simulate or
     virtual-robot run folder."""
-    from hexgait.config import ConfigError, config_from_mapping
+    from hexgait.config import config_from_mapping
+    from hexgait.reading import ConfigError
     from hexgait.runs import RunFolderError, read_manifest
 
     run_dir = Path(run_dir)

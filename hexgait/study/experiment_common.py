@@ -7,7 +7,8 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from hexgait.config import ConfigError, ExperimentConfig, config_from_mapping
+from hexgait.config import ExperimentConfig, config_from_mapping
+from hexgait.reading import ConfigError
 from hexgait.runs import RunFolderError
 
 Progress = Callable[[int], None]  # called with the number of recall steps just finished
