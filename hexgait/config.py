@@ -103,6 +103,11 @@ class SegmentConfig(FrozenModel):
     time: Literal["current", "next"] = "current"
     thresholds_m: Annotated[tuple[Annotated[Float, Field(gt=0.0, le=10.0)], ...],
                             Field(max_length=64)] | None = None
+    #: Touch only. null: one element a foot (+1 touching). A list: one element per group, the
+    #: signed majority of its feet (+1 touching, -1 not, times the leg's sign; 0 on a tie),
+    #: e.g. one tripod vote [{L1: 1, R2: 1, L3: 1, R1: -1, L2: -1, R3: -1}].
+    groups: Annotated[tuple[dict[LegName, Sign], ...], Field(min_length=1, max_length=64)
+                      ] | None = None
 
 
 class LayoutConfig(FrozenModel):
@@ -838,6 +843,14 @@ def _segment_problems(segments: tuple[SegmentConfig, ...]) -> Problems:
         elif seg.thresholds_m is not None:
             problems.append((f"layout.segments[{i}].thresholds_m",
                              f"only a distance segment takes thresholds, not {seg.kind}"))
+        if seg.groups is not None:
+            if seg.kind != "touch":
+                problems.append((f"layout.segments[{i}].groups",
+                                 f"only a touch segment takes groups, not {seg.kind}"))
+            for g, group in enumerate(seg.groups):
+                if not group:
+                    problems.append((f"layout.segments[{i}].groups[{g}]",
+                                     "a group needs at least one leg"))
         if seg.kind != "angles" and seg.time != "current":
             problems.append((f"layout.segments[{i}].time",
                              f"only angles can be the next state, not {seg.kind}"))

@@ -68,6 +68,8 @@ class PatternCodec:
     variable_names: tuple[str, ...] = ()
     #: For each angle-code element, the indices of its variables.
     element_terms: tuple[tuple[int, ...], ...] = ()
+    #: (n_touch, 6) signed incidence of the touch groups; None: one element a foot.
+    touch_groups: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def from_layout(cls, layout: LayoutConfig) -> PatternCodec:
@@ -79,16 +81,20 @@ class PatternCodec:
                 var_matrix[v, joint_index(leg, var.joint)] = sign
         terms = tuple(tuple(names.index(t) for t in element) for element in layout.angle_code)
         segments, start = [], 0
+        groups = None
         for seg in layout.segments:
             if seg.kind == "angles":
                 size = len(terms)
             elif seg.kind == "touch":
-                size = len(LEGS)
+                if seg.groups is not None:
+                    groups = np.array([[group.get(leg, 0) for leg in LEGS]
+                                       for group in seg.groups], dtype=float)
+                size = len(LEGS) if groups is None else len(groups)
             else:
                 size = len(seg.thresholds_m or ())
             segments.append(Segment(seg.name, seg.kind, seg.time, start, start + size))
             start += size
-        return cls(layout, tuple(segments), start, var_matrix, names, terms)
+        return cls(layout, tuple(segments), start, var_matrix, names, terms, groups)
 
     # -- segments -----------------------------------------------------------------------------
     def segment(self, name: str) -> Segment:
@@ -175,14 +181,25 @@ class PatternCodec:
         return np.radians(out)
 
     # -- touch and distance -------------------------------------------------------------------
-    @staticmethod
-    def encode_touch(touch: np.ndarray) -> np.ndarray:
-        return np.where(np.asarray(touch, dtype=bool), 1, -1).astype(np.int8)
+    def encode_touch(self, touch: np.ndarray) -> np.ndarray:
+        """Touch code of (6,) or (B, 6) states: +1 touching, -1 not, per foot; with groups,
+        each group's signed majority (0 on a tie)."""
+        feet = np.where(np.asarray(touch, dtype=bool), 1, -1).astype(np.int8)
+        if self.touch_groups is None:
+            return feet
+        return np.sign(feet @ self.touch_groups.T).astype(np.int8)
 
-    @staticmethod
-    def decode_touch(code: np.ndarray) -> np.ndarray:
-        """Touch states from a code; a 0 element ("unknown") reads as not touching."""
-        return np.asarray(code) > 0
+    def decode_touch(self, code: np.ndarray) -> np.ndarray:
+        """Touch states from a code; a 0 element ("unknown") reads as not touching. With
+        groups, each foot takes the sign of the first group that holds it."""
+        code = np.asarray(code)
+        if self.touch_groups is None:
+            return code > 0
+        feet = np.zeros(len(LEGS))
+        for g in range(len(self.touch_groups) - 1, -1, -1):
+            held = self.touch_groups[g] != 0
+            feet = np.where(held, code[..., g] * self.touch_groups[g], feet)
+        return feet > 0
 
     def encode_distance(self, distance_m: float | np.ndarray) -> np.ndarray:
         """Thermometer code: +1 where the distance is below the threshold; nan -> all 0.
