@@ -148,7 +148,7 @@ def evaluate(path: str | None, seeds: int, quick: bool) -> dict:
     ref = outcomes[0]
     by_k = outcomes[: len(counts)]
     by_pair = outcomes[len(counts): len(counts) + len(pairs)]
-    by_n = [outcomes[2]] + outcomes[len(counts) + len(pairs):]  # random at n = 1 is periodic
+    by_n = [outcomes[2], *outcomes[len(counts) + len(pairs):]]  # random n = 1 is periodic
 
     def ratio(o: Outcome) -> float:
         return float(np.mean(o.progress_m) / np.mean(ref.progress_m))
