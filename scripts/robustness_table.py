@@ -174,14 +174,17 @@ def evaluate(path: str | None, seeds: int, quick: bool) -> dict:
 
     dev_k = [deviation(o.paths, ref.paths) for o in by_k]
     dev_n = [deviation(o.paths, ref.paths) for o in by_n]
-    rho_k = float(stats.spearmanr(counts, dev_k).statistic)
-    rho_n = float(stats.spearmanr(INTERVALS, dev_n).statistic)
+    # a memory the faults never move (deviation 0 everywhere) has no trend to rank: "immune"
+    immune = max(dev_k + dev_n) == 0.0
+    rho_k = math.nan if immune else float(stats.spearmanr(counts, dev_k).statistic)
+    rho_n = math.nan if immune else float(stats.spearmanr(INTERVALS, dev_n).statistic)
     cliff_k, share_k = no_cliff(dev_k)
     cliff_n, share_n = no_cliff(dev_n)
     result["degrades"] = {
         "deviation_by_k_m": dev_k, "deviation_by_n_m": dev_n, "rho_k": rho_k, "rho_n": rho_n,
-        "largest_step_share_k": share_k, "largest_step_share_n": share_n,
-        "pass": bool(rho_k >= MIN_RHO and rho_n <= -MIN_RHO and cliff_k and cliff_n)}
+        "largest_step_share_k": share_k, "largest_step_share_n": share_n, "immune": immune,
+        "pass": bool(immune or (rho_k >= MIN_RHO and rho_n <= -MIN_RHO and cliff_k
+                                and cliff_n))}
 
     # 3: every start pose
     poses = ["home", *memory.patterns.names]
@@ -224,8 +227,9 @@ def markdown(r: dict) -> str:
         + ", ".join(f"{v:.2f}" for v in d["deviation_by_k_m"])
         + f" (rho {d['rho_k']:.2f}, largest step {d['largest_step_share_k']:.0%}); random "
         "n = 1, 2, 3, 5, 10, 20: " + ", ".join(f"{v:.2f}" for v in d["deviation_by_n_m"])
-        + f" (rho {d['rho_n']:.2f}, largest step {d['largest_step_share_n']:.0%}) | "
-        f"{_mark(d['pass'])} |",
+        + f" (rho {d['rho_n']:.2f}, largest step {d['largest_step_share_n']:.0%})"
+        + ("; immune: no fault moves the walk" if d["immune"] else "")
+        + f" | {_mark(d['pass'])} |",
         f"| 3 selects from anywhere | {len(s['starts']) - len(bad)}/{len(s['starts'])} start "
         "poses turn and never collide"
         + (": fails " + ", ".join(f"{p} (turned {s['starts'][p]['turned']}, collided "
