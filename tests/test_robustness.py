@@ -1,0 +1,104 @@
+"""Issue 12: the robust layout configs/robust/walsh63.yaml (docs/robustness.md) pinned by its
+memory-alone properties, and the touch `groups` coding it uses. Memory only: fast."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexgait.config import ConfigError, _default_mapping, _merge, config_from_mapping, load_config
+from hexgait.gait import analysis
+from hexgait.gait.memory import GaitMemory
+
+ROOT = Path(__file__).resolve().parents[1]
+WALSH63 = ROOT / "configs" / "robust" / "walsh63.yaml"
+VOTE24 = ROOT / "configs" / "robust" / "vote24.yaml"
+VOTE = {"L1": 1, "R2": 1, "L3": 1, "R1": -1, "L2": -1, "R3": -1}
+
+
+@pytest.fixture(scope="module")
+def walsh63() -> GaitMemory:
+    return GaitMemory.from_config(load_config(WALSH63))
+
+
+def _touch_fault_fraction(memory: GaitMemory, k: int) -> float:
+    """Every stored cue as sensed, with every k-subset of touch sensors reversed: the fraction
+    that still recalls the stored next angles."""
+    seg = memory.codec.next_angles.slice
+    ok = total = 0
+    for i, gait in enumerate(memory.patterns.gait_of):
+        state = analysis.pose_state(memory, i, analysis.gait_distance(memory, gait))
+        for subset in itertools.combinations(range(6), k):
+            touch = state.touch.copy()
+            touch[list(subset)] ^= True
+            done = memory.complete_batch(state.angles[None], touch[None],
+                                         np.array([state.distance_m]))[0]
+            ok += np.array_equal(done.state[seg], memory.patterns.matrix[i, seg])
+            total += 1
+    return ok / total
+
+
+def test_walsh63_layout_fixed_points_and_completion(walsh63):
+    assert walsh63.size == 63 and walsh63.codec.cue_size == 38
+    assert [s.size for s in walsh63.codec.segments] == [25, 1, 12, 25]
+    r = analysis.ranks(walsh63)
+    assert (r.stored_rank, r.cue_rank) == (8, 8)
+    assert all(analysis.fixed_points(walsh63))
+    assert all(analysis.completes_exactly(walsh63))
+
+
+def test_walsh63_noise_table(walsh63):
+    rows = analysis.noise_table(walsh63, 2, samples=5000)
+    assert [r.cues for r in rows] == [8, 304, 5624]  # every 1- and 2-subset of 38 cue elements
+    assert rows[1].next_exact == pytest.approx(290 / 304)  # 0.954 >= 0.95
+    assert rows[2].next_exact == pytest.approx(0.9018, abs=5e-5)  # >= 0.80
+    assert rows[1].next_exact >= 0.95 and rows[2].next_exact >= 0.80
+
+
+def test_walsh63_touch_faults_never_change_the_recall(walsh63):
+    assert [_touch_fault_fraction(walsh63, k) for k in (2, 4, 6)] == [1.0, 1.0, 1.0]
+
+
+def test_walsh63_switches_like_the_default(walsh63):
+    far, near = 0.80, 0.20
+    got = [analysis.switch_recalls(walsh63, i, near if g == "forward" else far)
+           for i, g in enumerate(walsh63.patterns.gait_of)]
+    assert got == [4, 3, 2, 1, 1, 4, 3, 2]
+
+
+def test_vote24_is_full_rank_but_keeps_small_basins():
+    memory = GaitMemory.from_config(load_config(VOTE24))
+    assert memory.size == 24 and all(analysis.completes_exactly(memory))
+    rows = analysis.noise_table(memory, 2, samples=5000)
+    assert rows[1].next_exact == pytest.approx(97 / 128)  # 0.758: far below 0.95
+    assert [_touch_fault_fraction(memory, k) for k in (3, 4)] == [1.0, 0.625]
+
+
+def test_touch_groups_encode_a_signed_majority():
+    memory = GaitMemory.from_config(load_config(WALSH63))
+    codec = memory.codec
+    a_up = np.array([False, True, False, True, False, True])  # L1 L2 L3 R1 R2 R3: A lifted
+    assert codec.encode_touch(a_up).tolist() == [-1]
+    assert codec.encode_touch(~a_up).tolist() == [1]
+    assert codec.encode_touch(np.ones(6, bool)).tolist() == [0]  # a tie: no information
+    assert codec.decode_touch(codec.encode_touch(a_up)).tolist() == a_up.tolist()
+
+
+def test_default_touch_code_is_unchanged():
+    memory = GaitMemory.from_config(load_config(None))
+    touch = np.array([True, False, True, True, False, False])
+    assert memory.codec.encode_touch(touch).tolist() == [1, -1, 1, 1, -1, -1]
+    assert memory.codec.touch.size == 6
+
+
+def test_groups_only_on_touch():
+    data = _merge(_default_mapping(), {"layout": {"segments": [
+        {"name": "current_angles", "kind": "angles"},
+        {"name": "touch", "kind": "touch"},
+        {"name": "distance", "kind": "distance", "thresholds_m": [0.3], "groups": [VOTE]},
+        {"name": "next_angles", "kind": "angles", "time": "next"}]}})
+    with pytest.raises(ConfigError, match="only a touch segment takes groups"):
+        config_from_mapping(data, "test")
