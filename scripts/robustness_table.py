@@ -242,6 +242,27 @@ def markdown(r: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def summary(results: list[dict]) -> str:
+    """One row per layout: the headline number of each target and PASS/FAIL."""
+    lines = ["| config | N | 1 keeps walking: worst progress k<=2 / k<=4, open turning k<=2, "
+             "falls | 2 degrades: rho k / rho n, largest step | 3 start poses ok | "
+             "4 noise 1 / 2 flips |", "|---|---:|---|---|---|---|"]
+    for r in results:
+        w, d, s, m = r["keeps_walking"], r["degrades"], r["selects"], r["memory"]
+        ok = sum(v["turned"] == r["seeds"] and not v["collided"] and not v["fell"]
+                 for v in s["starts"].values())
+        deg = ("immune (deviation 0)" if d["immune"] else
+               f"{d['rho_k']:.2f} / {d['rho_n']:.2f}, "
+               f"{max(d['largest_step_share_k'], d['largest_step_share_n']):.0%}")
+        lines.append(
+            f"| {r['config']} | {r['size']} | {w['worst_k_le_2']:.2f} / {w['worst_k_le_4']:.2f}, "
+            f"{max(w['open_turn_fraction'].values()):.3f}, {w['falls']} "
+            f"**{_mark(w['pass'])}** | {deg} **{_mark(d['pass'])}** | {ok}/{len(s['starts'])} "
+            f"**{_mark(s['pass'])}** | {m['noise_1']:.3f} / {m['noise_2']:.3f} "
+            f"**{_mark(m['pass'])}** |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("configs", nargs="*", default=[None])
@@ -249,12 +270,18 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true",
                         help="3 fixed pairs instead of 15, a sampled noise table")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--render", nargs="+", metavar="JSON", default=None,
+                        help="print the tables of earlier --json outputs instead of running")
     args = parser.parse_args()
-    results = [evaluate(c, args.seeds, args.quick) for c in (args.configs or [None])]
+    if args.render:
+        results = [r for path in args.render for r in json.loads(open(path).read())]
+    else:
+        results = [evaluate(c, args.seeds, args.quick) for c in (args.configs or [None])]
     if args.json:
         json.dump(results, sys.stdout, indent=1)
         print()
     else:
+        print(summary(results))
         print("\n".join(markdown(r) for r in results))
     return 0
 
