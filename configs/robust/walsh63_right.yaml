@@ -39,10 +39,11 @@ layout:
       kind: distance
       thresholds_m: [0.30, 0.30, 0.30, 0.30, 0.30, 0.30, 0.30, 0.30, 0.30, 0.10, 0.10, 0.10]
     - {name: next_angles, kind: angles, time: next}
-# The same memory with the turning gait mirrored (turns right, clockwise): the box reaches
-# 0.675 m to the left of the start line but only 0.275 m to the right, so a robot that starts
-# mid-turn (T2, T3 poses) and finishes the turn veers toward the box's long side, where the
-# narrow PSD beam still finds it, not toward the short side's corner, which it misses.
+# The same memory with the turning gait mirrored (turns right, clockwise). The box reaches
+# 0.675 m to the robot's right (+y) of the start line but only 0.275 m to its left (-y): a
+# robot that starts mid-turn (T2, T3 poses) and finishes the turn now veers toward the long
+# side, where the narrow PSD beam still finds the box, not toward the short side's corner.
+# Measured: the T2, T3 starts pass, most others now collide (docs/robustness.md).
 gaits:
   - name: forward
     patterns: [F1, F2, F3, F4]
