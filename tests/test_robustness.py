@@ -102,3 +102,24 @@ def test_groups_only_on_touch():
         {"name": "next_angles", "kind": "angles", "time": "next"}]}})
     with pytest.raises(ConfigError, match="only a touch segment takes groups"):
         config_from_mapping(data, "test")
+
+
+def _script(name: str):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(f"robust_{name}", ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_robustness_table_memory_target_and_cliff():
+    table = _script("robustness_table")
+    got = table.memory_targets(GaitMemory.from_config(load_config(WALSH63)), 5000)
+    assert got["pass"] and (got["fixed_points"], got["completed"]) == (8, 8)
+    default = table.memory_targets(GaitMemory.from_config(load_config(None)), 5000)
+    assert not default["pass"] and round(default["noise_1"], 3) == 0.719
+    # the default's measured deviation by k (docs/robustness.md): the k = 3 -> 4 step is a cliff
+    ok, share = table.no_cliff([0.0, 0.0, 0.58, 0.58, 1.24, 1.28, 1.28])
+    assert not ok and share == pytest.approx(0.66 / 1.28)
+    assert table.no_cliff([0.0, 0.1, 0.2, 0.3]) == (True, pytest.approx(1 / 3))
