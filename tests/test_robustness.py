@@ -4,6 +4,7 @@ memory-alone properties, and the touch `groups` coding it uses. Memory only: fas
 from __future__ import annotations
 
 import itertools
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -109,6 +110,7 @@ def _script(name: str):
 
     spec = importlib.util.spec_from_file_location(f"robust_{name}", ROOT / "scripts" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
     spec.loader.exec_module(module)
     return module
 
