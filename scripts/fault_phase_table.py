@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import sys
 from collections import Counter
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -34,7 +34,9 @@ from hexgait.gait.memory import Completions, GaitMemory
 from hexgait.gait.patterns import RobotState
 from hexgait.gait.sensors import SensorFaults
 from hexgait.names import LEGS
-from hexgait.reading import ConfigError
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import run_report
 
 INTERVALS = (1, 2, 3, 5, 10, 20)
 MODELS = ("periodic", "random")
@@ -316,17 +318,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument("--json", action="store_true", help="print JSON instead of markdown")
     args = parser.parse_args(argv)
-    try:
-        data = build(args.config, args.intervals, args.seeds, args.models, args.threads)
-    except ConfigError as exc:
-        print("\n".join(f"error: {p}" for p in exc.problems), file=sys.stderr)
-        return 2
-    if args.json:
-        print(json.dumps(data, indent=1))
-    else:
-        sys.stdout.write(markdown(data["subsets"], data["claim_two_reversed"],
-                                  data["closed_loop"]))
-    return 0
+    return run_report(lambda: build(args.config, args.intervals, args.seeds, args.models,
+                                    args.threads),
+                      lambda data: markdown(data["subsets"], data["claim_two_reversed"],
+                                                     data["closed_loop"]), args.json)
 
 
 if __name__ == "__main__":

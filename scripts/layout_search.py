@@ -20,9 +20,10 @@ import sys
 
 import yaml
 
-from hexgait.config import ConfigError, _default_mapping, _merge, config_from_mapping
+from hexgait.config import _default_mapping, _merge, config_from_mapping
 from hexgait.gait import analysis
 from hexgait.gait.memory import GaitMemory
+from hexgait.reading import ConfigError
 
 VARS = ["tripod_lift", "a_left_swing", "a_right_swing", "b_left_swing", "b_right_swing"]
 PRODUCTS = [list(c) for r in range(2, 6) for c in itertools.combinations(VARS, r)]

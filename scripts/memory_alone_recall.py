@@ -23,8 +23,8 @@ sim layer).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -32,7 +32,9 @@ from hexgait.config import ExperimentConfig, load_config
 from hexgait.gait import associatron
 from hexgait.gait.memory import Completions, GaitMemory
 from hexgait.names import JOINTS, LEGS, joint_index
-from hexgait.reading import ConfigError
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import run_report
 
 STATUS = {associatron.FIXED_POINT: "fixed_point", associatron.TWO_CYCLE: "two_cycle",
           associatron.STEP_CAP: "step_cap"}
@@ -223,16 +225,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="poses of the MuJoCo E1 run for comparison (0: skip it)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of markdown")
     args = parser.parse_args(argv)
-    try:
-        data = build(args.config, args.cues, args.seed, args.loop_steps, args.closed_loop_poses)
-    except ConfigError as exc:
-        print("\n".join(f"error: {p}" for p in exc.problems), file=sys.stderr)
-        return 2
-    if args.json:
-        print(json.dumps(data, indent=1))
-    else:
-        sys.stdout.write(markdown(data))
-    return 0
+    return run_report(lambda: build(args.config, args.cues, args.seed, args.loop_steps,
+                                    args.closed_loop_poses),
+                      markdown, args.json)
 
 
 if __name__ == "__main__":

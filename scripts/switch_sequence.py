@@ -16,8 +16,8 @@ Part B, the memory alone: every stored pose with every distance code the encoder
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -25,7 +25,9 @@ from hexgait.config import ExperimentConfig, load_config
 from hexgait.gait.analysis import pose_state
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.switching import gait_switches, turning_gaits
-from hexgait.reading import ConfigError
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import run_report
 
 OFF_GAIT = "off"
 
@@ -193,16 +195,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--after", type=int, default=4)
     parser.add_argument("--json", action="store_true", help="print JSON instead of markdown")
     args = parser.parse_args(argv)
-    try:
-        data = build(args.config, args.seeds, args.before, args.after)
-    except ConfigError as exc:
-        print("\n".join(f"error: {p}" for p in exc.problems), file=sys.stderr)
-        return 2
-    if args.json:
-        print(json.dumps(data, indent=1))
-    else:
-        sys.stdout.write(markdown(data))
-    return 0
+    return run_report(lambda: build(args.config, args.seeds, args.before, args.after),
+                      markdown, args.json)
 
 
 if __name__ == "__main__":
