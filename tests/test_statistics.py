@@ -62,3 +62,6 @@ def test_bootstrap_covers_the_median_and_is_seeded():
 def test_distinct_outcomes_counts_rounded_values():
     assert distinct_outcomes([0.10001, 0.10002, 0.2, np.nan]) == 2
     assert distinct_outcomes([0.1, 0.2, 0.3], decimals=0) == 1
+    # rows: final positions to 1 mm; a row counts once, a row with a nan not at all
+    finals = [(0.1001, 2.0), (0.1004, 2.0), (0.1001, 2.1), (np.nan, 1.0)]
+    assert distinct_outcomes(finals, decimals=3) == 2

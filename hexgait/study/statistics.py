@@ -88,7 +88,10 @@ def spearman(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -
 
 
 def distinct_outcomes(values: Sequence[float] | np.ndarray, decimals: int = 4) -> int:
-    """How many different values (rounded to `decimals`, 0.1 mm for metres) a condition's
-    seeds gave: 10 seeds with 2 distinct outcomes are 2 trials, not 10."""
+    """How many different outcomes (values, or rows of an (n, d) array such as final x, y
+    positions; rounded to `decimals`, 0.1 mm for metres) a condition's seeds gave: 10 seeds
+    with 2 distinct outcomes are 2 trials, not 10. Rows with a non-finite value are left out."""
     x = np.asarray(values, dtype=float)
-    return int(np.unique(np.round(x[np.isfinite(x)], decimals)).size)
+    x = x.reshape(len(x), -1)
+    x = x[np.isfinite(x).all(axis=1)]
+    return int(np.unique(np.round(x, decimals), axis=0).shape[0])

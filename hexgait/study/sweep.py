@@ -50,7 +50,7 @@ from hexgait.study.experiment_common import (
     number_field,
     one_line,
 )
-from hexgait.study.statistics import CONFIDENCE, mean_ci, spearman
+from hexgait.study.statistics import CONFIDENCE, distinct_outcomes, mean_ci, spearman
 from hexgait.study.tables import DataError, csv_rows, same, typed
 
 # ---------------------------------------------------------------------------------------------
@@ -187,20 +187,30 @@ def _load_condition(run_dir: Path, c: Condition, seeds: int | None = None
 # Rows, statistics, claims
 
 
-def episode_rows(config: ExperimentConfig, run_dir: Path) -> list[dict[str, Any]]:
+def episode_rows(config: ExperimentConfig, run_dir: Path,
+                 loaded: dict[str, dict[str, Any]] | None = None) -> list[dict[str, Any]]:
     """One row per condition (of those finished) and seed; each deviation against the same
-    seed's fault-free run."""
+    seed's fault-free run. `loaded`: the conditions read so far, by key; each file is read
+    once and added to it (a sweep passes the same dict after every batch)."""
     seeds = config.experiments.sweep.seeds
-    reference = _load_condition(run_dir, REFERENCE, seeds)
-    loaded: dict[str, dict[str, Any]] = {}
+    loaded = {} if loaded is None else loaded
+
+    def condition(c: Condition) -> dict[str, Any] | None:
+        if c.key not in loaded:
+            if not _episode_file(run_dir, c).exists():
+                return None
+            loaded[c.key] = _load_condition(run_dir, c, seeds)
+        return loaded[c.key]
+
+    reference = condition(REFERENCE)
+    if reference is None:
+        raise ValueError(f"{_episode_file(run_dir, REFERENCE)}: the fault-free reference is "
+                         "missing")
     rows = []
     for mode, c in sweep_conditions(config):
-        source = c.runs_as()
-        if source.key not in loaded:
-            if not _episode_file(run_dir, source).exists():
-                continue
-            loaded[source.key] = _load_condition(run_dir, source, seeds)
-        data = loaded[source.key]
+        data = condition(c.runs_as())
+        if data is None:
+            continue
         for seed, path in enumerate(data["paths"]):
             mean, final = sample_aligned(reference["paths"][seed], path)
             last = path[-1] if len(path) else np.full(4, np.nan)
@@ -225,11 +235,11 @@ def condition_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for (model, mode, k, interval), sel in groups.items():
         stats = mean_ci([r["mean_deviation_m"] for r in sel])
-        finals = [round(r["final_x_m"], 3) + 1j * round(r["final_y_m"], 3) for r in sel]
         out.append({"fault_model": model, "mode": mode, "k": k, "interval": interval,
                     "n": stats.n, "mean_deviation_m": _r(stats.mean), "sd_m": _r(stats.sd),
                     "ci_low_m": _r(stats.ci_low), "ci_high_m": _r(stats.ci_high),
-                    "distinct_outcomes": len(set(finals)),
+                    "distinct_outcomes": distinct_outcomes(
+                        [(r["final_x_m"], r["final_y_m"]) for r in sel], decimals=3),
                     "collided": sum(r["collided"] for r in sel),
                     "fell": sum(r["fell"] for r in sel),
                     "unstable": sum(r["unstable"] for r in sel)})
@@ -288,9 +298,12 @@ def _write_csv(path: Path, fields: Sequence[str], rows: Sequence[dict[str, Any]]
         w.writerows(rows)
 
 
-def _write_tables(run_dir: Path, rows: list[dict[str, Any]]) -> None:
+def _write_tables(run_dir: Path, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """episodes.csv and sweep.csv; returns the condition rows written."""
+    table = condition_rows(rows)
     _write_csv(run_dir / SWEEP_DATA, EPISODE_FIELDS, rows)
-    _write_csv(run_dir / "sweep.csv", CONDITION_FIELDS, condition_rows(rows))
+    _write_csv(run_dir / "sweep.csv", CONDITION_FIELDS, table)
+    return table
 
 
 # ---------------------------------------------------------------------------------------------
@@ -380,6 +393,8 @@ def run_sweep(config: ExperimentConfig, out_dir: str | Path = "results", *,
                    episodes_total=len(conditions) * s.seeds)
         per_batch = max(1, s.batch_episodes // s.seeds)
         physics_steps = run.manifest.get("physics_steps", 0)
+        loaded: dict[str, dict[str, Any]] = {}  # every condition file, read once
+        rows: list[dict[str, Any]] | None = None
         for start in range(0, len(pending), per_batch):
             group = pending[start:start + per_batch]
             specs = [spec for c in group for spec in episode_specs(config, c)]
@@ -390,27 +405,31 @@ def run_sweep(config: ExperimentConfig, out_dir: str | Path = "results", *,
                 recorded[c.key] = _save_condition(run_dir, c, batch,
                                                   list(range(j * s.seeds, (j + 1) * s.seeds)))
             physics_steps += batch.world.physics_steps * len(specs)
-            _write_tables(run_dir, episode_rows(config, run_dir))
+            rows = episode_rows(config, run_dir, loaded)
+            table = _write_tables(run_dir, rows)
             run.update(conditions_done=len(conditions) - len(pending) + start + len(group),
                        physics_steps=physics_steps, episodes=recorded)
-        rows = episode_rows(config, run_dir)
-        _write_tables(run_dir, rows)
+        if rows is None:  # a resume with nothing left to run
+            rows = episode_rows(config, run_dir, loaded)
+            table = _write_tables(run_dir, rows)
         claims = sweep_claims(config, rows)
-        plots.sweep_plots(config, run_dir, rows, condition_rows(rows), claims,
-                          {c.key: _load_condition(run_dir, c) for c in conditions},
+        plots.sweep_plots(config, run_dir, rows, table, claims,
+                          {c.key: loaded[c.key] for c in conditions},
                           sweep_conditions(config), REFERENCE)
         wall = round(time.perf_counter() - started + run.manifest.get("wall_seconds", 0), 3)
         run.update(claims=claims, wall_seconds=wall, confidence=CONFIDENCE,
                    distinct_outcomes_min=min(
-                       (r["distinct_outcomes"] for r in condition_rows(rows) if r["k"] > 0),
-                       default=None))
+                       (r["distinct_outcomes"] for r in table if r["k"] > 0), default=None))
+    # each episode once (the reference and random at n = 1 stand in several rows)
+    outcomes = {k: sum(int(loaded[c.key][k].sum()) for c in conditions)
+                for k in ("collided", "fell", "unstable")}
     for c in claims:
         echo(f"claim: {c['name']}: rho = {c['value']:+.3f} (p = {c['p']:.2g}; over condition "
              f"means {c['rho_condition_means']:+.3f}), threshold {c['threshold']:+.2f} "
              f"{'PASS' if c['pass'] else 'FAIL'}")
     echo(f"sweep: {len(conditions)} conditions x {s.seeds} seeds = {len(conditions) * s.seeds} "
-         f"episodes in {wall:.0f} s; {sum(r['collided'] for r in rows)} rows collided, "
-         f"{sum(r['fell'] for r in rows)} fell, {sum(r['unstable'] for r in rows)} unstable")
+         f"episodes in {wall:.0f} s; {outcomes['collided']} collided, {outcomes['fell']} fell, "
+         f"{outcomes['unstable']} unstable")
     echo(f"run folder: {run_dir}")
     return run_dir
 
