@@ -144,10 +144,6 @@ class Stream(IntEnum):
     TOUCH_THRESHOLD = 7
 
 
-NOISE_STREAM = Stream.NOISE
-FAULT_STREAM = Stream.FAULT
-
-
 def episode_rng(seed: int | tuple[int, ...], stream: int) -> np.random.Generator:
     """The generator of one of an episode's streams (`Stream`). The one home of this seeding,
     for simulation, batches and the real robot alike."""

@@ -17,7 +17,7 @@ from hexgait.config import ExperimentConfig
 from hexgait.gait.controller import StepRecord, run_loop
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.patterns import RobotState, start_joint_angles
-from hexgait.gait.sensors import FAULT_STREAM, SensorFaults, episode_rng
+from hexgait.gait.sensors import SensorFaults, Stream, episode_rng
 from hexgait.gait.switching import gait_switches, turning_gaits
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import Calibration, HardwareSettings, check_link_budget
@@ -112,7 +112,7 @@ def walk(robot: HardwareRobot, memory: GaitMemory, config: ExperimentConfig, ste
     fault stream of its seed, as in simulation."""
     run_loop(robot, memory, steps, config.simulation.phase_s,
              SensorFaults.from_config(config.sensors),
-             episode_rng(config.seed, FAULT_STREAM), on_step=on_step)
+             episode_rng(config.seed, Stream.FAULT), on_step=on_step)
 
 
 def session_summary(config: ExperimentConfig, robot: HardwareRobot, link: Link,

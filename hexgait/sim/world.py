@@ -22,10 +22,9 @@ import numpy as np
 from hexgait.config import ExperimentConfig
 from hexgait.gait.patterns import start_joint_angles
 from hexgait.gait.sensors import (
-    FAULT_STREAM,
-    NOISE_STREAM,
     DistanceSensor,
     SensorFaults,
+    Stream,
     TouchFaults,
     TouchSwitch,
     episode_rng,
@@ -119,8 +118,8 @@ class BatchWorld:
                                         window_m=tuple(s.distance.window_m),
                                         hold_s=s.distance.hold_s) for _ in self.episodes]
         # one stream for sensor noise, one for faults, per episode
-        self.noise_rng = [episode_rng(e.seed, NOISE_STREAM) for e in self.episodes]
-        self.fault_rng = [episode_rng(e.seed, FAULT_STREAM) for e in self.episodes]
+        self.noise_rng = [episode_rng(e.seed, Stream.NOISE) for e in self.episodes]
+        self.fault_rng = [episode_rng(e.seed, Stream.FAULT) for e in self.episodes]
 
         self.qpos = self.batch.bind("qpos")
         self.ctrl = self.batch.bind("ctrl")

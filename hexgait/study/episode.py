@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -93,7 +94,8 @@ class EpisodeResult:
 
 
 def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
-                on_step=None, robot=None) -> EpisodeResult:
+                on_step: Callable[[StepRecord], None] | None = None,
+                robot: SimRobot | None = None) -> EpisodeResult:
     """One closed-loop episode of the config, in memory (no files)."""
     from hexgait.sim.robot import SimRobot
 
@@ -125,7 +127,7 @@ def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
 
 
 def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
-             render: bool = False, echo=print) -> Path:
+             render: bool = False, echo: Callable[[str], None] = print) -> Path:
     """Run the config and write a new run folder; returns its path."""
     from hexgait.sim.model import model_file
     from hexgait.study import plots

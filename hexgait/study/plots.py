@@ -20,6 +20,7 @@ from hexgait.gait.controller import StepRecord
 from hexgait.gait.paths import after_start
 from hexgait.gait.switching import gait_switches, turning_gaits
 from hexgait.runs import atomic_write
+from hexgait.study.statistics import CONFIDENCE
 
 
 def _save(fig, stem: Path) -> None:
@@ -216,7 +217,7 @@ def _trend(stem: Path, cond: Sequence[dict[str, Any]], claim: dict[str, Any] | N
     high = np.array([r["ci_high_m"] for r in cond], dtype=float) - means
     fig, ax = plt.subplots(figsize=(5.2, 3.6))
     ax.errorbar(xs, means, yerr=np.nan_to_num(np.vstack([low, high])), fmt="o-", capsize=3,
-                label=f"mean over seeds, {int(100 * 0.95)} % t interval")
+                label=f"mean over seeds, {100 * CONFIDENCE:g} % t interval")
     ax.set_xticks(xs, [str(r[var]) for r in cond])
     ax.set_xlabel(label)
     ax.set_ylabel("mean deviation from the fault-free run [m]")
@@ -251,7 +252,8 @@ def _trend_by_model(stem: Path, conditions: Sequence[dict[str, Any]],
     ax.set_xlabel(label)
     ax.set_ylabel("mean deviation from the fault-free run [m]")
     ax.grid(True, alpha=0.3)
-    ax.set_title(f"{'E3' if mode == 'count' else 'E4'} by fault model (95 % t intervals)",
+    ax.set_title(f"{'E3' if mode == 'count' else 'E4'} by fault model "
+                 f"({100 * CONFIDENCE:g} % t intervals)",
                  fontsize=10)
     ax.legend(fontsize=7)
     fig.tight_layout()
