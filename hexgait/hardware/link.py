@@ -26,6 +26,7 @@ from hexgait.hardware.protocol import (
     Report,
     encode_frame,
 )
+from hexgait.runs import create_exclusive
 
 
 class LinkError(RuntimeError):
@@ -216,7 +217,7 @@ class FrameLog:
 
     def __init__(self, path: Path, clock: Callable[[], float] = time.monotonic,
                  flush_every_s: float = 0.5) -> None:
-        self._handle: IO[str] = path.open("w", newline="")
+        self._handle: IO[str] = create_exclusive(path)  # never through a planted link
         self._writer = csv.writer(self._handle)
         self._writer.writerow(self.COLUMNS)
         self._clock = clock

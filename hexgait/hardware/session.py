@@ -24,7 +24,7 @@ from hexgait.hardware.calibration import Calibration, HardwareSettings, check_li
 from hexgait.hardware.link import DisarmNotConfirmed, FrameLog, Link, open_port
 from hexgait.hardware.robot import HardwareRobot
 from hexgait.names import JOINTS, LEGS
-from hexgait.runs import FAILED, Run, open_run
+from hexgait.runs import FAILED, Run, create_exclusive, open_run
 
 SENSOR_COLUMNS = ("t_s", "board_seq", "board_ms", "touch", "distance_adc", "distance_m",
                   "state", "flags", "last_rx_seq", "rx_errors")
@@ -54,10 +54,10 @@ class SessionFiles:
     _trajectory: IO[str] = field(init=False)
 
     def __post_init__(self) -> None:
-        self._sensors = (self.folder / "sensors.csv").open("w", newline="")
+        self._sensors = create_exclusive(self.folder / "sensors.csv")
         self._sensor_rows = csv.writer(self._sensors)
         self._sensor_rows.writerow(SENSOR_COLUMNS)
-        self._trajectory = (self.folder / "trajectory.csv").open("w", newline="")
+        self._trajectory = create_exclusive(self.folder / "trajectory.csv")
         self._steps = csv.DictWriter(self._trajectory, fieldnames=StepRecord.columns())
         self._steps.writeheader()
 
