@@ -4,15 +4,17 @@ memory-alone properties, and the touch `groups` coding it uses. Memory only: fas
 from __future__ import annotations
 
 import itertools
+import json
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hexgait.config import ConfigError, _default_mapping, _merge, config_from_mapping, load_config
+from hexgait.config import _default_mapping, _merge, config_from_mapping, load_config
 from hexgait.gait import analysis
 from hexgait.gait.memory import GaitMemory
+from hexgait.reading import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 WALSH63 = ROOT / "configs" / "robust" / "walsh63.yaml"
@@ -125,3 +127,28 @@ def test_robustness_table_memory_target_and_cliff():
     ok, share = table.no_cliff([0.0, 0.0, 0.58, 0.58, 1.24, 1.28, 1.28])
     assert not ok and share == pytest.approx(0.66 / 1.28)
     assert table.no_cliff([0.0, 0.1, 0.2, 0.3]) == (True, pytest.approx(1 / 3))
+
+
+def test_robustness_table_end_to_end_on_the_default(tmp_path):
+    """The command docs/robustness.md's rows come from, run as a user runs it (one seed, the
+    quick pairs), then --render of its JSON: the default misses targets 1, 3 and 4 as the
+    doc says (k = 2 makes little progress, 28 % of open-ground recalls turn at k = 2)."""
+    import subprocess
+
+    cmd = [sys.executable, str(ROOT / "scripts" / "robustness_table.py"), "--seeds", "1",
+           "--quick", "--json"]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True, cwd=ROOT, timeout=300)
+    (result,) = json.loads(out.stdout)
+    walk = result["keeps_walking"]
+    assert result["size"] == 24 and result["seeds"] == 1
+    assert walk["progress"]["k0"] == 1.0 and walk["progress"]["k2"] < 0.7
+    assert walk["open_turn_fraction"]["k2"] == pytest.approx(0.283, abs=0.01)
+    assert not walk["pass"] and not result["memory"]["pass"]
+    assert result["memory"]["noise_1"] == pytest.approx(0.719, abs=0.001)
+    assert not result["selects"]["pass"]  # some start pose collides
+    saved = tmp_path / "r.json"
+    saved.write_text(out.stdout)
+    shown = subprocess.run([sys.executable, str(ROOT / "scripts" / "robustness_table.py"),
+                            "--render", str(saved)], capture_output=True, text=True,
+                           check=True, cwd=ROOT, timeout=60).stdout
+    assert "default" in shown and "FAIL" in shown
