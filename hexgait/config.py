@@ -72,6 +72,10 @@ class MemoryConfig(FrozenModel):
     zero_diagonal: Flag = False
     tolerance: Annotated[Float, Field(ge=0.0, le=0.5)] = 1e-9
     max_recall_steps: Annotated[Int, Field(ge=1, le=1000)] = 20
+    # iterated: x <- phi(M x) from the cue (the paper's); clamped: the sensed (known) elements
+    # are held at their cue values after every update; nearest: not an Associatron but the
+    # ideal associative memory, the stored pattern whose cue is nearest (for comparisons)
+    recall: Literal["iterated", "clamped", "nearest"] = "iterated"
 
 
 class AngleTable(FrozenModel):
@@ -577,3 +581,52 @@ def _run_size_problems(config: ExperimentConfig) -> Problems:
 def config_to_yaml(config: ExperimentConfig) -> str:
     """The resolved config as plain YAML (no comments): what a run manifest records."""
     return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
+
+
+def parse_override(text: str, source: str = "--set") -> tuple[str, Any]:
+    """'dotted.key=VALUE' -> (key, value), the value read as a YAML scalar or flow list."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key or any(not part for part in key.split(".")):
+        raise ConfigError([f"{source}: {text!r}: expected KEY=VALUE with a dotted config key, "
+                           "e.g. memory.recall=clamped"])
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError as exc:
+        reason = str(exc).splitlines()[0]
+        raise ConfigError([f"{source}: {key}: {raw!r} is not a YAML value ({reason})"]) from None
+    return key, value
+
+
+def with_overrides(config: ExperimentConfig, overrides: Mapping[str, Any],
+                   source: str = "--set") -> ExperimentConfig:
+    """The config with each dotted key set to its value (list items by index, e.g.
+    `world.obstacles.0.center`), validated like a config file: ConfigError names the key."""
+    data = config.model_dump(mode="json")
+    for key, value in overrides.items():
+        node: Any = data
+        parts = key.split(".")
+        for depth, part in enumerate(parts):
+            last = depth == len(parts) - 1
+            where = ".".join(parts[: depth + 1])
+            if isinstance(node, dict):
+                if part not in node:
+                    allowed = ", ".join(sorted(node)) or "none"
+                    raise ConfigError([f"{source}: {where}: no such config key (allowed: "
+                                       f"{allowed})"])
+                if last:
+                    node[part] = value
+                else:
+                    node = node[part]
+            elif isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise ConfigError([f"{source}: {where}: expected a list index 0.."
+                                       f"{len(node) - 1}"])
+                if last:
+                    node[int(part)] = value
+                else:
+                    node = node[int(part)]
+            else:
+                raise ConfigError([f"{source}: {where}: {'.'.join(parts[:depth])} is a value, "
+                                   "not a section"])
+    return config_from_mapping(data, source)

@@ -5,10 +5,13 @@ docs/robustness.md "The paper's size cannot meet target 4"). Memory alone, no ph
 
 Each draw: the 5 pose variables plus a random set of their products as the angle code; touch
 per foot, per tripod or 1 to 3 tripod votes; distance 0.30 m (obstacle) and 0.10 m (bias)
-bits filling the rest of `size`; a quantiser tolerance and the diagonal option. Layouts
-without full rank, a fixed point for every pattern and every cue completed are skipped.
-Prints how many were drawn and kept and the best by single and by double flips (as YAML
-`layout`/`memory` overrides).
+bits filling the rest of `size`; a quantiser tolerance, the diagonal option and the recall
+setting (iterated, one-step, clamped). Layouts without full rank, a fixed point for every
+pattern and every cue completed are skipped. Prints how many were drawn and kept, the best by
+single and by double flips (as YAML `layout`/`memory` overrides), and for comparison how many
+of the kept codes would meet target 4 with the ideal memory (`memory.recall: nearest`, the
+stored pattern with the nearest cue): what the code allows, against what the Associatron
+recalls.
 """
 
 from __future__ import annotations
@@ -27,6 +30,10 @@ from hexgait.reading import ConfigError
 
 VARS = ["tripod_lift", "a_left_swing", "a_right_swing", "b_left_swing", "b_right_swing"]
 PRODUCTS = [list(c) for r in range(2, 6) for c in itertools.combinations(VARS, r)]
+#: The Associatron's recall settings: iterated (the paper's), one-step, sensed elements clamped.
+RECALL = {"iterated": {"recall": "iterated", "max_recall_steps": 20},
+          "one_step": {"recall": "iterated", "max_recall_steps": 1},
+          "clamped": {"recall": "clamped", "max_recall_steps": 20}}
 VOTE = {"L1": 1, "R2": 1, "L3": 1, "R1": -1, "L2": -1, "R3": -1}
 TOUCH = {"tripods": [{"L1": 1, "R2": 1, "L3": 1}, {"R1": 1, "L2": 1, "R3": 1}],
          "feet": [{leg: 1} for leg in ("L1", "L2", "L3", "R1", "R2", "R3")]}
@@ -50,7 +57,8 @@ def draw(rng: random.Random, size: int) -> dict | None:
                  "thresholds_m": [0.30] * (d - bias) + [0.10] * bias},
                 {"name": "next_angles", "kind": "angles", "time": "next"}]},
         "memory": {"zero_diagonal": rng.random() < 0.25,
-                   "tolerance": rng.choice([1e-9, 0.05, 0.1, 0.2, 0.3, 0.45])}}
+                   "tolerance": rng.choice([1e-9, 0.05, 0.1, 0.2, 0.3, 0.45]),
+                   **RECALL[rng.choice(sorted(RECALL))]}}
 
 
 def main() -> int:
@@ -62,6 +70,7 @@ def main() -> int:
     rng = random.Random(args.seed)
     drawn = kept = 0
     best1 = best2 = (-1.0, -1.0, None)
+    ideal_meets = 0
     for _ in range(args.draws):
         over = draw(rng, args.size)
         if over is None:
@@ -77,6 +86,10 @@ def main() -> int:
             continue
         kept += 1
         rows = analysis.noise_table(memory, 2, samples=10**6)
+        ideal = GaitMemory.from_config(memory.config.model_copy(update={
+            "memory": memory.config.memory.model_copy(update={"recall": "nearest"})}))
+        ideal_rows = analysis.noise_table(ideal, 2, samples=10**6)
+        ideal_meets += ideal_rows[1].next_exact >= 0.95 and ideal_rows[2].next_exact >= 0.80
         score = (rows[1].next_exact, rows[2].next_exact, over)
         if score[0] > best1[0]:
             best1 = score
@@ -84,6 +97,8 @@ def main() -> int:
             best2 = score
     print(f"size {args.size}: drew {drawn} layouts, kept {kept} (full rank, 8 fixed points, "
           "every cue completed)")
+    print(f"ideal memory (nearest stored cue) on the kept codes: {ideal_meets} of {kept} meet "
+          "target 4 (1 flip >= 0.95, 2 flips >= 0.80)")
     for label, (n1, n2, over) in (("best single flips", best1), ("best double flips", best2)):
         print(f"\n# {label}: 1 flip {n1:.4f}, 2 flips {n2:.4f}")
         print(yaml.safe_dump(over, sort_keys=False, default_flow_style=None).rstrip())

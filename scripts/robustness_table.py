@@ -28,11 +28,18 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from scipy import stats
 
-from hexgait.config import ExperimentConfig, load_config
+from hexgait.config import (
+    ConfigError,
+    ExperimentConfig,
+    load_config,
+    parse_override,
+    with_overrides,
+)
 from hexgait.gait import analysis
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.patterns import start_joint_angles
@@ -41,6 +48,9 @@ from hexgait.gait.switching import turning_gaits
 from hexgait.names import LEGS
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import EpisodeSpec
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import run_report
 
 PROGRESS_K2 = 0.70
 PROGRESS_K4 = 0.40
@@ -129,13 +139,29 @@ def memory_targets(memory: GaitMemory, samples: int) -> dict:
                          and table[2].next_exact >= NOISE_2)}
 
 
-def evaluate(path: str | None, seeds: int, quick: bool) -> dict:
+def evaluate(path: str | None, seeds: int, quick: bool, overrides: dict | None = None,
+             targets: frozenset[int] = frozenset({1, 2, 3, 4})) -> dict:
     started = time.perf_counter()
     config = load_config(path)
+    label = path or "default"
+    if overrides:
+        config = with_overrides(config, overrides)
+        label += " " + " ".join(f"{k}={v}" for k, v in overrides.items())
     memory = GaitMemory.from_config(config)
-    result: dict = {"config": path or "default", "size": memory.size, "seeds": seeds}
+    result: dict = {"config": label, "size": memory.size, "seeds": seeds}
     result["memory"] = memory_targets(memory, 300 if quick else 5000)
+    if targets & {1, 2}:
+        result.update(walking_targets(config, memory, seeds, quick))
+    if 3 in targets:
+        result["selects"] = start_targets(config, memory, seeds)
+    result["wall_s"] = round(time.perf_counter() - started, 1)
+    return result
 
+
+def walking_targets(config: ExperimentConfig, memory: GaitMemory, seeds: int, quick: bool
+                    ) -> dict:
+    """Targets 1 and 2: k reversed sensors on the basic-motion world and on open ground."""
+    result: dict = {}
     # 1 and 2: the basic-motion world, k reversed at every recall (random legs, then pairs)
     counts = list(range(7))
     pairs = list(itertools.combinations(LEGS, 2))
@@ -186,7 +212,11 @@ def evaluate(path: str | None, seeds: int, quick: bool) -> dict:
         "pass": bool(immune or (rho_k >= MIN_RHO and rho_n <= -MIN_RHO and cliff_k
                                 and cliff_n))}
 
-    # 3: every start pose
+    return result
+
+
+def start_targets(config: ExperimentConfig, memory: GaitMemory, seeds: int) -> dict:
+    """Target 3: the fault-free basic motion from `home` and from every stored pose."""
     poses = ["home", *memory.patterns.names]
     starts = {}
     for pose in poses:
@@ -195,11 +225,9 @@ def evaluate(path: str | None, seeds: int, quick: bool) -> dict:
         o = run_condition(cfg, memory, [TouchFaults()], seeds)[0]
         starts[pose] = {"turned": int(o.turned.sum()), "collided": int(o.collided.sum()),
                         "fell": int(o.fell.sum())}
-    result["selects"] = {"starts": starts, "pass": bool(all(
+    return {"starts": starts, "pass": bool(all(
         s["turned"] == seeds and s["collided"] == 0 and s["fell"] == 0
         for s in starts.values()))}
-    result["wall_s"] = round(time.perf_counter() - started, 1)
-    return result
 
 
 def _mark(ok: bool) -> str:
@@ -207,14 +235,37 @@ def _mark(ok: bool) -> str:
 
 
 def markdown(r: dict) -> str:
-    m, w, d, s = r["memory"], r["keeps_walking"], r["degrades"], r["selects"]
-    prog = ", ".join(f"{v:.2f}" for v in w["progress"].values())
-    pairs = w["pairs"].values()
+    lines = [f"### {r['config']} (N = {r['size']}, {r['seeds']} seeds, {r['wall_s']} s)", "",
+             "| target | measured | result |", "|---|---|---|"]
+    if "keeps_walking" in r:
+        lines += _walking_lines(r)
+    if "selects" in r:
+        lines.append(_selects_line(r))
+    m = r["memory"]
+    lines.append(
+        f"| 4 remembers well | 1 flip {m['noise_1']:.3f} (>= {NOISE_1}), 2 flips "
+        f"{m['noise_2']:.3f} (>= {NOISE_2}); fixed points {m['fixed_points']}/{m['patterns']}, "
+        f"completed {m['completed']}/{m['patterns']} | {_mark(m['pass'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def _selects_line(r: dict) -> str:
+    s = r["selects"]
     bad = [p for p, v in s["starts"].items()
            if v["turned"] < r["seeds"] or v["collided"] or v["fell"]]
-    lines = [
-        f"### {r['config']} (N = {r['size']}, {r['seeds']} seeds, {r['wall_s']} s)", "",
-        "| target | measured | result |", "|---|---|---|",
+    return (f"| 3 selects from anywhere | {len(s['starts']) - len(bad)}/{len(s['starts'])} start "
+            "poses turn and never collide"
+            + (": fails " + ", ".join(f"{p} (turned {s['starts'][p]['turned']}, collided "
+                                      f"{s['starts'][p]['collided']})" for p in bad)
+               if bad else "")
+            + f" | {_mark(s['pass'])} |")
+
+
+def _walking_lines(r: dict) -> list[str]:
+    w, d = r["keeps_walking"], r["degrades"]
+    prog = ", ".join(f"{v:.2f}" for v in w["progress"].values())
+    pairs = w["pairs"].values()
+    return [
         f"| 1 keeps walking | progress / fault-free for k = 0..6: {prog}; fixed pairs "
         f"{min(pairs):.2f}..{max(pairs):.2f}; worst k <= 2: {w['worst_k_le_2']:.2f} "
         f"(>= {PROGRESS_K2}), k <= 4: {w['worst_k_le_4']:.2f} (>= {PROGRESS_K4}); falls "
@@ -230,16 +281,7 @@ def markdown(r: dict) -> str:
         + f" (rho {d['rho_n']:.2f}, largest step {d['largest_step_share_n']:.0%})"
         + ("; immune: no fault moves the walk" if d["immune"] else "")
         + f" | {_mark(d['pass'])} |",
-        f"| 3 selects from anywhere | {len(s['starts']) - len(bad)}/{len(s['starts'])} start "
-        "poses turn and never collide"
-        + (": fails " + ", ".join(f"{p} (turned {s['starts'][p]['turned']}, collided "
-                                  f"{s['starts'][p]['collided']})" for p in bad) if bad else "")
-        + f" | {_mark(s['pass'])} |",
-        f"| 4 remembers well | 1 flip {m['noise_1']:.3f} (>= {NOISE_1}), 2 flips "
-        f"{m['noise_2']:.3f} (>= {NOISE_2}); fixed points {m['fixed_points']}/{m['patterns']}, "
-        f"completed {m['completed']}/{m['patterns']} | {_mark(m['pass'])} |",
     ]
-    return "\n".join(lines) + "\n"
 
 
 def summary(results: list[dict]) -> str:
@@ -248,18 +290,25 @@ def summary(results: list[dict]) -> str:
              "falls | 2 degrades: rho k / rho n, largest step | 3 start poses ok | "
              "4 noise 1 / 2 flips |", "|---|---:|---|---|---|---|"]
     for r in results:
-        w, d, s, m = r["keeps_walking"], r["degrades"], r["selects"], r["memory"]
-        ok = sum(v["turned"] == r["seeds"] and not v["collided"] and not v["fell"]
-                 for v in s["starts"].values())
-        deg = ("immune (deviation 0)" if d["immune"] else
-               f"{d['rho_k']:.2f} / {d['rho_n']:.2f}, "
-               f"{max(d['largest_step_share_k'], d['largest_step_share_n']):.0%}")
+        m = r["memory"]
+        walk = deg = starts = "not run"
+        if "keeps_walking" in r:
+            w, d = r["keeps_walking"], r["degrades"]
+            walk = (f"{w['worst_k_le_2']:.2f} / {w['worst_k_le_4']:.2f}, "
+                    f"{max(w['open_turn_fraction'].values()):.3f}, {w['falls']} "
+                    f"**{_mark(w['pass'])}**")
+            deg = ("immune (deviation 0)" if d["immune"] else
+                   f"{d['rho_k']:.2f} / {d['rho_n']:.2f}, "
+                   f"{max(d['largest_step_share_k'], d['largest_step_share_n']):.0%}")
+            deg += f" **{_mark(d['pass'])}**"
+        if "selects" in r:
+            s = r["selects"]
+            ok = sum(v["turned"] == r["seeds"] and not v["collided"] and not v["fell"]
+                     for v in s["starts"].values())
+            starts = f"{ok}/{len(s['starts'])} **{_mark(s['pass'])}**"
         lines.append(
-            f"| {r['config']} | {r['size']} | {w['worst_k_le_2']:.2f} / {w['worst_k_le_4']:.2f}, "
-            f"{max(w['open_turn_fraction'].values()):.3f}, {w['falls']} "
-            f"**{_mark(w['pass'])}** | {deg} **{_mark(d['pass'])}** | {ok}/{len(s['starts'])} "
-            f"**{_mark(s['pass'])}** | {m['noise_1']:.3f} / {m['noise_2']:.3f} "
-            f"**{_mark(m['pass'])}** |")
+            f"| {r['config']} | {r['size']} | {walk} | {deg} | {starts} | "
+            f"{m['noise_1']:.3f} / {m['noise_2']:.3f} **{_mark(m['pass'])}** |")
     return "\n".join(lines) + "\n"
 
 
@@ -270,20 +319,30 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true",
                         help="3 fixed pairs instead of 15, a sampled noise table")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a dotted config key in every config (repeatable), "
+                             "e.g. --set memory.recall=clamped")
+    parser.add_argument("--targets", default="1,2,3,4",
+                        help="which targets to measure, e.g. 3 or 1,2 (4 is always reported)")
     parser.add_argument("--render", nargs="+", metavar="JSON", default=None,
                         help="print the tables of earlier --json outputs instead of running")
     args = parser.parse_args()
-    if args.render:
-        results = [r for path in args.render for r in json.loads(open(path).read())]
-    else:
-        results = [evaluate(c, args.seeds, args.quick) for c in (args.configs or [None])]
-    if args.json:
-        json.dump(results, sys.stdout, indent=1)
-        print()
-    else:
-        print(summary(results))
-        print("\n".join(markdown(r) for r in results))
-    return 0
+
+    def build() -> list[dict]:
+        if args.render:
+            return [r for path in args.render for r in json.loads(open(path).read())]
+        overrides = dict(parse_override(text) for text in args.set)
+        try:
+            targets = frozenset(int(t) for t in args.targets.split(","))
+        except ValueError:
+            targets = frozenset({0})
+        if not targets <= {1, 2, 3, 4}:
+            raise ConfigError([f"--targets: {args.targets!r}: expected numbers from 1, 2, 3, 4"])
+        return [evaluate(c, args.seeds, args.quick, overrides, targets)
+                for c in (args.configs or [None])]
+
+    return run_report(build, lambda results: summary(results) + "\n"
+                      + "\n".join(markdown(r) for r in results), args.json)
 
 
 if __name__ == "__main__":

@@ -152,3 +152,84 @@ def test_robustness_table_end_to_end_on_the_default(tmp_path):
                             "--render", str(saved)], capture_output=True, text=True,
                            check=True, cwd=ROOT, timeout=60).stdout
     assert "default" in shown and "FAIL" in shown
+
+
+def _with_recall(memory: GaitMemory, **settings) -> GaitMemory:
+    config = memory.config
+    return GaitMemory.from_config(config.model_copy(update={
+        "memory": config.memory.model_copy(update=settings)}))
+
+
+def test_nearest_recall_is_the_ideal_memory():
+    """`memory.recall: nearest` returns the stored pattern whose cue is nearest: every stored
+    cue recalls itself, and on the default's code it meets target 4 where the Associatron
+    does not (the code allows it; the projector's basins do not, docs/robustness.md)."""
+    default = GaitMemory.from_config(load_config(None))
+    ideal = _with_recall(default, recall="nearest")
+    rows = analysis.noise_table(ideal, 2, samples=5000)
+    assert rows[1].next_exact >= 0.95 and rows[2].next_exact >= 0.80
+    assert all(analysis.completes_exactly(ideal))
+    cues = np.array([ideal.cue_of(i) for i in range(8)], dtype=np.int8)
+    done = ideal.recall_batch(cues)
+    np.testing.assert_array_equal(done.states, ideal.patterns.matrix)
+    assert np.all(done.similarity == 1.0) and np.all(done.steps == 0)
+    # a cue nearer T1 than anything else recalls T1 even with 3 flipped elements
+    cue = ideal.cue_of(4).copy()
+    cue[:3] *= -1
+    overlaps = ideal.patterns.matrix[:, :ideal.codec.cue_size] @ cue[:ideal.codec.cue_size]
+    assert ideal.recall(cue).nearest == int(np.argmax(overlaps))
+    assert analysis.noise_table(default, 2, samples=5000)[1].next_exact < 0.95
+
+
+def test_clamped_recall_holds_the_sensed_elements():
+    default = GaitMemory.from_config(load_config(None))
+    clamped = _with_recall(default, recall="clamped")
+    assert all(analysis.completes_exactly(clamped))
+    cue = clamped.cue_of(2).copy()
+    cue[[0, 9]] *= -1  # two wrong sensed elements stay wrong in the recall
+    state = clamped.recall(cue).state
+    known = cue != 0
+    np.testing.assert_array_equal(state[known], cue[known])
+    free = GaitMemory.from_config(load_config(None)).recall(cue).state
+    assert not np.array_equal(free[known], cue[known])  # the free recall changes them
+
+
+def test_config_overrides_by_dotted_key():
+    from hexgait.config import parse_override, with_overrides
+
+    config = load_config(WALSH63)
+    changed = with_overrides(config, dict([parse_override("memory.recall=clamped"),
+                                           parse_override("world.obstacles.0.center=[-1, 0]")]))
+    assert changed.memory.recall == "clamped" and changed.world.obstacles[0].center == (-1, 0)
+    assert changed.layout == config.layout and config.memory.recall == "iterated"
+    for text, message in [("memory.recal=x", "memory.recal: no such config key"),
+                          ("memory.recall=fast", "memory.recall: Input should be"),
+                          ("world.obstacles.5.size=[1, 1]", "world.obstacles.5: expected a list "
+                                                            "index 0..0"),
+                          ("seed.x=1", "seed.x: seed is a value"),
+                          ("memory.tolerance=[1", "is not a YAML value"), ("novalue", "KEY=VALUE")]:
+        with pytest.raises(ConfigError, match=message):
+            with_overrides(config, dict([parse_override(text)]))
+
+
+def test_robustness_table_start_poses_only_and_bad_options():
+    """`--targets 3 --set memory.recall=nearest`: the ideal memory's start-pose row (target
+    3 only); a bad --set or --targets is one error line and exit 2."""
+    import subprocess
+
+    script = str(ROOT / "scripts" / "robustness_table.py")
+    out = subprocess.run([sys.executable, script, "--seeds", "1", "--targets", "3", "--json",
+                          "--set", "memory.recall=nearest"], capture_output=True, text=True,
+                         check=True, cwd=ROOT, timeout=300)
+    (result,) = json.loads(out.stdout)
+    assert "keeps_walking" not in result and result["config"] == "default memory.recall=nearest"
+    assert set(result["selects"]["starts"]) == {"home", "F1", "F2", "F3", "F4", "T1", "T2",
+                                                "T3", "T4"}
+    assert result["selects"]["starts"]["F1"] == {"turned": 1, "collided": 0, "fell": 0}
+    assert result["memory"]["pass"]  # the ideal memory meets target 4
+    for args, message in [(["--set", "memory.recal=1"], "memory.recal: no such config key"),
+                          (["--targets", "5"], "--targets: '5'")]:
+        bad = subprocess.run([sys.executable, script, "--seeds", "1", *args], capture_output=True,
+                             text=True, cwd=ROOT, timeout=120)
+        assert bad.returncode == 2 and message in bad.stderr
+        assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr

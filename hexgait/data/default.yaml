@@ -9,7 +9,9 @@ memory:
   learning: orthogonal        # orthogonal (projector onto the stored patterns) | correlation
   zero_diagonal: false        # zero the self-connections (with orthogonal, M is then no projector)
   tolerance: 1.0e-9           # |field| <= tolerance quantises to 0 ("no information")
-  max_recall_steps: 20        # cap on synchronous updates per completion
+  max_recall_steps: 20        # cap on synchronous updates per completion (1: one-step recall)
+  recall: iterated            # iterated (the paper's) | clamped (sensed elements held) |
+                              # nearest (the ideal memory: nearest stored cue, for comparison)
 
 layout:
   # Joint angle <-> sign. A joint reads +1 (up / front) above the midpoint plus the dead band,

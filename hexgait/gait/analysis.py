@@ -131,7 +131,6 @@ def noise_table(memory: GaitMemory, max_flips: int, *, samples: int = 200, seed:
     n_cue = memory.codec.cue_size
     seg = memory.codec.next_angles.slice
     stored = memory.patterns.matrix
-    mem = memory.config.memory
     rows = []
     for k in range(max_flips + 1):
         subsets = _subsets(n_cue, k, samples, rng)
@@ -143,8 +142,8 @@ def noise_table(memory: GaitMemory, max_flips: int, *, samples: int = 200, seed:
                 cue[list(subset)] *= -1
                 cues.append(cue)
                 targets.append(i)
-        states, _, _ = associatron.recall_batch(memory.matrix, np.array(cues, dtype=np.int8),
-                                                tol=mem.tolerance, max_steps=mem.max_recall_steps)
+        # through the memory, so its recall setting (iterated, clamped, nearest) applies
+        states = memory.recall_batch(np.array(cues, dtype=np.int8)).states
         want = stored[np.array(targets)]
         next_ok = np.all(states[:, seg] == want[:, seg], axis=1)
         all_ok = np.all(states == want, axis=1)

@@ -306,9 +306,11 @@ def _equal(a, b):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _iterate(Mt, x0, tol, max_steps, state, prev, nxt, u):  # pragma: no cover - compiled
+def _iterate(Mt, x0, tol, max_steps, clamp, state, prev, nxt, u):  # pragma: no cover
     """Iterate one cue x0 (given Mt = M^T); the final state goes to ``state``.
 
+    With ``clamp`` the known elements of the cue (x0_i != 0) are held at their cue values
+    after every update, so only the unknown ones are recalled.
     ``prev``/``nxt`` (int8) and ``u`` (float64) are length-N scratch. Returns (steps, status).
     """
     n = x0.shape[0]
@@ -316,6 +318,10 @@ def _iterate(Mt, x0, tol, max_steps, state, prev, nxt, u):  # pragma: no cover -
         state[i] = x0[i]
     for k in range(1, max_steps + 1):
         _step(Mt, state, tol, u, nxt)
+        if clamp:
+            for i in range(n):
+                if x0[i] != 0:
+                    nxt[i] = x0[i]
         if _equal(nxt, state):
             return k - 1, 0
         if k >= 2 and _equal(nxt, prev):
@@ -336,17 +342,18 @@ def _recall_once_kernel(M, x, tol, out):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _recall_kernel(M, x0, tol, max_steps, state):  # pragma: no cover - compiled
+def _recall_kernel(M, x0, tol, max_steps, clamp, state):  # pragma: no cover - compiled
     """Iterated recall of one cue into ``state``; returns (steps, status)."""
     n = M.shape[0]
     return _iterate(
-        _transpose(M), x0, tol, max_steps, state,
+        _transpose(M), x0, tol, max_steps, clamp, state,
         np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.float64),
     )  # fmt: skip
 
 
 @numba.njit(cache=True)
-def _recall_batch_kernel(M, X, tol, max_steps, states, steps, status):  # pragma: no cover
+def _recall_batch_kernel(M, X, tol, max_steps, clamp, states, steps,
+                         status):  # pragma: no cover
     """Recall each row of X into the matching row of ``states`` / entry of ``steps``, ``status``."""
     n = M.shape[0]
     Mt = _transpose(M)  # once per batch, shared by all cues
@@ -354,7 +361,7 @@ def _recall_batch_kernel(M, X, tol, max_steps, states, steps, status):  # pragma
     nxt = np.empty(n, dtype=np.int8)
     u = np.empty(n, dtype=np.float64)
     for b in range(X.shape[0]):
-        s, st = _iterate(Mt, X[b], tol, max_steps, states[b], prev, nxt, u)
+        s, st = _iterate(Mt, X[b], tol, max_steps, clamp, states[b], prev, nxt, u)
         steps[b] = s
         status[b] = st
 
@@ -391,8 +398,10 @@ def recall_once(M: object, x: object, tol: float = 1e-9) -> np.ndarray:
     return out
 
 
-def recall(M: object, x: object, *, tol: float = 1e-9, max_steps: int = 50) -> RecallResult:
-    """Iterate ``x <- phi(M x)`` from cue x to a fixed point, a 2-cycle or the step cap."""
+def recall(M: object, x: object, *, tol: float = 1e-9, max_steps: int = 50,
+           clamp: bool = False) -> RecallResult:
+    """Iterate ``x <- phi(M x)`` from cue x to a fixed point, a 2-cycle or the step cap;
+    with ``clamp`` the cue's known (non-zero) elements are held after every update."""
     Mf = _as_memory(M)
     xv = _as_ternary(x, "x", 1)
     n = Mf.shape[0]
@@ -400,12 +409,12 @@ def recall(M: object, x: object, *, tol: float = 1e-9, max_steps: int = 50) -> R
     tol = _check_tol(tol)
     max_steps = _check_max_steps(max_steps)
     state = np.empty(n, dtype=np.int8)
-    steps, status = _recall_kernel(Mf, xv, tol, max_steps, state)
+    steps, status = _recall_kernel(Mf, xv, tol, max_steps, bool(clamp), state)
     return RecallResult(state=state, steps=int(steps), status=int(status))
 
 
 def recall_batch(
-    M: object, X: object, *, tol: float = 1e-9, max_steps: int = 50
+    M: object, X: object, *, tol: float = 1e-9, max_steps: int = 50, clamp: bool = False
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Recall every row of the B x N cue matrix X independently.
 
@@ -422,7 +431,7 @@ def recall_batch(
     states = np.empty((B, n), dtype=np.int8)
     steps = np.empty(B, dtype=np.int64)
     status = np.empty(B, dtype=np.int8)
-    _recall_batch_kernel(Mf, Xc, tol, max_steps, states, steps, status)
+    _recall_batch_kernel(Mf, Xc, tol, max_steps, bool(clamp), states, steps, status)
     return states, steps, status
 
 

@@ -67,9 +67,18 @@ class GaitMemory:
         """Iterated recall of B cues (rows; unknown elements 0), each to a fixed point or the
         cap, and the nearest stored pattern of each."""
         mem = self.config.memory
-        states, steps, status = associatron.recall_batch(self.matrix, cues, tol=mem.tolerance,
-                                                         max_steps=mem.max_recall_steps)
         stored = self.patterns.matrix
+        if mem.recall == "nearest":
+            # The ideal memory: the next part of a cue is unknown (0), so the overlap over the
+            # whole pattern is the overlap of the cue with each stored cue.
+            _, chosen = associatron.nearest_pattern_batch(cues, stored)
+            states = stored[chosen].copy()
+            steps = np.zeros(len(states), dtype=np.int64)
+            status = np.full(len(states), associatron.FIXED_POINT, dtype=np.int8)
+        else:
+            states, steps, status = associatron.recall_batch(
+                self.matrix, cues, tol=mem.tolerance, max_steps=mem.max_recall_steps,
+                clamp=mem.recall == "clamped")
         similarity, nearest = associatron.nearest_pattern_batch(states, stored)
         seg = self.codec.next_angles
         next_similarity = (states[:, seg.slice].astype(float)
