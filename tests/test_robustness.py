@@ -233,3 +233,18 @@ def test_robustness_table_start_poses_only_and_bad_options():
                              text=True, cwd=ROOT, timeout=120)
         assert bad.returncode == 2 and message in bad.stderr
         assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr
+
+
+def test_stride35_is_walsh63_with_longer_steps(walsh63):
+    """configs/robust/walsh63_stride35.yaml changes only the swing set-points: the same
+    memory (so every property pinned above holds for it), longer commanded swings."""
+    stride = GaitMemory.from_config(load_config(ROOT / "configs" / "robust"
+                                                / "walsh63_stride35.yaml"))
+    np.testing.assert_array_equal(stride.matrix, walsh63.matrix)
+    np.testing.assert_array_equal(stride.patterns.matrix, walsh63.patterns.matrix)
+    state = stride.patterns.matrix[0]
+    wide = np.degrees(stride.codec.decode_next(state))
+    narrow = np.degrees(walsh63.codec.decode_next(state))
+    assert np.abs(wide).max() == pytest.approx(35.0) and np.abs(narrow).max() == pytest.approx(25.0)
+    swings = np.isclose(np.abs(narrow), 20.0)  # the swing joints at their set-points
+    assert swings.sum() == 6 and np.allclose(np.abs(wide[swings]), 35.0)
