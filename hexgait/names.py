@@ -35,6 +35,12 @@ TOUCH_SENSORS: Final[tuple[str, ...]] = tuple(f"{leg}_touch" for leg in LEGS)
 DISTANCE_SENSOR: Final[str] = "front_range"
 ORIENTATION_SENSOR: Final[str] = "torso_orientation"
 
+#: Columns of the run folders' leg-level records (trajectory.csv, joints.csv), one per leg or
+#: joint, derived from the names above so a reader never guesses the order.
+COMMAND_COLUMNS: Final[tuple[str, ...]] = tuple(f"{joint}_cmd" for joint in JOINTS)
+REVERSED_COLUMNS: Final[tuple[str, ...]] = tuple(f"{s}_reversed" for s in TOUCH_SENSORS)
+CONTACT_COLUMNS: Final[tuple[str, ...]] = tuple(f"{leg}_contact" for leg in LEGS)
+
 #: Leg states in a gait table: lift (U up, D down) then swing (F front, B back).
 LegState = Literal["UF", "UB", "DF", "DB"]
 LEG_STATES: Final[tuple[LegState, ...]] = ("UF", "UB", "DF", "DB")

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexgait.config import load_config
+from hexgait.config import default_config, load_config
 from hexgait.gait.paths import path_summary
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import HardwareSettings, load_calibration
@@ -343,3 +343,23 @@ def test_end_to_end_over_a_real_pty(cal, reference, tmp_path):
     assert [e["event"] for e in events][:2] == ["hello", "arm"]
     assert (robot_run / "trajectory.png").is_file()
     json.dumps(summary)  # the manifest's summary is plain data
+    # both folders have the gait diagram; the PC's has the recalls' leg-level records, the
+    # robot's the full state at the path samples, on the clock of path.csv
+    for folder in (pc_run, robot_run):
+        assert (folder / "gait.png").stat().st_size > 5_000, folder
+    joints = list(csv.DictReader((pc_run / "joints.csv").open()))
+    assert len(joints) == 24
+    assert [j["step"] for j in joints] == [r["step"] for r in rows]
+    motion = np.load(robot_run / "motion.npz")
+    np.testing.assert_allclose(motion["t"], path[:, 0], atol=1e-6)
+    assert motion["qpos"].shape == (len(path), 19)
+    np.testing.assert_allclose(motion["qpos"][:, :2], path[:, 1:3], atol=0.05)
+    # the gaits of the commanded poses switch to turning once, as the PC's recalls do
+    from hexgait.gait.switching import gait_switches, turning_gaits
+    from hexgait.study.rehearsal import commanded_gaits
+
+    config = default_config()
+    _, gaits = commanded_gaits(config, motion)
+    assert gaits[0] == "forward"
+    assert (gait_switches(gaits, turning_gaits(config)).count
+            == gait_switches([r["gait"] for r in rows], turning_gaits(config)).count)

@@ -144,9 +144,16 @@ def run_robot(
     from hexgait.hardware.session import run_robot as session
 
     _sigterm_as_interrupt()
+
+    def figures(folder: Path, records: list) -> None:
+        from hexgait.study.plots import write_run_figures
+
+        write_run_figures(cfg, folder, records)
+
     try:
         session(cfg, settings, cal, port, steps=steps, dry_run=dry_run, out_dir=out,
-                echo=typer.echo, warn=lambda line: typer.echo(f"warning: {line}", err=True))
+                echo=typer.echo, warn=lambda line: typer.echo(f"warning: {line}", err=True),
+                figures=figures)
     except KeyboardInterrupt:
         typer.echo("interrupted: the run folder keeps what was logged (status INCOMPLETE, or "
                    "FAILED when the disarm was not confirmed: see the line above)", err=True)

@@ -14,6 +14,13 @@ from hexgait.gait.memory import Completion, Completions
 from hexgait.gait.patterns import PatternCodec, RobotState
 from hexgait.gait.robot import Robot
 from hexgait.gait.sensors import FaultProcess, SensorFaults, TouchFaults
+from hexgait.names import (
+    COMMAND_COLUMNS,
+    CONTACT_COLUMNS,
+    JOINTS,
+    REVERSED_COLUMNS,
+    TOUCH_SENSORS,
+)
 
 
 @runtime_checkable
@@ -37,6 +44,12 @@ class GaitController(Protocol):
     def gait_name(self, index: int) -> str: ...
 
 
+#: trajectory.csv holds each touch string of a record as one 0/1 column a leg (L1 ... R3)
+_SPLIT = {"touch": TOUCH_SENSORS, "touch_reversed": REVERSED_COLUMNS}
+#: ... and the joint vectors go to joints.csv instead
+_JOINT_FIELDS = ("angles", "command")
+
+
 @dataclass(frozen=True)
 class StepRecord:
     """One recall step, as written to trajectory.csv."""
@@ -55,10 +68,42 @@ class StepRecord:
     touch: str  # sensed touch states as the memory saw them, "1" touching, L1..R3
     touch_reversed: str  # which of them a fault changed (reversed, or stuck at another value)
     distance_m: float
+    #: the 12 joint angles sensed at the recall (rad, names.JOINTS order; on the real robot
+    #: the last commanded ones: hobby servos report no angle) and the 12 targets commanded
+    #: after it (rad, before the robot's clamp; nan: hold). In joints.csv, not trajectory.csv.
+    angles: tuple[float, ...] = ()
+    command: tuple[float, ...] = ()
 
     @staticmethod
     def columns() -> list[str]:
-        return list(StepRecord.__dataclass_fields__)
+        out: list[str] = []
+        for name in StepRecord.__dataclass_fields__:
+            if name not in _JOINT_FIELDS:
+                out.extend(_SPLIT.get(name, (name,)))
+        return out
+
+    def row(self) -> dict[str, object]:
+        """The record as a row of trajectory.csv (`columns()`)."""
+        out: dict[str, object] = {}
+        for name in StepRecord.__dataclass_fields__:
+            if name in _JOINT_FIELDS:
+                continue
+            value = getattr(self, name)
+            if name in _SPLIT:
+                out.update(zip(_SPLIT[name], map(int, value), strict=True))
+            else:
+                out[name] = value
+        return out
+
+    @staticmethod
+    def joint_columns() -> list[str]:
+        """joints.csv's columns: step, t, sensed angles (names.JOINTS), commanded targets
+        (`<joint>_cmd`), each foot's touch switch before sensor faults (`<leg>_contact`)."""
+        return ["step", "t", *JOINTS, *COMMAND_COLUMNS, *CONTACT_COLUMNS]
+
+    def joint_row(self) -> list[object]:
+        contact = [int(a) ^ int(b) for a, b in zip(self.touch, self.touch_reversed, strict=True)]
+        return [self.step, self.t, *self.angles, *self.command, *contact]
 
 
 def _bits(mask: np.ndarray) -> str:
@@ -72,7 +117,8 @@ def control_step(robot: Robot, memory: GaitController, step: int, faults: FaultP
     touch = faults.touch(step, sensed.touch)
     state = RobotState(sensed.angles, touch, faults.distance(sensed.distance_m))
     completion = memory.complete(state)
-    robot.command(memory.codec.decode_next(completion.state))
+    command = memory.codec.decode_next(completion.state)
+    robot.command(command)
     pose = robot.torso_pose()
     record = StepRecord(
         step=step, t=robot.time,
@@ -85,6 +131,8 @@ def control_step(robot: Robot, memory: GaitController, step: int, faults: FaultP
         touch=_bits(state.touch),
         touch_reversed=_bits(np.logical_xor(touch, np.asarray(sensed.touch, dtype=bool))),
         distance_m=state.distance_m,
+        angles=tuple(float(a) for a in sensed.angles),
+        command=tuple(float(a) for a in command),
     )
     return record, state
 

@@ -17,6 +17,7 @@ from hexgait.config import ExperimentConfig
 from hexgait.gait.controller import StepRecord, run_loop
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.patterns import RobotState, start_joint_angles
+from hexgait.gait.records import RecordFiles
 from hexgait.gait.sensors import SensorFaults, Stream, episode_rng
 from hexgait.gait.switching import gait_switches, turning_gaits
 from hexgait.hardware import protocol as p
@@ -45,21 +46,23 @@ def warm_memory(config: ExperimentConfig) -> GaitMemory:
 
 @dataclass
 class SessionFiles:
-    """sensors.csv (every report) and trajectory.csv (every recall) of a run folder, flushed
-    as they grow so that an interrupted run keeps them."""
+    """sensors.csv (every report), trajectory.csv and joints.csv (every recall:
+    `gait.records.RecordFiles`) of a run folder, flushed as they grow so that an interrupted
+    run keeps them."""
 
     folder: Path
-    records: list[StepRecord] = field(default_factory=list)
     _sensors: IO[str] = field(init=False)
-    _trajectory: IO[str] = field(init=False)
+    _recalls: RecordFiles = field(init=False)
 
     def __post_init__(self) -> None:
         self._sensors = create_exclusive(self.folder / "sensors.csv")
         self._sensor_rows = csv.writer(self._sensors)
         self._sensor_rows.writerow(SENSOR_COLUMNS)
-        self._trajectory = create_exclusive(self.folder / "trajectory.csv")
-        self._steps = csv.DictWriter(self._trajectory, fieldnames=StepRecord.columns())
-        self._steps.writeheader()
+        self._recalls = RecordFiles(self.folder)
+
+    @property
+    def records(self) -> list[StepRecord]:
+        return self._recalls.records
 
     def on_report(self, t: float, frame: p.Frame, distance: float) -> None:
         r = frame.msg
@@ -72,13 +75,11 @@ class SessionFiles:
             self._sensors.flush()
 
     def on_step(self, record: StepRecord) -> None:
-        self.records.append(record)
-        self._steps.writerow(asdict(record))
-        self._trajectory.flush()
+        self._recalls.write(record)
 
     def close(self) -> None:
         self._sensors.close()
-        self._trajectory.close()
+        self._recalls.close()
 
 
 def connect(robot: HardwareRobot, run: Run, port: str, dry_run: bool,
@@ -133,11 +134,15 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
               out_dir: str | Path = "results", echo: Callable[[str], None] = print,
               warn: Callable[[str], None] | None = None, transport: Any = None,
               clock: Callable[[], float] = time.monotonic,
-              sleep: Callable[[float], None] = time.sleep) -> Path:
+              sleep: Callable[[float], None] = time.sleep,
+              figures: Callable[[Path, list[StepRecord]], Any] | None = None) -> Path:
     """Handshake, arm, the gait loop for `steps` recalls, and disarm on every way out. Writes
     a run folder: manifest.json, frames.csv (every frame), sensors.csv (every report),
     trajectory.csv (every recall). `transport` replaces opening `port` (tests); `warn`
-    (default: `echo`) gets one-line warnings (sensor data older than its bound).
+    (default: `echo`) gets one-line warnings (sensor data older than its bound). `figures`
+    (the CLI's: the gait diagram and similarity of `hexgait.study.plots`) draws the run's
+    figures into the folder from its recalls before the folder is sealed, however the session
+    ended.
 
     A session that ends without a confirmed disarm raises DisarmNotConfirmed (after the
     summary is written), so the run folder says FAILED and the command exits non-zero."""
@@ -178,6 +183,8 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
                 run.update(summary=summary)
                 link.close()
                 files.close()
+                if figures is not None and files.records:
+                    figures(run.path, files.records)
                 if error is not None and stopped is not None:
                     echo("disarmed to the safe stance: " + ("confirmed" if stopped else
                          "NOT confirmed (the board's watchdog moves it there on its own)"))

@@ -16,17 +16,19 @@ class SimRobot:
     alone does exactly what it does in a batch."""
 
     def __init__(self, config: ExperimentConfig, spec: EpisodeSpec | None = None,
-                 model: mujoco.MjModel | None = None):
+                 model: mujoco.MjModel | None = None, keep_motion: bool = False):
         self.config = config
         spec = spec or EpisodeSpec(seed=config.seed,
                                    randomize=config.randomization.in_simulate)
         self.world = BatchWorld(config, [spec], nthread=1,
-                                model=model)
+                                model=model, keep_motion=keep_motion)
 
     @classmethod
-    def from_config(cls, config: ExperimentConfig, model: mujoco.MjModel | None = None
-                    ) -> SimRobot:
-        return cls(config, model=model)
+    def from_config(cls, config: ExperimentConfig, model: mujoco.MjModel | None = None,
+                    keep_motion: bool = False) -> SimRobot:
+        """`keep_motion`: also keep the full qpos, touch switches and servo targets at the
+        path samples (`motion`), for replay and video."""
+        return cls(config, model=model, keep_motion=keep_motion)
 
     # -- Robot interface ------------------------------------------------------------------------
     @property
@@ -64,6 +66,10 @@ class SimRobot:
     @property
     def qpos(self) -> np.ndarray:
         return self.world.qpos[0].copy()
+
+    @property
+    def motion(self) -> dict[str, np.ndarray] | None:
+        return self.world.motion_arrays(0)
 
     @property
     def has_obstacles(self) -> bool:

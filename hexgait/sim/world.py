@@ -70,7 +70,8 @@ class BatchWorld:
     """B simulations of the config's world, with the robot's sensors and servos."""
 
     def __init__(self, config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
-                 nthread: int | None = None, model: mujoco.MjModel | None = None):
+                 nthread: int | None = None, model: mujoco.MjModel | None = None,
+                 keep_motion: bool = False):
         self.config = config
         self.episodes = list(episodes)
         self.nsim = len(self.episodes)
@@ -135,6 +136,10 @@ class BatchWorld:
         self.physics_steps = 0
         self.chunks = 0
         self.paths: list[list[tuple[float, float, float, float]]] = [[] for _ in self.episodes]
+        #: with keep_motion, per episode at each path sample: the time, the full qpos, the
+        #: touch switches and the servo targets (replay and video); batches keep only paths
+        self.motion: list[list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]] | None = (
+            [[] for _ in self.episodes] if keep_motion else None)
 
         # start: keyframe, then position, heading, joint angles, drop height
         self.batch.reset(keyframe=m.keyframe("home").id, stage=mujoco.mjtStage.mjSTAGE_NONE)
@@ -273,11 +278,27 @@ class BatchWorld:
         clearance = self.clearance()
         for i in np.flatnonzero(self.active):
             self.paths[i].append((t, pose[i, 0], pose[i, 1], pose[i, 3]))
+            if self.motion is not None:
+                self.motion[i].append((t, self.qpos[i].copy(), self.touch[i].copy(),
+                                       self.target[i].copy()))
         self.fell |= (pose[:, 4] > self.fall_tilt) & self.active
         self.min_clearance = np.where(self.active, np.minimum(self.min_clearance, clearance),
                                       self.min_clearance)
 
     def path(self, i: int) -> np.ndarray:
         return np.array(self.paths[i], dtype=float).reshape(-1, 4)
+
+    def motion_arrays(self, i: int) -> dict[str, np.ndarray] | None:
+        """Episode i's motion at the path samples (`keep_motion`): `t` (n,), `qpos` (n, nq),
+        `contact` (n, 6) touch switches (names.LEGS), `target` (n, 12) servo targets (rad,
+        names.JOINTS); None when not kept."""
+        if self.motion is None:
+            return None
+        rows = self.motion[i]
+        nq = self.model.nq
+        return {"t": np.array([r[0] for r in rows], dtype=float),
+                "qpos": np.array([r[1] for r in rows], dtype=float).reshape(-1, nq),
+                "contact": np.array([r[2] for r in rows], dtype=bool).reshape(-1, len(LEGS)),
+                "target": np.array([r[3] for r in rows], dtype=float).reshape(-1, len(JOINTS))}
 
 

@@ -3,7 +3,6 @@ folder (manifest.json, trajectory.csv, path.csv, trajectory.png/.svg, optional s
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from collections.abc import Callable
@@ -17,9 +16,11 @@ from hexgait.config import ExperimentConfig
 from hexgait.gait.controller import StepRecord, run_loop
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.paths import after_start, net_displacement, path_length
+from hexgait.gait.records import RecordFiles
 from hexgait.gait.sensors import SensorFaults
 from hexgait.gait.switching import gait_switches, turning_gaits
-from hexgait.runs import atomic_write, create_exclusive, open_run
+from hexgait.runs import atomic_write, open_run
+from hexgait.study.motion import MOTION_FILE, write_motion
 
 if TYPE_CHECKING:
     from hexgait.sim.robot import SimRobot
@@ -91,6 +92,9 @@ class EpisodeResult:
     physics_steps: int
     timing_notes: list[str]
     qpos: np.ndarray  # (steps, nq): the state at each recall, for snapshots
+    #: t, qpos, contact, target at the path samples (`BatchWorld.motion_arrays`); None when
+    #: the robot given did not keep them
+    motion: dict[str, np.ndarray] | None = None
 
 
 def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
@@ -100,7 +104,7 @@ def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
     from hexgait.sim.robot import SimRobot
 
     memory = memory or GaitMemory.from_config(config)
-    robot = robot or SimRobot.from_config(config)
+    robot = robot or SimRobot.from_config(config, keep_motion=True)
     faults = SensorFaults.from_config(config.sensors)
     # the faults draw from a stream of their own, so adding faults does not change the noise
     fault_rng = robot.fault_rng
@@ -123,7 +127,7 @@ def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
     from hexgait.sim.replay import timing_check
 
     return EpisodeResult(records, path, summary, robot.physics_steps, timing_check(config),
-                         np.array(qpos_log))
+                         np.array(qpos_log), robot.motion)
 
 
 def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
@@ -135,25 +139,21 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
     memory = GaitMemory.from_config(config)
     started = time.perf_counter()
     with open_run(out_dir, "simulate", config, model_path=model_file()) as run:
-        csv_path = run.path / "trajectory.csv"
-        with create_exclusive(csv_path) as handle:
-            writer = csv.DictWriter(handle, fieldnames=StepRecord.columns())
-            writer.writeheader()
-
-            def write_row(record: StepRecord) -> None:
-                writer.writerow(asdict(record))
-                handle.flush()  # an interrupted run keeps every finished step
-
-            result = run_episode(config, memory, on_step=write_row)
+        files = RecordFiles(run.path)  # an interrupted run keeps every finished step
+        try:
+            result = run_episode(config, memory, on_step=files.write)
+        finally:
+            files.close()
         with atomic_write(run.path / "path.csv") as handle:
             np.savetxt(handle, result.path, delimiter=",", header="t,x,y,yaw", comments="",
                        fmt="%.6f")
+        if result.motion is not None:
+            write_motion(run.path / MOTION_FILE, result.motion)
         s = result.summary
-        plots.trajectory_plot(config, result.path, result.records, run.path / "trajectory",
-                              title=f"walked {s.distance_walked_m:.2f} m, collision: "
-                                    f"{'yes' if s.collided else 'no'}, fall: "
-                                    f"{'yes' if s.fell else 'no'}")
-        plots.similarity_plot(result.records, run.path / "similarity", turning_gaits(config))
+        plots.write_run_figures(config, run.path, result.records, result.path, result.motion,
+                                title=f"walked {s.distance_walked_m:.2f} m, collision: "
+                                      f"{'yes' if s.collided else 'no'}, fall: "
+                                      f"{'yes' if s.fell else 'no'}")
         wall = time.perf_counter() - started
         run.update(summary=asdict(result.summary), physics_steps=result.physics_steps,
                    wall_seconds=round(wall, 3), timing_notes=result.timing_notes)

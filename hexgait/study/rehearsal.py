@@ -12,15 +12,20 @@ import numpy as np
 
 from hexgait.config import ExperimentConfig
 from hexgait.gait.paths import path_summary
+from hexgait.gait.patterns import PatternCodec, build_patterns
+from hexgait.gait.switching import turning_gaits
 from hexgait.hardware.virtual.robot import VirtualRobot
 from hexgait.runs import atomic_write
 
 
 def write_virtual_run(run_path: Path, config: ExperimentConfig, robot: VirtualRobot
                       ) -> dict[str, Any]:
-    """path.csv (t since the first ARM, x, y, yaw), events.csv, trajectory.png/.svg; returns
-    the summary for the manifest."""
-    from hexgait.study.plots import top_view
+    """path.csv (t since the first ARM, x, y, yaw), events.csv, motion.npz (the full state at
+    the path samples, on the same clock), trajectory.png/.svg (coloured by the gait of the
+    commanded pose), gait.png/.svg (the gait diagram of the touch switches); returns the
+    summary for the manifest."""
+    from hexgait.study.motion import MOTION_FILE, write_motion
+    from hexgait.study.plots import gait_diagram_figure, gait_trajectory_figure, save_figure
 
     body = robot.body
     sim = getattr(body, "robot", None)
@@ -34,13 +39,49 @@ def write_virtual_run(run_path: Path, config: ExperimentConfig, robot: VirtualRo
         writer.writerow(("t_s", "event", "detail"))
         for ms, what, detail in robot.board.events:
             writer.writerow((f"{ms / 1000 - offset:.3f}", what, detail))
+    motion = sim.motion if sim is not None else None
+    if motion is not None:
+        motion = dict(motion, t=motion["t"] - offset)
+        write_motion(run_path / MOTION_FILE, motion)
     walked = path[path[:, 0] >= 0] if robot.first_arm_s is not None else path
     summary: dict[str, Any] = {"first_arm_s": robot.first_arm_s, **path_summary(walked)}
     if sim is not None:
         summary |= {"collided": bool(sim.collided), "fell": bool(sim.fell),
                     "min_clearance_m": (float(sim.min_clearance)
                                         if math.isfinite(sim.min_clearance) else None)}
-        if len(walked) > 1:
-            top_view(config, {"virtual robot": walked}, run_path / "trajectory",
-                     title=f"virtual robot: walked {summary['distance_walked_m']:.2f} m")
+        title = f"virtual robot: walked {summary['distance_walked_m']:.2f} m"
+        if motion is not None and len(walked) > 1:
+            recall_t, gaits = commanded_gaits(config, motion)
+            save_figure(gait_trajectory_figure(config, walked, recall_t, gaits,
+                                               turning_gaits(config), title=title),
+                        run_path / "trajectory")
+            armed = motion["t"] >= 0
+            if armed.any():
+                save_figure(gait_diagram_figure(motion["t"][armed], motion["contact"][armed],
+                                                recall_t=recall_t, gaits=gaits,
+                                                turning=turning_gaits(config),
+                                                t_end=float(motion["t"][-1]), title=title),
+                            run_path / "gait")
     return summary | robot.stats()
+
+
+def commanded_gaits(config: ExperimentConfig, motion: dict[str, np.ndarray],
+                    tolerance_deg: float = 1.0) -> tuple[list[float], list[str]]:
+    """The virtual robot knows no recalls, only the poses it is sent: (times, gaits) where the
+    servo targets reached a stored pattern's next pose (within `tolerance_deg` on every
+    joint), with that pattern's gait. A pose two gaits share keeps the gait before it. The
+    PC's run-robot folder has the recalls themselves."""
+    codec = PatternCodec.from_layout(config.layout)
+    patterns = build_patterns(config, codec)
+    poses = np.array([codec.pose_angles(p) for p in patterns.next_poses])  # (P, 12)
+    distance = np.abs(motion["target"][:, None, :] - poses[None]).max(axis=2)  # (n, P)
+    hits = distance < np.radians(tolerance_deg)
+    times: list[float] = []
+    gaits: list[str] = []
+    for i in np.flatnonzero(hits.any(axis=1)):
+        found = {patterns.gait_of[k] for k in np.flatnonzero(hits[i])}
+        now = gaits[-1] if gaits and gaits[-1] in found else min(found)
+        if not gaits or now != gaits[-1]:
+            times.append(float(motion["t"][i]))
+            gaits.append(now)
+    return times, gaits

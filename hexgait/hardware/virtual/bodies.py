@@ -77,11 +77,14 @@ class SimBody:
         self.dt = float(world.dt * world.substeps)
 
     @classmethod
-    def from_config(cls, config: ExperimentConfig, calibration: Calibration) -> SimBody:
-        """The MuJoCo robot of `config` (world, start pose, sensors) under the board."""
+    def from_config(cls, config: ExperimentConfig, calibration: Calibration,
+                    keep_motion: bool = True) -> SimBody:
+        """The MuJoCo robot of `config` (world, start pose, sensors) under the board;
+        `keep_motion`: keep the full state at the path samples (the run folder's
+        motion.npz, for replay and video)."""
         from hexgait.sim.robot import SimRobot  # the one import of the simulation here
 
-        return cls(SimRobot.from_config(config), calibration)
+        return cls(SimRobot.from_config(config, keep_motion=keep_motion), calibration)
 
     @property
     def time(self) -> float:

@@ -1,0 +1,44 @@
+"""motion.npz: the whole simulated state of a run at the path sampling rate
+(`simulation.path_every_s`), compact, for replay and video.
+
+Arrays: `t` (n,) s on the run's clock (0: the first recall; negative while settling), `qpos`
+(n, nq) MuJoCo's full generalized positions of the config's world, `contact` (n, 6) each
+foot's touch switch (`legs`: names.LEGS), `target` (n, 12) the servo targets in rad
+(`joints`: names.JOINTS). Written whole (atomic); read without pickles."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hexgait.names import JOINTS, LEGS
+from hexgait.runs import atomic_write
+
+MOTION_FILE = "motion.npz"
+MOTION_KEYS = ("t", "qpos", "contact", "target")
+
+
+def write_motion(path: str | Path, motion: dict[str, np.ndarray]) -> Path:
+    path = Path(path)
+    with atomic_write(path, "wb") as handle:
+        np.savez_compressed(handle, **{k: motion[k] for k in MOTION_KEYS},
+                            legs=np.array(LEGS), joints=np.array(JOINTS))
+    return path
+
+
+def read_motion(path: str | Path) -> dict[str, np.ndarray]:
+    """The arrays of a motion.npz; ValueError (one line) when it is not one."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            out = {k: data[k] for k in data.files}
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{path}: not a readable motion.npz ({exc})") from None
+    missing = [k for k in MOTION_KEYS if k not in out]
+    if missing:
+        raise ValueError(f"{path}: lacks {', '.join(missing)}")
+    n = len(out["t"])
+    if any(len(out[k]) != n for k in MOTION_KEYS) or out["qpos"].ndim != 2:
+        raise ValueError(f"{path}: its arrays do not have one row per sample")
+    return out

@@ -1,0 +1,127 @@
+"""Seeing and using runs (docs/seeing.md): the leg-level records of a run folder, the gait
+diagram and gait-coloured top view, video, the exported world, load_run, compare-runs."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from hexgait.config import load_config
+from hexgait.gait.patterns import PatternCodec
+from hexgait.names import COMMAND_COLUMNS, CONTACT_COLUMNS, JOINTS, REVERSED_COLUMNS, TOUCH_SENSORS
+from hexgait.study.episode import simulate
+
+STEPS = 12
+
+
+@pytest.fixture(scope="module")
+def sim_run(tmp_path_factory):
+    """A short simulate run folder (12 recalls, 3.6 s after settling)."""
+    tmp = tmp_path_factory.mktemp("seeing")
+    cfg_file = tmp / "short.yaml"
+    cfg_file.write_text(f"simulation: {{recall_steps: {STEPS}}}\n")
+    config = load_config(cfg_file)
+    return config, cfg_file, simulate(config, tmp / "results", echo=lambda *_: None)
+
+
+def _rows(path):
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_trajectory_has_one_touch_column_a_leg(sim_run):
+    _, _, run = sim_run
+    rows = _rows(run / "trajectory.csv")
+    assert len(rows) == STEPS
+    header = list(rows[0])
+    assert header[:11] == ["step", "t", "x", "y", "yaw", "pattern", "gait", "similarity",
+                           "next_similarity", "recall_steps", "recall_status"]
+    assert header[11:] == [*TOUCH_SENSORS, *REVERSED_COLUMNS, "distance_m"]
+    assert TOUCH_SENSORS[0] == "L1_touch" and REVERSED_COLUMNS[-1] == "R3_touch_reversed"
+    assert {r[c] for r in rows for c in (*TOUCH_SENSORS, *REVERSED_COLUMNS)} <= {"0", "1"}
+    # the start pose F1 stands on one tripod (L1, R2, L3 down... as the gait table says) and
+    # some leg changes contact between recalls: the columns are not constant
+    assert len({tuple(r[c] for c in TOUCH_SENSORS) for r in rows}) > 1
+
+
+def test_joints_hold_sensed_and_commanded_angles_and_contact(sim_run):
+    config, _, run = sim_run
+    rows = _rows(run / "joints.csv")
+    steps = _rows(run / "trajectory.csv")
+    assert list(rows[0]) == ["step", "t", *JOINTS, *COMMAND_COLUMNS, *CONTACT_COLUMNS]
+    assert JOINTS[0] == "L1_swing" and COMMAND_COLUMNS[1] == "L1_lift_cmd"
+    assert [r["step"] for r in rows] == [s["step"] for s in steps]
+    codec = PatternCodec.from_layout(config.layout)
+    from hexgait.gait.patterns import build_patterns
+
+    patterns = build_patterns(config, codec)
+    for row, step in zip(rows, steps, strict=True):
+        # the command is the recalled pattern's next pose (every recall here converges)
+        k = patterns.index(step["pattern"])
+        want = codec.pose_angles(patterns.next_poses[k])
+        got = np.array([float(row[c]) for c in COMMAND_COLUMNS])
+        np.testing.assert_allclose(got, want, atol=1e-9)
+        # the contact is the switch before faults: what the memory saw xor what faults changed
+        for leg_touch, rev, contact in zip(TOUCH_SENSORS, REVERSED_COLUMNS, CONTACT_COLUMNS,
+                                           strict=True):
+            assert int(row[contact]) == int(step[leg_touch]) ^ int(step[rev])
+    # the sensed angles of the next recall are near the previous command (servos at speed)
+    later = np.array([[float(r[c]) for c in JOINTS] for r in rows[1:]])
+    commanded = np.array([[float(r[c]) for c in COMMAND_COLUMNS] for r in rows[:-1]])
+    assert np.max(np.abs(later - commanded)) < math.radians(8)
+
+
+def test_motion_npz_is_the_state_at_the_path_samples(sim_run):
+    config, _, run = sim_run
+    motion = np.load(run / "motion.npz")
+    path = np.loadtxt(run / "path.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(motion["t"], path[:, 0], atol=1e-6)
+    np.testing.assert_allclose(np.diff(motion["t"]), config.simulation.path_every_s, atol=1e-9)
+    from hexgait.sim.model import build_model
+
+    model = build_model(config)
+    assert motion["qpos"].shape == (len(path), model.nq)
+    assert list(motion["joints"]) == list(JOINTS) and motion["contact"].shape == (len(path), 6)
+    # replaying the stored qpos puts the torso where path.csv says it was
+    import mujoco
+
+    data = mujoco.MjData(model)
+    for i in (0, len(path) // 2, len(path) - 1):
+        data.qpos[:] = motion["qpos"][i]
+        mujoco.mj_kinematics(model, data)
+        np.testing.assert_allclose(data.xpos[model.body("torso").id][:2], path[i, 1:3],
+                                   atol=0.03)
+
+
+def test_every_robot_run_folder_has_the_gait_figures(sim_run):
+    _, _, run = sim_run
+    for stem in ("trajectory", "gait", "similarity"):
+        assert (run / f"{stem}.png").stat().st_size > 5_000, stem
+        assert (run / f"{stem}.svg").is_file(), stem
+
+
+def test_gait_diagram_bars_are_the_stance_intervals():
+    from hexgait.study.plots import gait_diagram_figure
+
+    t = np.arange(6) * 0.5
+    contact = np.zeros((6, 6), dtype=bool)
+    contact[[0, 1, 3], 0] = True  # L1 in stance from 0 to 1 s and from 1.5 to 2 s
+    fig = gait_diagram_figure(t, contact, recall_t=[0.0, 1.0], gaits=["forward", "turn_left"],
+                              turning=frozenset({"turn_left"}), t_end=3.0)
+    (ax,) = fig.axes
+    bars = [c for c in ax.collections if c.get_label() == "stance"]
+    (l1,) = bars  # only L1 has stance
+    spans = sorted((round(p.get_extents().x0, 6), round(p.get_extents().x1, 6))
+                   for p in l1.get_paths())
+    assert spans == [(0.0, 1.0), (1.5, 2.0)]
+    assert [line.get_xdata()[0] for line in ax.lines] == [1.0]  # the switch to turning
+
+
+def test_gait_in_force_is_the_latest_recall():
+    from hexgait.study.plots import gait_at
+
+    assert gait_at([-0.1, 0.0, 0.29, 0.3, 9.0], [0.0, 0.3], ["forward", "turn_left"]) == [
+        "", "forward", "forward", "turn_left", "turn_left"]
