@@ -125,3 +125,87 @@ def test_gait_in_force_is_the_latest_recall():
 
     assert gait_at([-0.1, 0.0, 0.29, 0.3, 9.0], [0.0, 0.3], ["forward", "turn_left"]) == [
         "", "forward", "forward", "turn_left", "turn_left"]
+
+
+# -- video ----------------------------------------------------------------------------------
+REPO = __import__("pathlib").Path(__file__).resolve().parents[1]
+HEXGAIT = [__import__("sys").executable, "-m", "hexgait.cli"]
+
+
+def _gl_works() -> bool:
+    from hexgait.study.video import GL_BACKENDS, _probe
+
+    return any(_probe(b) is None for b in GL_BACKENDS)
+
+
+needs_gl = pytest.mark.skipif(not _gl_works(), reason="no EGL or OSMesa here (.ci/run "
+                                                       "installs them)")
+
+
+def _run(*args, env=None):
+    import os
+    import subprocess
+
+    return subprocess.run([*HEXGAIT, *map(str, args)], capture_output=True, text=True,
+                          cwd=REPO, env={**os.environ, **(env or {})}, timeout=600)
+
+
+def test_frame_times_are_real_time():
+    from hexgait.study.video import frame_times, nearest_samples
+
+    t = np.arange(-0.5, 1.02, 0.02)  # -0.5 .. 1.0 s
+    times = frame_times(t, 10)
+    assert len(times) == 16 and times[0] == -0.5 and times[-1] == pytest.approx(1.0)
+    np.testing.assert_array_equal(nearest_samples(t, np.array([-0.5, -0.489, 0.031, 5.0])),
+                                  [0, 1, 27, len(t) - 1])
+
+
+@pytest.mark.parametrize("size", ["640", "641x480", "16x16", "axb"])
+def test_render_refuses_bad_sizes(size, sim_run):
+    out = _run("render", sim_run[2], "--size", size, "--out", "/nonexistent/x.mp4")
+    assert out.returncode == 2
+    (line,) = out.stderr.strip().splitlines()
+    assert line.startswith("error: --size")
+
+
+def test_render_of_a_run_robot_folder_says_why(tmp_path):
+    from hexgait.config import default_config
+    from hexgait.runs import open_run
+
+    with open_run(tmp_path, "run-robot", default_config()) as run:
+        pass
+    out = _run("render", run.path)
+    assert out.returncode == 2
+    assert "no simulated state" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_without_gl_render_and_simulate_render_fail_in_one_line(tmp_path, sim_run):
+    env = {"MUJOCO_GL": "no-such-backend"}
+    out = _run("render", sim_run[2], "--out", tmp_path / "v.mp4", env=env)
+    assert out.returncode == 1 and not (tmp_path / "v.mp4").exists()
+    (line,) = out.stderr.strip().splitlines()
+    assert line.startswith("error: no OpenGL context") and "no-such-backend" in line
+    out = _run("simulate", sim_run[1], "--render", "--out", tmp_path / "r", env=env)
+    assert out.returncode == 1
+    (line,) = out.stderr.strip().splitlines()
+    assert line.startswith("error: --render: no OpenGL context")
+    assert not (tmp_path / "r").exists()  # failed before a run folder was made
+
+
+@needs_gl
+def test_render_writes_an_mp4_with_a_frame_per_step_of_real_time(tmp_path, sim_run):
+    import imageio.v3 as iio
+
+    _, _, run = sim_run
+    out = _run("render", run, "--out", tmp_path / "walk.mp4", "--fps", 4, "--size",
+               "96x64", "--camera", "top", "--quiet")
+    assert out.returncode == 0, out.stderr
+    path = np.loadtxt(run / "path.csv", delimiter=",", skiprows=1)
+    want = int(np.floor((path[-1, 0] - path[0, 0]) * 4 + 1e-9)) + 1  # 4.1 s: 17 frames
+    frames = iio.imread(tmp_path / "walk.mp4")
+    assert frames.shape == (want, 64, 96, 3)
+    assert f"{want} frames" in out.stdout
+    assert frames.std() > 5  # not a blank picture
+    # never over an existing file
+    again = _run("render", run, "--out", tmp_path / "walk.mp4", "--fps", 4)
+    assert again.returncode == 2 and "refusing to overwrite" in again.stderr

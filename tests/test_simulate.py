@@ -139,20 +139,30 @@ def test_cli_simulate_default_prints_summary(tmp_path):
     assert json.loads((run_dir / "manifest.json").read_text())["status"] == COMPLETED
 
 
-def test_render_makes_snapshots_or_says_why(tmp_path):
+def test_render_makes_snapshots_and_a_video_or_fails_in_one_line(tmp_path):
+    from hexgait.study.video import GL_BACKENDS, _probe
+
     cfg = tmp_path / "c.yaml"
-    cfg.write_text("simulation: {recall_steps: 4}\n")
+    cfg.write_text("simulation: {recall_steps: 2}\n")
     out = subprocess.run([sys.executable, "-m", "hexgait.cli", "simulate", str(cfg), "--out",
-                          str(tmp_path / "r"), "--render"], capture_output=True, text=True,
-                         cwd=REPO)
+                          str(tmp_path / "r"), "--render", "--quiet"], capture_output=True,
+                         text=True, cwd=REPO)
+    if not any(_probe(b) is None for b in GL_BACKENDS):
+        assert out.returncode == 1
+        (line,) = out.stderr.strip().splitlines()
+        assert "no OpenGL context" in line
+        return
     assert out.returncode == 0, out.stderr
     (run_dir,) = (tmp_path / "r").iterdir()
-    if "render: skipped" in out.stdout:
-        assert "OpenGL" in out.stdout
-        assert not (run_dir / "snapshots.png").exists()
-    else:
-        assert (run_dir / "snapshots.png").stat().st_size > 10_000
-    assert read_manifest(run_dir)["status"] == COMPLETED
+    assert (run_dir / "snapshots.png").stat().st_size > 10_000
+    manifest = read_manifest(run_dir)
+    assert manifest["status"] == COMPLETED
+    import imageio.v3 as iio
+
+    frames = iio.imread(run_dir / "video.mp4")
+    t = np.load(run_dir / "motion.npz")["t"]
+    assert len(frames) == manifest["video"]["frames"] == int((t[-1] - t[0]) * 30 + 1e-9) + 1
+    assert "video.mp4" in manifest["files"]  # inside the sealed folder, before the seal
 
 
 def test_missing_model_names_where_it_looked(monkeypatch, tmp_path):

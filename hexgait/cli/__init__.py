@@ -9,7 +9,7 @@ import sys
 
 import typer
 
-from hexgait.cli import experiments, memory, robot
+from hexgait.cli import experiments, memory, robot, seeing
 
 app = typer.Typer(
     name="hexgait",
@@ -21,6 +21,7 @@ app = typer.Typer(
 app.add_typer(memory.app)  # validate, config, patterns
 app.add_typer(experiments.app)  # simulate, recall, sweep-sensor-errors, check
 app.add_typer(robot.app)  # run-robot, virtual-robot, compare, firmware-header
+app.add_typer(seeing.app)  # render, replay, export-world, compare-runs
 
 
 #: Set to 1 to let an unexpected exception end the program with its traceback.

@@ -62,16 +62,18 @@ def load_config(path: Path | None):
         raise problems(exc) from None
 
 
-def progress(total: int, quiet: bool, label: str):
-    """A rich progress bar over recall steps, or nothing with --quiet."""
+def progress(total: int, quiet: bool, label: str, unit: str = "recall steps"):
+    """A rich progress bar (on stderr) over `total` `unit`, or nothing with --quiet."""
     from contextlib import nullcontext
 
     if quiet:
         return nullcontext(None)
+    from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     bar = Progress(TextColumn(label), BarColumn(), TextColumn("{task.completed}/"
-                   "{task.total} recall steps"), TimeRemainingColumn(), transient=True)
+                   "{task.total} " + unit), TimeRemainingColumn(), transient=True,
+                   console=Console(stderr=True))
 
     class _Bar:
         def __enter__(self):

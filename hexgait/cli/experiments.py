@@ -8,7 +8,15 @@ from typing import Annotated
 
 import typer
 
-from hexgait.cli.common import ConfigArg, OutOpt, QuietOpt, ThreadsOpt, load_config, new_app
+from hexgait.cli.common import (
+    ConfigArg,
+    OutOpt,
+    QuietOpt,
+    ThreadsOpt,
+    fail,
+    load_config,
+    new_app,
+)
 from hexgait.cli.common import progress as _progress
 
 app = new_app()
@@ -19,32 +27,42 @@ def simulate(
     config: ConfigArg = None,
     out: Annotated[Path, typer.Option("--out", help="Parent folder of the new run folder.")
                    ] = Path("results"),
-    render: Annotated[bool, typer.Option("--render", help="Also write a strip of snapshots "
-                                                          "(headless MuJoCo renderer).")] = False,
+    render: Annotated[bool, typer.Option("--render", help="Also write snapshots.png and "
+                                                          "video.mp4 (headless MuJoCo "
+                                                          "renderer, EGL or OSMesa).")] = False,
+    quiet: QuietOpt = False,
 ) -> None:
     """Walk the robot through the config in MuJoCo (default: the paper's basic motion)."""
     cfg = load_config(config)
-    import os
-
     if render:
-        os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported
+        from hexgait.study.video import RenderUnavailable, gl_backend
+
+        try:
+            gl_backend()  # before mujoco is imported, and before a run folder is made
+        except RenderUnavailable as exc:
+            raise fail(f"--render: {exc}") from None
     from hexgait.study.episode import simulate as run_simulation
 
-    try:
-        run_simulation(cfg, out, render=render, echo=typer.echo)
-    except KeyboardInterrupt:
-        typer.echo("interrupted: the run folder keeps the finished steps (status INCOMPLETE)",
-                   err=True)
-        raise typer.Exit(130) from None
-    except Exception as exc:
-        from hexgait.sim.model import ModelNotFoundError
+    with _progress(cfg.simulation.recall_steps, quiet, "simulate") as advance:
+        try:
+            run_simulation(cfg, out, render=render, echo=typer.echo, progress=advance,
+                           )
+        except KeyboardInterrupt:
+            typer.echo("interrupted: the run folder keeps the finished steps (status "
+                       "INCOMPLETE)", err=True)
+            raise typer.Exit(130) from None
+        except Exception as exc:
+            from hexgait.sim.model import ModelNotFoundError
 
-        if isinstance(exc, ModelNotFoundError | RuntimeError | OSError):
-            typer.echo(f"error: {exc}", err=True)
-            raise typer.Exit(1) from None
-        raise
+            if isinstance(exc, ModelNotFoundError | RuntimeError | OSError | ValueError):
+                typer.echo(f"error: {_one_line(exc)}", err=True)
+                raise typer.Exit(1) from None
+            raise
 
 
+def _one_line(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return lines[0] if lines else type(exc).__name__
 
 
 def _run_experiment(fn, *args, **kwargs) -> None:

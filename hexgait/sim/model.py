@@ -42,6 +42,35 @@ def model_file() -> Path:
 
 def build_model(config: ExperimentConfig) -> mujoco.MjModel:
     """scene.xml plus the config's obstacle boxes, compiled."""
+    return build_spec(config).compile()
+
+
+def world_xml(config: ExperimentConfig) -> str:
+    """The config's whole world (floor, robot, obstacles) as one MJCF document, for
+    MuJoCo's own tools (`hexgait export-world`)."""
+    import numpy as np
+
+    from hexgait.gait.patterns import start_joint_angles
+    from hexgait.names import JOINTS
+
+    spec = build_spec(config)
+    model = spec.compile()  # to_xml writes a compiled spec
+    # a keyframe "start": the robot where and as the config starts it (before settling)
+    qpos = model.key_qpos[model.keyframe("home").id].copy()
+    heading = math.radians(config.start.heading_deg)
+    qpos[0:2] = config.start.position
+    qpos[3:7] = [math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)]
+    for joint, angle in zip(JOINTS, start_joint_angles(config), strict=True):
+        j = model.joint(joint)
+        qpos[j.qposadr[0]] = np.clip(angle, *j.range)
+    key = spec.add_key()
+    key.name, key.qpos = "start", qpos.tolist()
+    spec.compile()
+    return spec.to_xml()
+
+
+def build_spec(config: ExperimentConfig) -> mujoco.MjSpec:
+    """scene.xml plus the config's obstacle boxes, as an MjSpec (not compiled)."""
     spec = mujoco.MjSpec.from_file(str(model_dir() / "scene.xml"))
     spec.option.timestep = config.simulation.timestep_s
     height = config.simulation.obstacle_height_m
@@ -69,6 +98,4 @@ def build_model(config: ExperimentConfig) -> mujoco.MjModel:
         sensor.type = mujoco.mjtSensor.mjSENS_TOUCH
         sensor.objtype = mujoco.mjtObj.mjOBJ_SITE
         sensor.objname = site.name
-    return spec.compile()
-
-
+    return spec

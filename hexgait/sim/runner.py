@@ -65,10 +65,11 @@ def run_episodes(config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
                  memory: GaitController | None = None, *,
                  steps: int | None = None, nthread: int | None = None,
                  on_step: Callable[[StepBatch], None] | None = None,
-                 model: mujoco.MjModel | None = None) -> BatchRun:
-    """The paper's closed loop for every episode, in lockstep."""
+                 model: mujoco.MjModel | None = None, keep_motion: bool = False) -> BatchRun:
+    """The paper's closed loop for every episode, in lockstep (`keep_motion`: the world
+    keeps each episode's full state at the path samples, `BatchWorld.motion_arrays`)."""
     memory = memory or GaitMemory.from_config(config)
-    world = BatchWorld(config, episodes, nthread=nthread, model=model)
+    world = BatchWorld(config, episodes, nthread=nthread, model=model, keep_motion=keep_motion)
     run = BatchRun(world)
     faults = [SensorFaults.of(e.faults).start(rng)
               for e, rng in zip(world.episodes, world.fault_rng, strict=True)]

@@ -8,7 +8,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -131,8 +131,11 @@ def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
 
 
 def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
-             render: bool = False, echo: Callable[[str], None] = print) -> Path:
-    """Run the config and write a new run folder; returns its path."""
+             render: bool = False, echo: Callable[[str], None] = print,
+             progress: Callable[[int], None] | None = None,
+             video: dict[str, Any] | None = None) -> Path:
+    """Run the config and write a new run folder; returns its path. `progress(1)` after each
+    recall; with `render`, snapshots.png and video.mp4 (`video`: render_video's options)."""
     from hexgait.sim.model import model_file
     from hexgait.study import plots
 
@@ -141,7 +144,12 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
     with open_run(out_dir, "simulate", config, model_path=model_file()) as run:
         files = RecordFiles(run.path)  # an interrupted run keeps every finished step
         try:
-            result = run_episode(config, memory, on_step=files.write)
+            def on_step(record: StepRecord) -> None:
+                files.write(record)
+                if progress is not None:
+                    progress(1)
+
+            result = run_episode(config, memory, on_step=on_step)
         finally:
             files.close()
         with atomic_write(run.path / "path.csv") as handle:
@@ -158,14 +166,21 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
         run.update(summary=asdict(result.summary), physics_steps=result.physics_steps,
                    wall_seconds=round(wall, 3), timing_notes=result.timing_notes)
         if render:
-            from hexgait.study.render import RenderUnavailable, snapshot_strip
+            from hexgait.study.render import snapshot_strip
+            from hexgait.study.video import RunMotion, render_video
 
-            try:
-                snapshot_strip(config, result.qpos, [r.pattern for r in result.records],
-                               run.path / "snapshots.png")
-            except RenderUnavailable as exc:
-                echo(f"render: skipped ({exc}); the rest of the run is complete")
-                run.update(render=f"unavailable: {exc}")
+            # RenderUnavailable propagates: --render asked for images, so no images is a
+            # failure (the CLI checks for a GL backend before the run starts)
+            snapshot_strip(config, result.qpos, [r.pattern for r in result.records],
+                           run.path / "snapshots.png", times=[r.t for r in result.records])
+            if result.motion is not None:
+                motion = RunMotion(config, result.motion["t"], result.motion["qpos"],
+                                   [r.t for r in result.records],
+                                   [f"recall {r.step}: {r.pattern}" for r in result.records],
+                                   [r.gait for r in result.records])
+                _, frames = render_video(motion, run.path / "video.mp4", **(video or {}))
+                run.update(video={"file": "video.mp4", "frames": frames, **{
+                    k: v for k, v in (video or {}).items() if k != "progress"}})
         if result.summary.unstable:
             raise RuntimeError("physics went unstable; the steps before it are in trajectory.csv")
     for note in result.timing_notes:

@@ -1,6 +1,6 @@
 """Headless snapshots of a run (the paper's Fig. 9) with MuJoCo's offscreen renderer.
 
-MUJOCO_GL must be set before mujoco is imported; the CLI sets it (egl unless the user chose)
+MUJOCO_GL must be set before mujoco is imported; the CLI chooses it (`video.gl_backend`)
 when --render is asked for. Where no GL context can be made, `RenderUnavailable` says why."""
 
 from __future__ import annotations
@@ -14,16 +14,15 @@ import numpy as np
 
 from hexgait.config import ExperimentConfig
 from hexgait.runs import atomic_write
-
-
-class RenderUnavailable(RuntimeError):
-    pass
+from hexgait.study.video import RenderUnavailable
 
 
 def snapshot_strip(config: ExperimentConfig, qpos: np.ndarray, patterns: Sequence[str],
-                   out_png: Path, frames: int = 6, width: int = 320, height: int = 240) -> Path:
+                   out_png: Path, frames: int = 6, width: int = 320, height: int = 240,
+                   times: Sequence[float] | None = None) -> Path:
     """Snapshots of the robot at `frames` recalls spread over the run: `qpos` (steps, nq) the
-    state at each recall, `patterns` the pattern each recalled (for the titles)."""
+    state at each recall, `patterns` the pattern each recalled and `times` its time (for the
+    titles)."""
     import mujoco
 
     from hexgait.sim.model import build_model
@@ -52,18 +51,16 @@ def snapshot_strip(config: ExperimentConfig, qpos: np.ndarray, patterns: Sequenc
             images.append(renderer.render().copy())
     finally:
         renderer.close()
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(images), figsize=(2.6 * len(images), 2.4))
+    fig = Figure(figsize=(2.6 * len(images), 2.4))
+    axes = fig.subplots(1, len(images))
     for ax, img, k in zip(np.atleast_1d(axes), images, picks, strict=True):
         ax.imshow(img)
-        ax.set_title(f"recall {k}, {patterns[k]}", fontsize=8)
+        when = f"t = {times[k]:.1f} s, " if times is not None else ""
+        ax.set_title(f"{when}recall {k}, {patterns[k]}", fontsize=8)
         ax.axis("off")
     fig.tight_layout()
     with atomic_write(out_png, "wb") as handle:
         fig.savefig(handle, format="png", dpi=120)
-    plt.close(fig)
     return out_png

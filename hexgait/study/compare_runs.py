@@ -1,0 +1,163 @@
+"""`hexgait compare-runs RUN_DIR...`: several runs side by side in a new run folder.
+
+runs.csv (a row per run: command, status and every number of its summary), config_diff.csv
+(the config keys whose values differ between the runs, a column per run), deviations.csv
+(each run's torso path against the first's, with the measures of `compare`:
+`deviation.time_aligned` and `deviation.path_distance`), trajectories.png/.svg (the paths
+overlaid on the first run's world), similarity.png/.svg (the runs with recalls) and
+gait.png/.svg (a gait diagram per run)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hexgait.study.data import RunData, RunDataError, load_run
+from hexgait.study.deviation import path_distance, time_aligned
+
+
+def flatten(value: Any, prefix: str = "") -> dict[str, Any]:
+    """Nested mappings as dotted keys; lists as JSON text (one cell)."""
+    if isinstance(value, dict):
+        out: dict[str, Any] = {}
+        for key, item in value.items():
+            out |= flatten(item, f"{prefix}.{key}" if prefix else str(key))
+        return out
+    if isinstance(value, list | tuple):
+        return {prefix: json.dumps(value)}
+    return {prefix: value}
+
+
+def config_differences(runs: Sequence[RunData]) -> list[dict[str, Any]]:
+    """A row per config key whose value is not the same in every run."""
+    flat = [flatten(r.manifest.get("config", {})) for r in runs]
+    keys = sorted(set().union(*flat))
+    return [{"key": k, **{r.folder.name: f.get(k, "") for r, f in zip(runs, flat, strict=True)}}
+            for k in keys if len({json.dumps(f.get(k), default=str) for f in flat}) > 1]
+
+
+def summary_rows(runs: Sequence[RunData]) -> list[dict[str, Any]]:
+    rows = []
+    for r in runs:
+        numbers = {k: v for k, v in flatten(r.summary).items()
+                   if isinstance(v, int | float | str | bool) or v is None}
+        rows.append({"run": r.folder.name, "command": r.command,
+                     "status": r.manifest.get("status"), "seed": r.manifest.get("seed"),
+                     **numbers})
+    return rows
+
+
+def _walked(run: RunData) -> np.ndarray | None:
+    if "path" not in run.tables:
+        return None
+    path = run.path_array()
+    path = path[path[:, 0] >= 0]
+    return path if len(path) >= 2 and np.isfinite(path[:, 1:3]).all() else None
+
+
+def deviation_rows(runs: Sequence[RunData]) -> list[dict[str, Any]]:
+    """Each run's torso path against the first's (blank where either has none)."""
+    reference = _walked(runs[0])
+    rows = []
+    for r in runs:
+        row: dict[str, Any] = {"run": r.folder.name}
+        path = _walked(r)
+        if reference is not None and path is not None:
+            try:
+                aligned = time_aligned(reference, path)
+                row |= {f"time_aligned_{k}": v for k, v in aligned.as_dict().items()}
+            except ValueError as exc:
+                row["note"] = str(exc)
+            row |= {f"path_distance_{k}": v for k, v in path_distance(reference, path)
+                    .as_dict().items()}
+        else:
+            row["note"] = "no torso path to compare" if path is None else (
+                "the first run has no torso path")
+        rows.append(row)
+    return rows
+
+
+def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    from hexgait.runs import atomic_write
+
+    fields = list(dict.fromkeys(k for row in rows for k in row))
+    with atomic_write(path, newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=fields or ["run"])
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _label(run: RunData) -> str:
+    return f"{run.command} {run.folder.name.rsplit('-', 1)[-1]}"
+
+
+def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results", *,
+                 echo: Callable[[str], None] = print,
+                 progress: Callable[[int], None] | None = None) -> Path:
+    """Read the runs, write the compare-runs folder; returns its path."""
+    from hexgait.runs import open_run
+    from hexgait.study import plots
+
+    runs = []
+    for d in run_dirs:
+        runs.append(load_run(d))
+        if progress is not None:
+            progress(1)
+    names = [r.folder.name for r in runs]
+    if len(set(names)) != len(names):
+        raise RunDataError("compare-runs: a run folder is named twice")
+    extra = {"runs": [str(Path(d)) for d in run_dirs]}
+    with open_run(out_dir, "compare-runs", runs[0].config, extra=extra) as run:
+        table, diffs, deviations = (summary_rows(runs), config_differences(runs),
+                                    deviation_rows(runs))
+        _write_csv(run.path / "runs.csv", table)
+        _write_csv(run.path / "config_diff.csv", diffs)
+        _write_csv(run.path / "deviations.csv", deviations)
+        paths = {_label(r): p for r in runs if (p := _walked(r)) is not None}
+        if paths:
+            plots.save_figure(plots.top_view_figure(
+                runs[0].config, paths, title=f"{len(paths)} runs (world of the first)",
+                heading_deg=runs[0].config.start.heading_deg), run.path / "trajectories")
+        with_recalls = [r for r in runs if "trajectory" in r.tables]
+        if with_recalls:
+            fig, ax = plots._subplots(figsize=(7, 3))
+            low = min([100.0, *(100 * float(r.trajectory["similarity"].min())
+                                for r in with_recalls)])
+            for r in with_recalls:
+                rows = r.trajectory
+                plots.similarity_axes(ax, rows["step"].tolist(),
+                                      (100 * rows["similarity"]).tolist(), label=_label(r),
+                                      low=low)
+            fig.tight_layout()
+            plots.save_figure(fig, run.path / "similarity")
+        with_gait = [r for r in runs if r.has_gait_data()]
+        if with_gait:
+            fig, axes = plots._subplots(len(with_gait), 1, squeeze=False, sharex=True,
+                                        figsize=(8, 2.6 * len(with_gait)))
+            for r, ax in zip(with_gait, axes[:, 0], strict=True):
+                r.gait_diagram(title=_label(r), ax=ax)
+            plots.save_figure(fig, run.path / "gait")
+        run.update(summary={"runs": table, "deviations": deviations,
+                            "config_differences": len(diffs)})
+    for row in deviations:
+        if "time_aligned_mean_m" in row:
+            echo(f"{row['run']}: mean deviation from the first {_cm(row['time_aligned_mean_m'])},"
+                 f" final {_cm(row['time_aligned_final_m'])}, path shape "
+                 f"{_cm(row['path_distance_mean_m'])}")
+        else:
+            echo(f"{row['run']}: {row.get('note', '')}")
+    echo(f"{len(diffs)} config key(s) differ" + (": " + ", ".join(d["key"] for d in diffs[:6])
+                                                  + (" ..." if len(diffs) > 6 else "")
+                                                  if diffs else ""))
+    echo(f"run folder: {run.path}")
+    return run.path
+
+
+def _cm(value: float) -> str:
+    return "n/a" if value is None or not math.isfinite(value) else f"{value * 100:.1f} cm"

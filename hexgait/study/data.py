@@ -1,0 +1,164 @@
+"""A run folder as data, for notebooks and for the commands that read runs (`render`,
+`compare-runs`): `load_run(path)` gives the manifest, the config and pandas DataFrames of the
+folder's tables (`hexgait.load_run`); pandas is the `notebook` extra."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from hexgait.config import ExperimentConfig
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+#: Tables a run folder may hold, by the name load_run gives them.
+TABLES = {"trajectory": "trajectory.csv", "path": "path.csv", "joints": "joints.csv",
+          "sensors": "sensors.csv", "events": "events.csv", "frames": "frames.csv",
+          "similarity": "similarity.csv", "poses": "poses.csv", "episodes": "episodes.csv",
+          "sweep": "sweep.csv", "distances": "distances.csv"}
+
+
+class RunDataError(ValueError):
+    """A run folder that cannot be read as data (one line naming the file)."""
+
+
+def read_run_config(run_dir: str | Path) -> tuple[dict[str, Any], ExperimentConfig]:
+    """The manifest of a run folder and the config it ran with."""
+    from hexgait.config import config_from_mapping
+    from hexgait.reading import ConfigError
+    from hexgait.runs import RunFolderError, read_manifest
+
+    run_dir = Path(run_dir)
+    try:
+        manifest = read_manifest(run_dir)
+    except RunFolderError as exc:
+        raise RunDataError(str(exc)) from None
+    try:
+        config = config_from_mapping(manifest["config"], str(run_dir / "manifest.json"))
+    except (KeyError, TypeError, ConfigError) as exc:
+        raise RunDataError(f"{run_dir}/manifest.json: its config cannot be read "
+                           f"({type(exc).__name__}: {exc})") from None
+    return manifest, config
+
+
+@dataclass
+class RunData:
+    """One run folder (`folder`): `manifest` (dict), `config` (ExperimentConfig), `tables`
+    (name -> DataFrame, for each of TABLES the folder holds), `motion` (motion.npz's arrays,
+    or None). The tables are also attributes: `run.trajectory`, `run.path`, `run.joints`..."""
+
+    folder: Path
+    manifest: dict[str, Any]
+    config: ExperimentConfig
+    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    motion: dict[str, np.ndarray] | None = None
+
+    def __getattr__(self, name: str) -> Any:
+        tables = self.__dict__.get("tables", {})
+        if name in TABLES:
+            if name in tables:
+                return tables[name]
+            raise AttributeError(f"{self.__dict__.get('folder')}: has no {TABLES[name]}")
+        raise AttributeError(name)
+
+    @property
+    def command(self) -> str:
+        return str(self.manifest["command"])
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        return dict(self.manifest.get("summary") or {})
+
+    def trajectory_figure(self, title: str = "") -> Figure:
+        """The top view coloured by the recalled gait (as trajectory.png)."""
+        from hexgait.gait.switching import gait_switches, turning_gaits
+        from hexgait.study.plots import gait_trajectory_figure
+
+        path = self.path_array()
+        turning = turning_gaits(self.config)
+        t, gaits = self.recall_gaits()
+        marks = []
+        if "trajectory" in self.tables:
+            rows = self.tables["trajectory"]
+            marks = [(float(rows["x"].iloc[k]), float(rows["y"].iloc[k]))
+                     for k in gait_switches(gaits, turning).steps]
+        return gait_trajectory_figure(self.config, path[path[:, 0] >= 0], t, gaits, turning,
+                                      title=title or self.folder.name, marks=marks)
+
+    def has_gait_data(self) -> bool:
+        return self.motion is not None or "joints" in self.tables
+
+    def gait_diagram(self, title: str = "", ax=None) -> Figure:
+        """The gait diagram (as gait.png); on `ax` when given."""
+        from hexgait.gait.switching import turning_gaits
+        from hexgait.names import CONTACT_COLUMNS
+        from hexgait.study.plots import gait_diagram_figure
+
+        recall_t, gaits = self.recall_gaits()
+        end = None
+        if self.motion is not None:
+            keep = self.motion["t"] >= 0
+            t, contact = self.motion["t"][keep], self.motion["contact"][keep]
+            end = float(t[-1]) if len(t) else None
+        elif "joints" in self.tables:
+            joints = self.tables["joints"]
+            t, contact = joints["t"].to_numpy(), joints[list(CONTACT_COLUMNS)].to_numpy()
+            end = float(t[-1]) + self.config.simulation.phase_s if len(t) else None
+        else:
+            raise RunDataError(f"{self.folder}: has neither motion.npz nor joints.csv")
+        return gait_diagram_figure(t, contact, recall_t=recall_t, gaits=gaits,
+                                   turning=turning_gaits(self.config), t_end=end,
+                                   title=title or self.folder.name, ax=ax)
+
+    def path_array(self) -> np.ndarray:
+        """path.csv as an (n, 4) array of t, x, y, yaw."""
+        if "path" not in self.tables:
+            raise RunDataError(f"{self.folder}: has no path.csv (no torso path)")
+        return self.tables["path"][["t", "x", "y", "yaw"]].to_numpy(dtype=float)
+
+    def recall_gaits(self) -> tuple[list[float], list[str]]:
+        """(times, gaits) of the recalls (trajectory.csv), or for a virtual-robot folder of
+        the commanded poses (`rehearsal.commanded_gaits`)."""
+        if "trajectory" in self.tables:
+            rows = self.tables["trajectory"]
+            return rows["t"].astype(float).tolist(), rows["gait"].astype(str).tolist()
+        if self.motion is not None:
+            from hexgait.study.rehearsal import commanded_gaits
+
+            return commanded_gaits(self.config, self.motion)
+        return [], []
+
+
+def load_run(path: str | Path) -> RunData:
+    """Read a run folder: its manifest, config, every table it holds as a pandas DataFrame
+    (`trajectory` with one 0/1 column a leg, `joints`, `path`, and for experiments
+    `similarity`, `poses`, `episodes`, `sweep`) and motion.npz's arrays."""
+    try:
+        import pandas as pd
+    except ImportError:
+        raise RunDataError("load_run needs pandas: pip install 'hexgait[notebook]'") from None
+    from hexgait.study.motion import MOTION_FILE, read_motion
+
+    path = Path(path)
+    manifest, config = read_run_config(path)
+    tables = {}
+    for name, file in TABLES.items():
+        if (path / file).is_file():
+            try:
+                # strings stay strings (a pattern name is not a number)
+                tables[name] = pd.read_csv(path / file, dtype={"pattern": str, "gait": str,
+                                                               "final_pattern": str})
+            except (ValueError, OSError) as exc:
+                raise RunDataError(f"{path / file}: cannot be read ({exc})") from None
+    motion = None
+    if (path / MOTION_FILE).is_file():
+        try:
+            motion = read_motion(path / MOTION_FILE)
+        except ValueError as exc:
+            raise RunDataError(str(exc)) from None
+    return RunData(path, manifest, config, tables, motion)

@@ -1,0 +1,394 @@
+"""`hexgait render RUN_DIR`: an MP4 of a run, rendered headless (MuJoCo's offscreen renderer
+on EGL or OSMesa) and written with imageio's ffmpeg, with the time, the recall, the recalled
+pattern and the gait drawn on each frame.
+
+Where the motion comes from: a `simulate` or `virtual-robot` folder keeps it (motion.npz:
+the full state at the path samples); a `recall` or `sweep` episode (chosen with --episode) is
+simulated again from the run's config and the episode's seed, which gives the same numbers
+(a batch of one is any batch's episode: tests/test_batch.py; a sweep episode's path is
+checked against the one stored). A `run-robot` folder has no simulated state to show.
+
+MuJoCo picks its GL backend once per process, when it is imported: `gl_backend` tries
+MUJOCO_GL if set, else egl then osmesa, each in a short child process, so the command can
+say in one line that none works instead of failing inside the renderer."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from contextlib import suppress
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hexgait.config import ExperimentConfig
+
+CAMERAS = ("track", "top", "side")
+GL_BACKENDS = ("egl", "osmesa")
+DEFAULT_FPS, DEFAULT_SIZE = 30, (640, 480)
+MAX_SIDE = 4096
+
+
+class VideoError(ValueError):
+    """A one-line reason the video cannot be made (bad folder, episode, option)."""
+
+
+class RenderUnavailable(RuntimeError):
+    """No OpenGL context can be made on this machine (one line: what was tried)."""
+
+
+# ---------------------------------------------------------------------------------------------
+# GL backend
+
+_PROBE = ("import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom "
+          "size=\"1\"/></worldbody></mujoco>'); r = mujoco.Renderer(m, 16, 16); "
+          "d = mujoco.MjData(m); mujoco.mj_forward(m, d); r.update_scene(d); r.render()")
+
+
+def _probe(backend: str) -> str | None:
+    """None when MuJoCo renders with `backend` in a child process, else the last line of its
+    error."""
+    env = dict(os.environ, MUJOCO_GL=backend)
+    env.pop("PYOPENGL_PLATFORM", None)  # mujoco sets it from MUJOCO_GL
+    try:
+        out = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
+                             text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return type(exc).__name__
+    if out.returncode == 0:
+        return None
+    lines = [line for line in out.stderr.strip().splitlines() if line.strip()]
+    return lines[-1][:160] if lines else f"exit {out.returncode}"
+
+
+def gl_backend() -> str:
+    """The GL backend to render with, set in MUJOCO_GL for this process (before mujoco is
+    imported); RenderUnavailable when none works. An explicit MUJOCO_GL is the only one
+    tried."""
+    chosen = os.environ.get("MUJOCO_GL")
+    tried = [chosen] if chosen else list(GL_BACKENDS)
+    problems = []
+    for backend in tried:
+        problem = _probe(backend)
+        if problem is None:
+            os.environ["MUJOCO_GL"] = backend
+            return backend
+        problems.append(f"{backend}: {problem}")
+    raise RenderUnavailable("no OpenGL context for MuJoCo's offscreen renderer ("
+                            + "; ".join(problems) + "); install EGL (libegl1) or OSMesa "
+                            "(libosmesa6), or set MUJOCO_GL")
+
+
+# ---------------------------------------------------------------------------------------------
+# What to show
+
+
+@dataclass
+class RunMotion:
+    """A run's motion and what to write on each frame."""
+
+    config: ExperimentConfig
+    t: np.ndarray  # (n,) s
+    qpos: np.ndarray  # (n, nq)
+    label_t: list[float] = field(default_factory=list)  # times the label changes
+    labels: list[str] = field(default_factory=list)  # e.g. "recall 11: F4"
+    gaits: list[str] = field(default_factory=list)  # the gait in force from label_t on
+    title: str = ""
+    note: str = ""  # for the user (a re-simulated episode that differs, say)
+
+
+def _records(run_dir: Path) -> tuple[list[float], list[str], list[str]]:
+    path = run_dir / "trajectory.csv"
+    if not path.is_file():
+        return [], [], []
+    with path.open(newline="", encoding="utf-8") as handle:
+        rows = list(csv.DictReader(handle))
+    try:
+        return ([float(r["t"]) for r in rows],
+                [f"recall {int(r['step'])}: {r['pattern']}" for r in rows],
+                [r["gait"] for r in rows])
+    except (KeyError, ValueError) as exc:
+        raise VideoError(f"{path}: not a trajectory.csv of recalls ({exc})") from None
+
+
+def run_motion(run_dir: str | Path, episode: str | None = None) -> RunMotion:
+    """The motion of a run folder (and of which episode, for recall and sweep runs)."""
+    from hexgait.study.data import read_run_config
+    from hexgait.study.motion import MOTION_FILE, read_motion
+
+    run_dir = Path(run_dir)
+    manifest, config = read_run_config(run_dir)
+    command = manifest["command"]
+    if command in ("recall", "sweep-sensor-errors"):
+        if episode is None:
+            raise VideoError(f"{run_dir}: a {command} run holds many episodes; choose one "
+                             "with --episode " + ("POSE (0, 1, ...)" if command == "recall"
+                                                  else "CONDITION/SEED (e.g. none_k0_i1/0)"))
+        return (_recall_episode if command == "recall" else _sweep_episode)(config, run_dir,
+                                                                          episode)
+    if episode is not None:
+        raise VideoError(f"--episode: a {command} run has one episode; leave --episode out")
+    if command == "run-robot":
+        raise VideoError(f"{run_dir}: a run-robot folder holds no simulated state (the real "
+                         "robot's joints are in joints.csv); render the virtual robot's "
+                         "folder instead")
+    if not (run_dir / MOTION_FILE).is_file():
+        raise VideoError(f"{run_dir}: has no {MOTION_FILE} (the robot's state over time); "
+                         "it was made by an older hexgait or is not a simulate or "
+                         "virtual-robot run")
+    try:
+        motion = read_motion(run_dir / MOTION_FILE)
+    except ValueError as exc:
+        raise VideoError(str(exc)) from None
+    if command == "virtual-robot":
+        from hexgait.study.rehearsal import commanded_gaits
+
+        label_t, gaits = commanded_gaits(config, motion)
+        labels = [f"commanded: {g}" for g in gaits]
+    else:
+        label_t, labels, gaits = _records(run_dir)
+    return RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits,
+                     title=f"{command} {run_dir.name}")
+
+
+def _episode_motion(config: ExperimentConfig, spec, steps: int, memory=None, model=None
+                    ) -> tuple[RunMotion, np.ndarray]:
+    from hexgait.gait.memory import GaitMemory
+    from hexgait.sim.runner import run_episodes
+
+    memory = memory or GaitMemory.from_config(config)
+    run = run_episodes(config, [spec], memory, steps=steps, nthread=1, model=model,
+                       keep_motion=True)
+    motion = run.world.motion_arrays(0)
+    assert motion is not None
+    active = [s for s in run.steps if s.active[0]]
+    label_t = [s.t for s in active]
+    names = [memory.pattern_name(int(s.patterns[0])) for s in active]
+    gaits = [memory.gait_name(int(s.patterns[0])) for s in active]
+    labels = [f"recall {s.step}: {n}" for s, n in zip(active, names, strict=True)]
+    return (RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits),
+            run.world.path(0))
+
+
+def _recall_episode(config: ExperimentConfig, run_dir: Path, episode: str) -> RunMotion:
+    from hexgait.study.recall import recall_setup
+
+    run_config, memory, model, specs = recall_setup(config)
+    try:
+        pose = int(episode)
+    except ValueError:
+        pose = -1
+    if not 0 <= pose < len(specs):
+        raise VideoError(f"--episode {episode}: a recall run has poses 0 to {len(specs) - 1}")
+    rm, _ = _episode_motion(run_config, specs[pose], run_config.experiments.recall.steps,
+                            memory, model)
+    rm.title = f"recall {run_dir.name}, pose {pose}"
+    return rm
+
+
+def _sweep_episode(config: ExperimentConfig, run_dir: Path, episode: str) -> RunMotion:
+    from hexgait.study import sweep
+
+    key, _, seed_text = episode.partition("/")
+    conditions = {c.key: c for c in sweep.episode_conditions(config)}
+    seeds = config.experiments.sweep.seeds
+    if key not in conditions or not seed_text.isdigit() or not int(seed_text) < seeds:
+        raise VideoError(f"--episode {episode}: expected CONDITION/SEED with CONDITION one of "
+                         f"{', '.join(conditions)} and SEED 0 to {seeds - 1}")
+    condition, seed = conditions[key], int(seed_text)
+    rm, path = _episode_motion(config, sweep.episode_specs(config, condition)[seed],
+                               config.simulation.recall_steps)
+    rm.title = f"sweep {run_dir.name}, {key} seed {seed}"
+    try:
+        stored = sweep._load_condition(run_dir, condition)["paths"][seed]
+    except (ValueError, IndexError) as exc:
+        rm.note = f"the stored episode cannot be read to check against ({exc})"
+    else:
+        if stored.shape != path.shape or not np.allclose(stored, path, atol=1e-9):
+            rm.note = ("the episode simulated again differs from the path the sweep stored "
+                       "(another hexgait, MuJoCo or numba version?)")
+    return rm
+
+
+# ---------------------------------------------------------------------------------------------
+# Frames
+
+
+def frame_times(t: np.ndarray, fps: float) -> np.ndarray:
+    """The video's frame times: every 1/fps s from the first sample to the last, real
+    time."""
+    if len(t) == 0:
+        return np.zeros(0)
+    n = math.floor((float(t[-1]) - float(t[0])) * fps + 1e-9) + 1
+    return float(t[0]) + np.arange(n) / fps
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """`WxH`, both even (the H.264 encoder's 4:2:0 chroma needs it), 32 to 4096."""
+    w, sep, h = text.lower().partition("x")
+    if not sep or not w.isdigit() or not h.isdigit():
+        raise VideoError(f"--size {text}: expected WIDTHxHEIGHT in pixels, e.g. 640x480")
+    width, height = int(w), int(h)
+    if not (32 <= width <= MAX_SIDE and 32 <= height <= MAX_SIDE) or width % 2 or height % 2:
+        raise VideoError(f"--size {text}: width and height must be even numbers from 32 to "
+                         f"{MAX_SIDE}")
+    return width, height
+
+
+def _camera(mujoco, camera: str, rm: RunMotion, fovy_deg: float):
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    xy = rm.qpos[:, :2]
+    points = [xy]
+    for ob in rm.config.world.obstacles:
+        (cx, cy), (sx, sy) = ob.center, ob.size
+        points.append(np.array([[cx - sx / 2, cy - sy / 2], [cx + sx / 2, cy + sy / 2]]))
+    everything = np.vstack(points)
+    lo, hi = everything.min(axis=0) - 0.25, everything.max(axis=0) + 0.25
+    centre = (lo + hi) / 2
+    half = float(np.max(hi - lo)) / 2
+    fit = half / math.tan(math.radians(fovy_deg) / 2) * 1.1
+    heading = rm.config.start.heading_deg
+    if camera == "top":
+        cam.lookat[:] = [centre[0], centre[1], 0.0]
+        cam.distance, cam.elevation, cam.azimuth = fit, -90.0, heading + 90.0
+    elif camera == "side":
+        cam.lookat[:] = [centre[0], centre[1], 0.1]
+        cam.distance, cam.elevation, cam.azimuth = fit * 1.1, -12.0, heading + 90.0
+    else:
+        cam.distance, cam.elevation, cam.azimuth = 1.4, -28.0, heading - 135.0
+    return cam
+
+
+GAIT_RGB = {"forward": (31, 119, 180), "turning": (255, 127, 14), "": (150, 150, 150)}
+
+
+def _overlay(frame: np.ndarray, lines: Sequence[str], family: str, font) -> np.ndarray:
+    from PIL import Image, ImageDraw
+
+    image = Image.fromarray(frame)
+    draw = ImageDraw.Draw(image)
+    pad = max(3, frame.shape[0] // 80)
+    boxes = [draw.textbbox((0, 0), line, font=font) for line in lines]
+    height = sum(b[3] - b[1] + pad for b in boxes) + pad
+    width = max(b[2] - b[0] for b in boxes) + 3 * pad + pad
+    shade = np.asarray(image).copy()
+    shade[:height, :width] = (shade[:height, :width] * 0.35).astype(np.uint8)
+    image = Image.fromarray(shade)
+    draw = ImageDraw.Draw(image)
+    draw.rectangle([0, 0, pad, height], fill=GAIT_RGB[family])  # the gait's colour, at left
+    y = pad
+    for line, box in zip(lines, boxes, strict=True):
+        draw.text((2 * pad, y - box[1]), line, fill=(255, 255, 255), font=font)
+        y += box[3] - box[1] + pad
+    return np.asarray(image)
+
+
+def render_video(rm: RunMotion, out: str | Path, *, fps: float = DEFAULT_FPS,
+                 camera: str = "track", size: tuple[int, int] = DEFAULT_SIZE,
+                 shadows: bool = False, progress: Callable[[int], None] | None = None
+                 ) -> tuple[Path, int]:
+    """Write the MP4 (never over an existing file: it is made beside `out` and linked into
+    place); returns (path, frames). `shadows`: shadows and reflections, which cost a
+    software renderer (llvmpipe) about seven times the time of a frame."""
+    import imageio_ffmpeg
+    import mujoco
+    from PIL import ImageFont
+
+    from hexgait.gait.switching import turning_gaits
+    from hexgait.sim.model import build_model
+
+    out = Path(out)
+    if camera not in CAMERAS:
+        raise VideoError(f"--camera {camera}: one of {', '.join(CAMERAS)}")
+    if out.exists() or out.is_symlink():
+        raise VideoError(f"{out}: exists; refusing to overwrite it (choose --out)")
+    if not out.parent.is_dir():
+        raise VideoError(f"{out.parent}: no such folder")
+    times = frame_times(rm.t, fps)
+    if len(times) == 0:
+        raise VideoError("the run has no motion samples to show")
+    width, height = size
+    model = build_model(rm.config)
+    if rm.qpos.shape[1] != model.nq:
+        raise VideoError(f"the stored state has {rm.qpos.shape[1]} coordinates, the config's "
+                         f"world {model.nq}: not the world this run was made in")
+    model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
+    model.vis.global_.offheight = max(height, model.vis.global_.offheight)
+    data = mujoco.MjData(model)
+    try:
+        renderer = mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:  # no EGL/OSMesa context after all
+        raise RenderUnavailable(f"no OpenGL context with MUJOCO_GL="
+                                f"{os.environ.get('MUJOCO_GL', 'default')}: {exc}") from None
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(shadows)
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = int(shadows)
+    turning = turning_gaits(rm.config)
+    font = ImageFont.load_default(size=max(10, height // 26))
+    cam = _camera(mujoco, camera, rm, float(model.vis.global_.fovy))
+    sample = nearest_samples(rm.t, times)
+    label_at = np.searchsorted(np.asarray(rm.label_t, dtype=float), times, side="right") - 1
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+    os.fchmod(fd, 0o666 & ~_umask())  # as open() would make it (mkstemp gives 0o600)
+    os.close(fd)
+    frames = 0
+    try:
+        # the temporary name has no .mp4 ending: the container is named (-f mp4)
+        writer = imageio_ffmpeg.write_frames(tmp, (width, height), fps=fps, codec="libx264",
+                                             pix_fmt_out="yuv420p", macro_block_size=2,
+                                             output_params=["-f", "mp4"],
+                                             ffmpeg_log_level="error")
+        writer.send(None)  # start the encoder
+        try:
+            for tf, i, k in zip(times, sample, label_at, strict=True):
+                data.qpos[:] = rm.qpos[i]
+                mujoco.mj_forward(model, data)
+                if camera == "track":
+                    cam.lookat[:] = data.qpos[:3]
+                renderer.update_scene(data, cam)
+                gait = rm.gaits[k] if k >= 0 else ""
+                family = "" if not gait else "turning" if gait in turning else "forward"
+                lines = [f"t = {tf:6.2f} s" + ("  (standing)" if tf < 0 else ""),
+                         rm.labels[k] if k >= 0 else "before the first recall",
+                         f"gait: {gait}" if gait else "gait: -"]
+                writer.send(np.ascontiguousarray(_overlay(renderer.render(), lines,
+                                                          family, font)))
+                frames += 1
+                if progress is not None:
+                    progress(1)
+        finally:
+            writer.close()
+            renderer.close()
+        os.link(tmp, out)  # fails, rather than replaces, if something appeared there
+    except FileExistsError:
+        raise VideoError(f"{out}: appeared meanwhile; refusing to overwrite it") from None
+    finally:
+        with suppress(OSError):
+            os.unlink(tmp)
+    return out, frames
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def nearest_samples(t: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """For each of `times`, the index of the nearest sample of `t` (increasing)."""
+    right = np.clip(np.searchsorted(t, times), 0, len(t) - 1)
+    left = np.clip(right - 1, 0, len(t) - 1)
+    return np.where(np.abs(t[left] - times) <= np.abs(t[right] - times), left, right)
+
+
+def default_out(run_dir: Path, episode: str | None) -> Path:
+    """Beside the run folder (which is sealed: a new file inside it would fail
+    `hexgait check`): <run>.mp4, or <run>-<episode>.mp4."""
+    name = run_dir.resolve().name + (f"-{episode.replace('/', '-')}" if episode else "")
+    return run_dir.resolve().parent / f"{name}.mp4"
