@@ -209,3 +209,96 @@ def test_render_writes_an_mp4_with_a_frame_per_step_of_real_time(tmp_path, sim_r
     # never over an existing file
     again = _run("render", run, "--out", tmp_path / "walk.mp4", "--fps", 4)
     assert again.returncode == 2 and "refusing to overwrite" in again.stderr
+
+
+# -- the world, load_run, compare-runs, replay --------------------------------------------------
+
+
+def test_export_world_compiles_with_the_obstacles_and_the_start(tmp_path, sim_run):
+    import mujoco
+
+    config, cfg_file, _ = sim_run
+    out = _run("export-world", cfg_file, "--out", tmp_path / "scene.xml")
+    assert out.returncode == 0, out.stderr
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml"))
+    from hexgait.sim.model import build_model
+
+    ours = build_model(config)
+    assert (model.nq, model.nbody, model.ngeom, model.nsensor) == (
+        ours.nq, ours.nbody, ours.ngeom, ours.nsensor)
+    (box,) = config.world.obstacles
+    body = model.body("obstacle_0")
+    np.testing.assert_allclose(body.pos[:2], box.center)
+    np.testing.assert_allclose(model.geom("obstacle_0").size[:2], np.asarray(box.size) / 2)
+    assert model.opt.timestep == config.simulation.timestep_s
+    start = model.key("start").qpos
+    np.testing.assert_allclose(start[:2], config.start.position)
+    again = _run("export-world", cfg_file, "--out", tmp_path / "scene.xml")
+    assert again.returncode == 2 and "refusing to overwrite" in again.stderr
+
+
+def test_load_run_gives_named_leg_columns(sim_run):
+    import hexgait
+
+    config, _, run_dir = sim_run
+    run = hexgait.load_run(run_dir)
+    assert run.command == "simulate" and run.config == config
+    assert list(run.trajectory.columns[11:17]) == list(TOUCH_SENSORS)
+    assert run.trajectory["L1_touch"].dtype.kind == "i"
+    assert run.trajectory["pattern"].iloc[0] == "F1"
+    assert list(run.joints.columns[2:14]) == list(JOINTS)
+    assert len(run.joints) == STEPS and len(run.path) == len(run.motion["t"])
+    assert run.summary["recall_steps"] == STEPS
+    from matplotlib.figure import Figure
+
+    assert isinstance(run.gait_diagram(), Figure)
+    assert isinstance(run.trajectory_figure(), Figure)
+    with pytest.raises(AttributeError, match="no sweep.csv"):
+        _ = run.sweep
+
+
+def test_import_hexgait_stays_light():
+    import subprocess
+    import sys
+
+    code = ("import sys, hexgait; hexgait.__version__; "
+            "print(sorted(m for m in ('mujoco', 'matplotlib', 'pandas', 'numba') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=REPO, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_compare_runs_tables_and_figures(tmp_path, sim_run):
+    config, _, first = sim_run
+    other_cfg = tmp_path / "other.yaml"
+    other_cfg.write_text(f"simulation: {{recall_steps: {STEPS}}}\nseed: 3\n")
+    second = simulate(load_config(other_cfg), tmp_path / "r", echo=lambda *_: None)
+    out = _run("compare-runs", first, second, "--out", tmp_path / "c", "--quiet")
+    assert out.returncode == 0, out.stderr
+    (folder,) = (tmp_path / "c").iterdir()
+    runs = _rows(folder / "runs.csv")
+    assert [r["run"] for r in runs] == [first.name, second.name]
+    assert [r["seed"] for r in runs] == ["0", "3"]
+    assert [d["key"] for d in _rows(folder / "config_diff.csv")] == ["seed"]
+    deviations = _rows(folder / "deviations.csv")
+    assert float(deviations[0]["time_aligned_mean_m"]) == 0.0  # the first against itself
+    # the other seed's sensor noise moves it, but not far in 3.6 s
+    from hexgait.study.deviation import time_aligned
+
+    a = np.loadtxt(first / "path.csv", delimiter=",", skiprows=1)
+    b = np.loadtxt(second / "path.csv", delimiter=",", skiprows=1)
+    want = time_aligned(a[a[:, 0] >= 0], b[b[:, 0] >= 0])
+    assert float(deviations[1]["time_aligned_mean_m"]) == pytest.approx(want.mean_m)
+    for stem in ("trajectories", "similarity", "gait"):
+        assert (folder / f"{stem}.png").is_file(), stem
+    assert _run("check", folder).returncode == 0
+    alone = _run("compare-runs", first)
+    assert alone.returncode == 2 and "at least two" in alone.stderr
+
+
+def test_replay_without_a_display_says_so_in_one_line(sim_run):
+    out = _run("replay", sim_run[2], env={"DISPLAY": "", "WAYLAND_DISPLAY": ""})
+    assert out.returncode == 1
+    (line,) = out.stderr.strip().splitlines()
+    assert "needs a display" in line and "hexgait render" in line

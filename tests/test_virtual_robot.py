@@ -363,3 +363,18 @@ def test_end_to_end_over_a_real_pty(cal, reference, tmp_path):
     assert gaits[0] == "forward"
     assert (gait_switches(gaits, turning_gaits(config)).count
             == gait_switches([r["gait"] for r in rows], turning_gaits(config)).count)
+    # compare-runs puts a simulate run, this virtual robot and its PC's run side by side
+    from hexgait.study.compare_runs import compare_runs
+    from hexgait.study.episode import simulate
+
+    cfg_file = tmp_path / "short.yaml"
+    cfg_file.write_text("simulation: {recall_steps: 24}\n")
+    sim = simulate(load_config(cfg_file), tmp_path / "sim", echo=lambda *_: None)
+    folder = compare_runs([sim, robot_run, pc_run], tmp_path / "cmp", echo=lambda *_: None)
+    deviations = list(csv.DictReader((folder / "deviations.csv").open()))
+    assert [d["run"] for d in deviations] == [sim.name, robot_run.name, pc_run.name]
+    # the virtual robot walks the simulated line (as above, against the whole basic motion)
+    assert float(deviations[1]["path_distance_mean_m"]) < 0.04
+    assert deviations[2]["note"] == "no torso path to compare"  # the PC cannot know it
+    assert {"trajectories.png", "gait.png", "similarity.png"} <= {p.name for p in
+                                                                 folder.iterdir()}
