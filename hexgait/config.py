@@ -577,3 +577,33 @@ def _run_size_problems(config: ExperimentConfig) -> Problems:
 def config_to_yaml(config: ExperimentConfig) -> str:
     """The resolved config as plain YAML (no comments): what a run manifest records."""
     return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
+
+
+# ---------------------------------------------------------------------------------------------
+# The example configs (configs/ in the checkout; hexgait/examples in the wheel)
+
+#: Folders of configs/ that are not experiment configs.
+_NOT_EXAMPLES = ("calibration",)
+
+
+def examples_dir() -> Path:
+    """The shipped example configs: inside the installed package, or the checkout's
+    configs/ folder."""
+    installed = Path(str(resources.files("hexgait").joinpath("examples")))
+    return installed if installed.is_dir() else Path(__file__).resolve().parents[1] / "configs"
+
+
+def example_names() -> list[str]:
+    """Names of the example configs (`robust/walsh63` for configs/robust/walsh63.yaml)."""
+    root = examples_dir()
+    if not root.is_dir():
+        return []
+    return sorted(p.relative_to(root).with_suffix("").as_posix() for p in root.rglob("*.yaml")
+                  if p.relative_to(root).parts[0] not in _NOT_EXAMPLES)
+
+
+def example_config_text(name: str) -> str:
+    """The text of the example config `name` (one of `example_names()`)."""
+    if name not in example_names():
+        raise KeyError(name)
+    return (examples_dir() / f"{name}.yaml").read_text(encoding="utf-8")

@@ -146,3 +146,22 @@ def test_json_satisfies_a_to_e_with_plain_numpy(exported):
 def test_validate_accepts_shipped_config():
     out = run("validate", "configs/basic_motion.yaml")
     assert out.stdout.strip() == "configs/basic_motion.yaml: valid"
+
+
+def test_version_and_shell_completion():
+    out = run("--version")
+    assert out.returncode == 0 and out.stdout.strip() == "hexgait 0.1.0"
+    helped = run("--help")
+    assert "--install-completion" in helped.stdout and "--show-completion" in helped.stdout
+
+
+def test_example_configs_are_listed_and_printed():
+    listed = run("config", "--example", "list")
+    assert listed.returncode == 0
+    names = listed.stdout.split()
+    assert "basic_motion" in names and "robust/walsh63" in names
+    assert not any(n.startswith("calibration") for n in names)
+    shown = run("config", "--example", "basic_motion")
+    assert shown.stdout == (REPO / "configs" / "basic_motion.yaml").read_text()
+    bad = run("config", "--example", "nope", check=False)
+    assert bad.returncode == 2 and "basic_motion" in bad.stderr

@@ -253,7 +253,7 @@ def test_load_run_gives_named_leg_columns(sim_run):
 
     assert isinstance(run.gait_diagram(), Figure)
     assert isinstance(run.trajectory_figure(), Figure)
-    with pytest.raises(AttributeError, match="no sweep.csv"):
+    with pytest.raises(AttributeError, match=r"no sweep\.csv"):
         _ = run.sweep
 
 
@@ -270,7 +270,7 @@ def test_import_hexgait_stays_light():
 
 
 def test_compare_runs_tables_and_figures(tmp_path, sim_run):
-    config, _, first = sim_run
+    _, _, first = sim_run
     other_cfg = tmp_path / "other.yaml"
     other_cfg.write_text(f"simulation: {{recall_steps: {STEPS}}}\nseed: 3\n")
     second = simulate(load_config(other_cfg), tmp_path / "r", echo=lambda *_: None)
@@ -302,3 +302,15 @@ def test_replay_without_a_display_says_so_in_one_line(sim_run):
     assert out.returncode == 1
     (line,) = out.stderr.strip().splitlines()
     assert "needs a display" in line and "hexgait render" in line
+
+
+def test_the_worked_example_runs(tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "examples/notebook_tour.py", str(tmp_path)],
+                         capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert "first turn at recall 19" in out.stdout  # the basic motion's, as in the README
+    assert all((tmp_path / f"tour_{n}.png").stat().st_size > 5_000
+               for n in ("gait", "trajectory", "similarity"))

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import sys
+from typing import Annotated
 
 import typer
 
@@ -15,9 +16,26 @@ app = typer.Typer(
     name="hexgait",
     help="Associatron gait control of a six-legged robot (Sakai et al.).",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,  # --install-completion / --show-completion for bash, zsh, fish
     pretty_exceptions_enable=False,
 )
+
+
+def _version(value: bool) -> None:
+    if value:
+        from hexgait import __version__
+
+        typer.echo(f"hexgait {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+                                          help="Print the version and exit.")] = False,
+) -> None:
+    """Associatron gait control of a six-legged robot (Sakai et al.)."""
+
 app.add_typer(memory.app)  # validate, config, patterns
 app.add_typer(experiments.app)  # simulate, recall, sweep-sensor-errors, check
 app.add_typer(robot.app)  # run-robot, virtual-robot, compare, firmware-header

@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from hexgait.cli.common import ConfigArg, load_config, new_app
+from hexgait.cli.common import ConfigArg, fail, load_config, new_app
 
 app = new_app()
 
@@ -22,11 +22,28 @@ def validate(config: Annotated[Path, typer.Argument(help="YAML config file to ch
 
 
 @app.command("config")
-def show_config() -> None:
-    """Print the embedded default config as YAML (start a new config from it)."""
-    from hexgait.config import default_config_text
+def show_config(
+    example: Annotated[str | None, typer.Option("--example", help="Print a shipped example "
+                                                "config instead (e.g. basic_motion, "
+                                                "robust/walsh63); `list` lists them.",
+                                                show_default=False)] = None,
+) -> None:
+    """Print the embedded default config as YAML (start a new config from it), or one of the
+    example configs shipped with hexgait."""
+    if example is None:
+        from hexgait.config import default_config_text
 
-    sys.stdout.write(default_config_text())
+        sys.stdout.write(default_config_text())
+        return
+    from hexgait.config import example_config_text, example_names
+
+    names = example_names()
+    if example == "list":
+        typer.echo("\n".join(names))
+        return
+    if example not in names:
+        raise fail(f"--example {example}: no such example; one of: {', '.join(names)}", 2)
+    sys.stdout.write(example_config_text(example))
 
 
 @app.command()
