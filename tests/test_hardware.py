@@ -471,16 +471,18 @@ def test_composed_cli_has_each_command_once_and_keeps_help_light():
         "print('DUPLICATES', len(names) - len(set(names)))\n"
         "sys.argv = ['hexgait', '--help']\n"
         "try:\n    app()\nexcept SystemExit:\n    pass\n"
-        "heavy = [m for m in ('numba', 'mujoco', 'matplotlib', 'serial') if m in sys.modules]\n"
+        "heavy = [m for m in ('numba', 'mujoco', 'matplotlib', 'serial', 'imageio', 'pandas')"
+        " if m in sys.modules]\n"
         "print('HEAVY', heavy)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=REPO)
     assert "DUPLICATES 0" in out.stdout and "HEAVY []" in out.stdout
     names = out.stdout.split("NAMES ", 1)[1].split("\n", 1)[0].split()
-    assert len(names) == 11
+    assert len(names) == 15
     for name in ("run-robot", "virtual-robot", "compare", "firmware-header", "simulate",
-                 "sweep-sensor-errors", "validate"):
+                 "sweep-sensor-errors", "validate", "render", "replay", "export-world",
+                 "compare-runs"):
         assert name in names
 
 
