@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexgait.config import load_config
+from hexgait.config import default_config, load_config
 from hexgait.gait.paths import path_summary
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import HardwareSettings, load_calibration
@@ -343,3 +343,38 @@ def test_end_to_end_over_a_real_pty(cal, reference, tmp_path):
     assert [e["event"] for e in events][:2] == ["hello", "arm"]
     assert (robot_run / "trajectory.png").is_file()
     json.dumps(summary)  # the manifest's summary is plain data
+    # both folders have the gait diagram; the PC's has the recalls' leg-level records, the
+    # robot's the full state at the path samples, on the clock of path.csv
+    for folder in (pc_run, robot_run):
+        assert (folder / "gait.png").stat().st_size > 5_000, folder
+    joints = list(csv.DictReader((pc_run / "joints.csv").open()))
+    assert len(joints) == 24
+    assert [j["step"] for j in joints] == [r["step"] for r in rows]
+    motion = np.load(robot_run / "motion.npz")
+    np.testing.assert_allclose(motion["t"], path[:, 0], atol=1e-6)
+    assert motion["qpos"].shape == (len(path), 19)
+    np.testing.assert_allclose(motion["qpos"][:, :2], path[:, 1:3], atol=0.05)
+    # the gaits of the commanded poses switch to turning once, as the PC's recalls do
+    from hexgait.gait.switching import gait_switches, turning_gaits
+    from hexgait.study.rehearsal import commanded_gaits
+
+    config = default_config()
+    _, gaits = commanded_gaits(config, motion)
+    assert gaits[0] == "forward"
+    assert (gait_switches(gaits, turning_gaits(config)).count
+            == gait_switches([r["gait"] for r in rows], turning_gaits(config)).count)
+    # compare-runs puts a simulate run, this virtual robot and its PC's run side by side
+    from hexgait.study.compare_runs import compare_runs
+    from hexgait.study.episode import simulate
+
+    cfg_file = tmp_path / "short.yaml"
+    cfg_file.write_text("simulation: {recall_steps: 24}\n")
+    sim = simulate(load_config(cfg_file), tmp_path / "sim", echo=lambda *_: None)
+    folder = compare_runs([sim, robot_run, pc_run], tmp_path / "cmp", echo=lambda *_: None)
+    deviations = list(csv.DictReader((folder / "deviations.csv").open()))
+    assert [d["run"] for d in deviations] == [sim.name, robot_run.name, pc_run.name]
+    # the virtual robot walks the simulated line (as above, against the whole basic motion)
+    assert float(deviations[1]["path_distance_mean_m"]) < 0.04
+    assert deviations[2]["note"] == "no torso path to compare"  # the PC cannot know it
+    assert {"trajectories.png", "gait.png", "similarity.png"} <= {p.name for p in
+                                                                 folder.iterdir()}

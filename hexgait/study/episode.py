@@ -3,13 +3,12 @@ folder (manifest.json, trajectory.csv, path.csv, trajectory.png/.svg, optional s
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -17,9 +16,11 @@ from hexgait.config import ExperimentConfig
 from hexgait.gait.controller import StepRecord, run_loop
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.paths import after_start, net_displacement, path_length
+from hexgait.gait.records import RecordFiles
 from hexgait.gait.sensors import SensorFaults
 from hexgait.gait.switching import gait_switches, turning_gaits
-from hexgait.runs import atomic_write, create_exclusive, open_run
+from hexgait.runs import atomic_write, open_run
+from hexgait.study.motion import MOTION_FILE, write_motion
 
 if TYPE_CHECKING:
     from hexgait.sim.robot import SimRobot
@@ -91,6 +92,9 @@ class EpisodeResult:
     physics_steps: int
     timing_notes: list[str]
     qpos: np.ndarray  # (steps, nq): the state at each recall, for snapshots
+    #: t, qpos, contact, target at the path samples (`BatchWorld.motion_arrays`); None when
+    #: the robot given did not keep them
+    motion: dict[str, np.ndarray] | None = None
 
 
 def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
@@ -100,7 +104,7 @@ def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
     from hexgait.sim.robot import SimRobot
 
     memory = memory or GaitMemory.from_config(config)
-    robot = robot or SimRobot.from_config(config)
+    robot = robot or SimRobot.from_config(config, keep_motion=True)
     faults = SensorFaults.from_config(config.sensors)
     # the faults draw from a stream of their own, so adding faults does not change the noise
     fault_rng = robot.fault_rng
@@ -123,49 +127,60 @@ def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
     from hexgait.sim.replay import timing_check
 
     return EpisodeResult(records, path, summary, robot.physics_steps, timing_check(config),
-                         np.array(qpos_log))
+                         np.array(qpos_log), robot.motion)
 
 
 def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
-             render: bool = False, echo: Callable[[str], None] = print) -> Path:
-    """Run the config and write a new run folder; returns its path."""
+             render: bool = False, echo: Callable[[str], None] = print,
+             progress: Callable[[int], None] | None = None,
+             video: dict[str, Any] | None = None) -> Path:
+    """Run the config and write a new run folder; returns its path. `progress(1)` after each
+    recall; with `render`, snapshots.png and video.mp4 (`video`: render_video's options)."""
     from hexgait.sim.model import model_file
     from hexgait.study import plots
 
     memory = GaitMemory.from_config(config)
     started = time.perf_counter()
     with open_run(out_dir, "simulate", config, model_path=model_file()) as run:
-        csv_path = run.path / "trajectory.csv"
-        with create_exclusive(csv_path) as handle:
-            writer = csv.DictWriter(handle, fieldnames=StepRecord.columns())
-            writer.writeheader()
+        files = RecordFiles(run.path)  # an interrupted run keeps every finished step
+        try:
+            def on_step(record: StepRecord) -> None:
+                files.write(record)
+                if progress is not None:
+                    progress(1)
 
-            def write_row(record: StepRecord) -> None:
-                writer.writerow(asdict(record))
-                handle.flush()  # an interrupted run keeps every finished step
-
-            result = run_episode(config, memory, on_step=write_row)
+            result = run_episode(config, memory, on_step=on_step)
+        finally:
+            files.close()
         with atomic_write(run.path / "path.csv") as handle:
             np.savetxt(handle, result.path, delimiter=",", header="t,x,y,yaw", comments="",
                        fmt="%.6f")
+        if result.motion is not None:
+            write_motion(run.path / MOTION_FILE, result.motion)
         s = result.summary
-        plots.trajectory_plot(config, result.path, result.records, run.path / "trajectory",
-                              title=f"walked {s.distance_walked_m:.2f} m, collision: "
-                                    f"{'yes' if s.collided else 'no'}, fall: "
-                                    f"{'yes' if s.fell else 'no'}")
-        plots.similarity_plot(result.records, run.path / "similarity", turning_gaits(config))
+        plots.write_run_figures(config, run.path, result.records, result.path, result.motion,
+                                title=f"walked {s.distance_walked_m:.2f} m, collision: "
+                                      f"{'yes' if s.collided else 'no'}, fall: "
+                                      f"{'yes' if s.fell else 'no'}")
         wall = time.perf_counter() - started
         run.update(summary=asdict(result.summary), physics_steps=result.physics_steps,
                    wall_seconds=round(wall, 3), timing_notes=result.timing_notes)
         if render:
-            from hexgait.study.render import RenderUnavailable, snapshot_strip
+            from hexgait.study.render import snapshot_strip
+            from hexgait.study.video import RunMotion, render_video
 
-            try:
-                snapshot_strip(config, result.qpos, [r.pattern for r in result.records],
-                               run.path / "snapshots.png")
-            except RenderUnavailable as exc:
-                echo(f"render: skipped ({exc}); the rest of the run is complete")
-                run.update(render=f"unavailable: {exc}")
+            # RenderUnavailable propagates: --render asked for images, so no images is a
+            # failure (the CLI checks for a GL backend before the run starts)
+            snapshot_strip(config, result.qpos, [r.pattern for r in result.records],
+                           run.path / "snapshots.png", times=[r.t for r in result.records])
+            if result.motion is not None:
+                motion = RunMotion(config, result.motion["t"], result.motion["qpos"],
+                                   [r.t for r in result.records],
+                                   [f"recall {r.step}: {r.pattern}" for r in result.records],
+                                   [r.gait for r in result.records])
+                _, frames = render_video(motion, run.path / "video.mp4", **(video or {}))
+                run.update(video={"file": "video.mp4", "frames": frames, **{
+                    k: v for k, v in (video or {}).items() if k != "progress"}})
         if result.summary.unstable:
             raise RuntimeError("physics went unstable; the steps before it are in trajectory.csv")
     for note in result.timing_notes:
