@@ -250,6 +250,43 @@ class ExperimentsConfig(FrozenModel):
     sweep: SweepExperimentConfig = SweepExperimentConfig()
 
 
+#: The distance rule of the baselines: turn while the reading is below this (m).
+TurnBelow = Annotated[Float, Field(gt=0.0, le=5.0)]
+
+
+class TripodControllerConfig(FrozenModel):
+    """`tripod`: the gait tables' poses in fixed order, one per phase, with the distance rule
+    (docs/controllers.md)."""
+
+    turn_below_m: TurnBelow = 0.30
+
+
+class CpgControllerConfig(FrozenModel):
+    """`cpg`: one phase oscillator a leg, coupled into the walking table's rhythm, with
+    Walknet-style touch and position reflexes and the distance rule (docs/controllers.md).
+    Its control period is `simulation.phase_s`."""
+
+    turn_below_m: TurnBelow = 0.30
+    period_s: Annotated[Float, Field(ge=0.1, le=10.0)] = 1.2  # one step cycle
+    duty: Annotated[Float, Field(ge=0.3, le=0.9)] = 0.5  # stance share of the cycle
+    coupling_per_s: Annotated[Float, Field(ge=0.0, le=100.0)] = 4.0  # K
+    lower_fraction: Annotated[Float, Field(ge=0.05, le=0.45)] = 0.2  # swing spent lowering
+    pep_margin_deg: Annotated[Float, Field(ge=0.0, le=45.0)] = 4.0  # position cue
+    min_support: Annotated[Int, Field(ge=0, le=5)] = 3  # load cue: other feet on the ground
+    search_deg_s: Annotated[Float, Field(ge=0.0, le=1000.0)] = 60.0  # extension speed
+    search_limit_deg: Angle = -20.0  # the furthest a searching leg extends
+    substeps: Annotated[Int, Field(ge=1, le=100)] = 10  # oscillator steps a control period
+
+
+class ControllerConfig(FrozenModel):
+    """Which controller chooses the next joint targets: the Associatron's memory or one of
+    the baselines (docs/controllers.md)."""
+
+    kind: Literal["associatron", "tripod", "cpg"] = "associatron"
+    tripod: TripodControllerConfig = TripodControllerConfig()
+    cpg: CpgControllerConfig = CpgControllerConfig()
+
+
 class ExperimentConfig(FrozenModel):
     seed: Annotated[Int, Field(ge=0, le=2**32 - 1)] = 0
     memory: MemoryConfig
@@ -261,6 +298,7 @@ class ExperimentConfig(FrozenModel):
     simulation: SimulationConfig = SimulationConfig()
     randomization: RandomizationConfig = RandomizationConfig()
     experiments: ExperimentsConfig = ExperimentsConfig()
+    controller: ControllerConfig = ControllerConfig()
 
 
 def default_config_text() -> str:
@@ -335,6 +373,7 @@ def semantic_problems(config: ExperimentConfig) -> Problems:
         *_sweep_problems(config.experiments.sweep),
         *_start_problems(config),
         *_gait_problems(config.gaits),
+        *_controller_problems(config),
         *_run_size_problems(config),
     ]
 
@@ -525,6 +564,31 @@ def _gait_problems(gaits: tuple[GaitConfig, ...]) -> Problems:
                 problems.append((f"gaits[{g}].legs",
                                  f"phase {k + 1} ({gait.patterns[k]}) has only {len(down)} legs "
                                  "on the ground; a static gait needs at least 3"))
+    return problems
+
+
+def _controller_problems(config: ExperimentConfig) -> Problems:
+    """A baseline walks the first walking gait and turns with the first turning gait (stored
+    nearer than the distance code's largest threshold, as `gait.switching.turning_gaits`
+    says), so it needs one of each; a searching leg extends below the stance angle."""
+    kind = config.controller.kind
+    if kind == "associatron":
+        return []
+    problems: Problems = []
+    seg = next((s for s in config.layout.segments if s.kind == "distance"), None)
+    limit = max((seg.thresholds_m or (0.0,)) if seg else (0.0,))
+    turning = [g.name for g in config.gaits if g.distance_m < limit]
+    walking = [g.name for g in config.gaits if g.distance_m >= limit]
+    if not turning or not walking:
+        problems.append(("controller.kind",
+                         f"{kind!r} needs a walking gait and a turning gait (distance_m below "
+                         f"{limit:g} m); got walking {walking}, turning {turning}"))
+    cpg = config.controller.cpg
+    if kind == "cpg" and cpg.search_limit_deg >= config.layout.angles.lift_down_deg:
+        problems.append(("controller.cpg.search_limit_deg",
+                         f"must be below layout.angles.lift_down_deg = "
+                         f"{config.layout.angles.lift_down_deg:g} (a searching leg extends), "
+                         f"got {cpg.search_limit_deg:g}"))
     return problems
 
 

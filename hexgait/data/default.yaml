@@ -147,3 +147,19 @@ experiments:
                               # [L1, R2, L3, R1, L2, R3]: the first k are reversed
     min_rank_correlation: 0.7 # the claims' threshold on |Spearman rho|
     batch_episodes: 60        # episodes per lockstep batch (finished batches are saved)
+
+controller:                  # what chooses the next joint targets (docs/controllers.md)
+  kind: associatron           # associatron (the memory) | tripod | cpg (baselines)
+  tripod:                     # the gait tables in fixed order, one pose a phase
+    turn_below_m: 0.30        # turn (the turning gait) while the distance reads below this
+  cpg:                        # phase oscillators with touch reflexes; control period phase_s
+    turn_below_m: 0.30
+    period_s: 1.2             # s, one step cycle
+    duty: 0.5                 # stance share of the cycle
+    coupling_per_s: 4.0       # oscillator coupling K
+    lower_fraction: 0.2       # share of the swing spent lowering the foot
+    pep_margin_deg: 4.0       # stance ends within this of the posterior extreme ...
+    min_support: 3            # ... when at least this many other feet touch
+    search_deg_s: 60.0        # a swing that finds no ground extends the leg this fast ...
+    search_limit_deg: -20.0   # ... down to this lift angle
+    substeps: 10              # oscillator integration steps per control period

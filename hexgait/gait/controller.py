@@ -21,11 +21,15 @@ class GaitController(Protocol):
     """What the loop needs from whatever chooses the next angles: the Associatron's
     `GaitMemory` is one; a baseline controller plugs in beside it by giving the same answers
     (a `Completion` whose recalled code the codec decodes into the next angles, and names for
-    its nearest pattern and gait). `complete_batch` serves the batched loop of `hexgait.sim`;
-    one completion is a batch of one, so single and batched runs agree."""
+    its nearest pattern and gait), or its own joint targets (`Completion.targets`).
+    `complete_batch` serves the batched loop of `hexgait.sim`; one completion is a batch of
+    one, so single and batched runs agree. `reset(B)` starts B episodes: a controller with
+    state (the CPG's oscillators) keeps it per episode, from the same start every time."""
 
     @property
     def codec(self) -> PatternCodec: ...
+
+    def reset(self, batch: int) -> None: ...
 
     def complete(self, state: RobotState) -> Completion: ...
 
@@ -72,7 +76,7 @@ def control_step(robot: Robot, memory: GaitController, step: int, faults: FaultP
     touch = faults.touch(step, sensed.touch)
     state = RobotState(sensed.angles, touch, faults.distance(sensed.distance_m))
     completion = memory.complete(state)
-    robot.command(memory.codec.decode_next(completion.state))
+    robot.command(completion.command(memory.codec))
     pose = robot.torso_pose()
     record = StepRecord(
         step=step, t=robot.time,
@@ -96,6 +100,7 @@ def run_loop(robot: Robot, memory: GaitController, steps: int, phase_s: float,
     stream); `on_step` sees each record as soon as it is made (so an interrupted run keeps
     what it finished)."""
     process = SensorFaults.of(faults).start(rng)
+    memory.reset(1)
     records = []
     for step in range(steps):
         record, _ = control_step(robot, memory, step, process)

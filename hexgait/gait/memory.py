@@ -22,6 +22,12 @@ class Completion:
     nearest: int  # index of the nearest stored pattern (whole pattern)
     similarity: float  # overlap with it, 1.0 = identical
     next_similarity: float  # overlap on the next-angles segment with the same pattern
+    #: A baseline's own joint targets (rad, (12,)); None: the codec decodes the next angles.
+    targets: np.ndarray | None = None
+
+    def command(self, codec: PatternCodec) -> np.ndarray:
+        """The joint targets (rad) this completion commands."""
+        return codec.decode_next(self.state) if self.targets is None else self.targets
 
 
 @dataclass(frozen=True)
@@ -34,6 +40,11 @@ class Completions:
     nearest: np.ndarray  # (B,) int64
     similarity: np.ndarray  # (B,) float64
     next_similarity: np.ndarray  # (B,) float64
+    targets: np.ndarray | None = None  # (B, 12) rad, a baseline's own; see `Completion`
+
+    def command(self, codec: PatternCodec) -> np.ndarray:
+        """(B, 12) joint targets (rad) these completions command."""
+        return codec.decode_next(self.states) if self.targets is None else self.targets
 
     def __len__(self) -> int:
         return len(self.states)
@@ -41,7 +52,8 @@ class Completions:
     def __getitem__(self, i: int) -> Completion:
         return Completion(self.states[i], int(self.steps[i]), int(self.status[i]),
                           int(self.nearest[i]), float(self.similarity[i]),
-                          float(self.next_similarity[i]))
+                          float(self.next_similarity[i]),
+                          None if self.targets is None else self.targets[i])
 
 
 @dataclass(frozen=True)
@@ -62,6 +74,9 @@ class GaitMemory:
     @property
     def size(self) -> int:
         return self.codec.size
+
+    def reset(self, batch: int) -> None:
+        """Nothing to reset: a recall depends on the sensed state alone."""
 
     def recall_batch(self, cues: np.ndarray) -> Completions:
         """Iterated recall of B cues (rows; unknown elements 0), each to a fixed point or the

@@ -14,8 +14,8 @@ from typing import IO, Any
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-from hexgait.gait.controller import StepRecord, run_loop
-from hexgait.gait.memory import GaitMemory
+from hexgait.gait.baselines import build_controller
+from hexgait.gait.controller import GaitController, StepRecord, run_loop
 from hexgait.gait.patterns import RobotState, start_joint_angles
 from hexgait.gait.sensors import SensorFaults, Stream, episode_rng
 from hexgait.gait.switching import gait_switches, turning_gaits
@@ -35,10 +35,12 @@ def start_angles(config: ExperimentConfig) -> np.ndarray | None:
     return None if config.start.pose == "home" else start_joint_angles(config)
 
 
-def warm_memory(config: ExperimentConfig) -> GaitMemory:
-    """The config's memory, with one recall done: the first recall compiles or loads the numba
-    kernels, which must not happen while the robot is armed."""
-    memory = GaitMemory.from_config(config)
+def warm_memory(config: ExperimentConfig) -> GaitController:
+    """The config's controller (`controller.kind`), with one completion done: the memory's
+    first recall compiles or loads the numba kernels, which must not happen while the robot
+    is armed. The loop resets the controller before it walks."""
+    memory = build_controller(config)
+    memory.reset(1)
     memory.complete(RobotState(np.zeros(len(JOINTS)), np.zeros(len(LEGS), bool), 1.0))
     return memory
 
@@ -106,7 +108,7 @@ def stand_up(robot: HardwareRobot, config: ExperimentConfig, calibration: Calibr
         robot.move_to(start, config.simulation.settle_s)
 
 
-def walk(robot: HardwareRobot, memory: GaitMemory, config: ExperimentConfig, steps: int,
+def walk(robot: HardwareRobot, memory: GaitController, config: ExperimentConfig, steps: int,
          on_step: Callable[[StepRecord], None]) -> None:
     """The controller loop, with the config's sensor faults (touch and distance) from the
     fault stream of its seed, as in simulation."""

@@ -72,6 +72,9 @@ def timing_check(config: ExperimentConfig) -> list[str]:
     if abs(round(sim.path_every_s / chunk) * chunk - sim.path_every_s) > 1e-9:
         notes.append(f"path_every_s {sim.path_every_s:g} s is not a whole number of {chunk:g} s "
                      "control chunks; the path is sampled at the nearest multiple")
+    if config.controller.kind == "cpg":
+        # the CPG ramps its targets every control period; the tables' jumps are not its moves
+        return notes + _sensor_note(config)
     codec = PatternCodec.from_layout(config.layout)
     worst = 0.0
     for gait in config.gaits:
@@ -82,7 +85,12 @@ def timing_check(config: ExperimentConfig) -> list[str]:
     if needed > sim.phase_s:
         notes.append(f"the largest gait move ({math.degrees(worst):.0f} deg) takes {needed:.3f} s "
                      f"at {sim.servo_speed_deg_s:g} deg/s, longer than phase_s {sim.phase_s:g} s")
+    return notes + _sensor_note(config)
+
+
+def _sensor_note(config: ExperimentConfig) -> list[str]:
+    sim = config.simulation
     if config.sensors.distance.period_s > sim.phase_s:
-        notes.append(f"the distance sensor updates every {config.sensors.distance.period_s:g} s, "
-                     f"slower than one phase ({sim.phase_s:g} s)")
-    return notes
+        return [f"the distance sensor updates every {config.sensors.distance.period_s:g} s, "
+                f"slower than one phase ({sim.phase_s:g} s)"]
+    return []

@@ -1,7 +1,7 @@
 """The paper's closed loop for B episodes of one world in lockstep: one batched sense, fault,
 encode, recall, decode and command per step (`run_episodes`). The arithmetic is the
 controller's (`hexgait.gait.controller`), done for the whole batch at once by
-`GaitMemory.complete_batch`."""
+the config's controller's `complete_batch` (`gait.baselines.build_controller`)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import mujoco.batch
 import numpy as np
 
 from hexgait.config import ExperimentConfig
+from hexgait.gait.baselines import build_controller
 from hexgait.gait.controller import GaitController
-from hexgait.gait.memory import GaitMemory
 from hexgait.gait.sensors import FaultProcess, SensorFaults
 from hexgait.names import LEGS
 from hexgait.sim.world import BatchWorld, EpisodeSpec
@@ -55,7 +55,7 @@ def control_step_batch(world: BatchWorld, memory: GaitController, step: int,
     reversed_mask = np.logical_xor(touch, world.touch)
     distance = np.array([f.distance(float(d)) for f, d in zip(faults, sensed, strict=True)])
     done = memory.complete_batch(world.joint_angles(), touch, distance)
-    world.command(memory.codec.decode_next(done.states)[ids], ids)
+    world.command(done.command(memory.codec)[ids], ids)
     return StepBatch(step, world.time, world.torso_poses(), done.nearest, done.similarity,
                      done.next_similarity, done.steps, done.status, touch, reversed_mask,
                      distance, world.active.copy())
@@ -67,11 +67,12 @@ def run_episodes(config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
                  on_step: Callable[[StepBatch], None] | None = None,
                  model: mujoco.MjModel | None = None) -> BatchRun:
     """The paper's closed loop for every episode, in lockstep."""
-    memory = memory or GaitMemory.from_config(config)
+    memory = memory or build_controller(config)
     world = BatchWorld(config, episodes, nthread=nthread, model=model)
     run = BatchRun(world)
     faults = [SensorFaults.of(e.faults).start(rng)
               for e, rng in zip(world.episodes, world.fault_rng, strict=True)]
+    memory.reset(world.nsim)
     for k in range(steps if steps is not None else config.simulation.recall_steps):
         if not world.active.any():
             break

@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-from hexgait.gait.controller import StepRecord, run_loop
-from hexgait.gait.memory import GaitMemory
+from hexgait.gait.baselines import build_controller
+from hexgait.gait.controller import GaitController, StepRecord, run_loop
 from hexgait.gait.paths import after_start, net_displacement, path_length
 from hexgait.gait.sensors import SensorFaults
 from hexgait.gait.switching import gait_switches, turning_gaits
@@ -93,13 +93,13 @@ class EpisodeResult:
     qpos: np.ndarray  # (steps, nq): the state at each recall, for snapshots
 
 
-def run_episode(config: ExperimentConfig, memory: GaitMemory | None = None, *,
+def run_episode(config: ExperimentConfig, memory: GaitController | None = None, *,
                 on_step: Callable[[StepRecord], None] | None = None,
                 robot: SimRobot | None = None) -> EpisodeResult:
     """One closed-loop episode of the config, in memory (no files)."""
     from hexgait.sim.robot import SimRobot
 
-    memory = memory or GaitMemory.from_config(config)
+    memory = memory or build_controller(config)
     robot = robot or SimRobot.from_config(config)
     faults = SensorFaults.from_config(config.sensors)
     # the faults draw from a stream of their own, so adding faults does not change the noise
@@ -132,7 +132,7 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
     from hexgait.sim.model import model_file
     from hexgait.study import plots
 
-    memory = GaitMemory.from_config(config)
+    memory = build_controller(config)
     started = time.perf_counter()
     with open_run(out_dir, "simulate", config, model_path=model_file()) as run:
         csv_path = run.path / "trajectory.csv"

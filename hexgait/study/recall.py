@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-from hexgait.gait.memory import GaitMemory
+from hexgait.gait.baselines import build_controller
 from hexgait.names import JOINTS
 from hexgait.runs import atomic_write, open_run
 from hexgait.sim.runner import run_episodes
@@ -62,7 +62,7 @@ def recall_setup(config: ExperimentConfig):
     if not config.experiments.recall.with_obstacles:
         config = config.model_copy(update={"world": config.world.model_copy(
             update={"obstacles": ()})})
-    memory = GaitMemory.from_config(config)
+    memory = build_controller(config)
     model = build_model(config)
     joint_range = np.array([model.joint(j).range for j in JOINTS])
     return config, memory, model, random_pose_specs(config, joint_range)

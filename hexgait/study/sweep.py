@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-from hexgait.gait.memory import GaitMemory
+from hexgait.gait.baselines import build_controller
 from hexgait.gait.sensors import DistanceFaults, SensorFaults, TouchFaults
 from hexgait.runs import (
     COMPLETED,
@@ -378,7 +378,7 @@ def run_sweep(config: ExperimentConfig, out_dir: str | Path = "results", *,
     if context is None:
         return Path(resume)  # type: ignore[arg-type]
     s = config.experiments.sweep
-    memory = GaitMemory.from_config(config)
+    memory = build_controller(config)
     started = time.perf_counter()
     conditions = episode_conditions(config)
     with context as run:
