@@ -258,7 +258,7 @@ class TripodControllerConfig(FrozenModel):
     """`tripod`: the gait tables' poses in fixed order, one per phase, with the distance rule
     (docs/controllers.md)."""
 
-    turn_below_m: TurnBelow = 0.30
+    turn_below_m: TurnBelow = 0.35  # tuned (docs/controllers.md)
 
 
 class CpgControllerConfig(FrozenModel):
@@ -266,10 +266,12 @@ class CpgControllerConfig(FrozenModel):
     Walknet-style touch and position reflexes and the distance rule (docs/controllers.md).
     Its control period is `simulation.phase_s`."""
 
-    turn_below_m: TurnBelow = 0.30
-    period_s: Annotated[Float, Field(ge=0.1, le=10.0)] = 1.2  # one step cycle
+    # tuned once (scripts/tune_baselines.py, docs/controllers.md), then frozen:
+    turn_below_m: TurnBelow = 0.35
+    period_s: Annotated[Float, Field(ge=0.1, le=10.0)] = 0.45  # one step cycle
     duty: Annotated[Float, Field(ge=0.3, le=0.9)] = 0.5  # stance share of the cycle
-    coupling_per_s: Annotated[Float, Field(ge=0.0, le=100.0)] = 4.0  # K
+    coupling_per_s: Annotated[Float, Field(ge=0.0, le=100.0)] = 8.0  # K
+    # chosen by hand, not searched:
     lower_fraction: Annotated[Float, Field(ge=0.05, le=0.45)] = 0.2  # swing spent lowering
     pep_margin_deg: Annotated[Float, Field(ge=0.0, le=45.0)] = 4.0  # position cue
     min_support: Annotated[Int, Field(ge=0, le=5)] = 3  # load cue: other feet on the ground

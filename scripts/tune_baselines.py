@@ -16,8 +16,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from _report import run_report
+
 from hexgait.config import ExperimentConfig, load_config
 from hexgait.gait.baselines import build_controller
 from hexgait.gait.paths import after_start, net_displacement

@@ -150,13 +150,15 @@ experiments:
 
 controller:                  # what chooses the next joint targets (docs/controllers.md)
   kind: associatron           # associatron (the memory) | tripod | cpg (baselines)
+  # turn_below_m, period_s, duty, coupling_per_s: tuned once on the basic-motion world
+  # (scripts/tune_baselines.py) and frozen; the rest chosen by hand
   tripod:                     # the gait tables in fixed order, one pose a phase
-    turn_below_m: 0.30        # turn (the turning gait) while the distance reads below this
+    turn_below_m: 0.35        # turn (the turning gait) while the distance reads below this
   cpg:                        # phase oscillators with touch reflexes; control period phase_s
-    turn_below_m: 0.30
-    period_s: 1.2             # s, one step cycle
+    turn_below_m: 0.35
+    period_s: 0.45            # s, one step cycle
     duty: 0.5                 # stance share of the cycle
-    coupling_per_s: 4.0       # oscillator coupling K
+    coupling_per_s: 8.0       # oscillator coupling K
     lower_fraction: 0.2       # share of the swing spent lowering the foot
     pep_margin_deg: 4.0       # stance ends within this of the posterior extreme ...
     min_support: 3            # ... when at least this many other feet touch

@@ -104,7 +104,8 @@ def similarity_plot(records: Sequence[StepRecord], stem: Path,
             ax.axvline(k, color="tab:red", lw=1, ls=":", label="turning selected")
     ax.set_xlabel("recall step")
     ax.set_ylabel("similarity [%]")
-    low = min([*whole, *nxt, 100.0]) if records else 0.0
+    # a baseline controller recalls nothing: its similarity is NaN (docs/controllers.md)
+    low = min([v for v in (*whole, *nxt) if np.isfinite(v)] + [100.0]) if records else 0.0
     ax.set_ylim(max(-105.0, low - 0.1 * (105 - low) - 1), 102)
     handles, labels = ax.get_legend_handles_labels()
     unique = dict(zip(labels, handles, strict=True))
@@ -127,7 +128,9 @@ def recall_plot(result, stem: Path, within_steps: int) -> None:
     ax.axvline(within_steps, color="tab:red", ls="--", lw=1, label=f"step {within_steps}")
     ax.set_xlabel("recall step")
     ax.set_ylabel("similarity to the nearest stored pattern [%]")
-    ax.set_ylim(max(-105.0, float(np.nanmin(sim)) - 5), 102)
+    # a baseline controller recalls nothing: its similarity is all NaN
+    low = float(np.nanmin(sim)) if np.isfinite(sim).any() else 0.0
+    ax.set_ylim(max(-105.0, low - 5), 102)
     ax.set_title(f"{sim.shape[0]} random initial poses", fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
