@@ -126,6 +126,9 @@ class RecordingMemory:
     def complete(self, state: RobotState):
         return self.memory.complete(state)
 
+    def reset(self, batch: int) -> None:
+        self.memory.reset(batch)
+
     def complete_batch(self, angles, touch, distance_m) -> Completions:
         cues = self.memory.codec.encode_states(angles, touch, distance_m)
         self.cues.append(cues)

@@ -87,13 +87,9 @@ class _Baseline:
                            nearest.astype(np.int64), nan, nan.copy(), targets)
 
     def complete(self, state: RobotState) -> Completion:
-        """One robot: a batch of one (after `reset(1)`)."""
-        return self.complete_batch(state.angles[None], state.touch[None],
+        """One robot: a batch of one (after `reset(1)`), by the subclass's `complete_batch`."""
+        return self.complete_batch(  # type: ignore[attr-defined]state.angles[None], state.touch[None],
                                    np.array([state.distance_m]))[0]
-
-    def complete_batch(self, angles: np.ndarray, touch: np.ndarray, distance_m: np.ndarray
-                       ) -> Completions:  # pragma: no cover - each baseline has its own
-        raise NotImplementedError
 
     def pattern_name(self, index: int) -> str:
         return self.patterns.names[index]
