@@ -88,7 +88,7 @@ class _Baseline:
 
     def complete(self, state: RobotState) -> Completion:
         """One robot: a batch of one (after `reset(1)`), by the subclass's `complete_batch`."""
-        return self.complete_batch(  # type: ignore[attr-defined]state.angles[None], state.touch[None],
+        return self.complete_batch(state.angles[None], state.touch[None],  # type: ignore
                                    np.array([state.distance_m]))[0]
 
     def pattern_name(self, index: int) -> str:
