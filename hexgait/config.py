@@ -122,8 +122,59 @@ class ObstacleConfig(FrozenModel):
     yaw_deg: Heading = 0.0
 
 
+#: docs/terrain.md. flat: today's floor plane; heightfield: seeded smooth relief plus bumps;
+#: steps: a stair up or down; slope: an incline; blocks: boxes of random height; gapped: a
+#: floor with gaps; file: heights from a .npy or grayscale .png.
+TerrainKind = Literal["flat", "heightfield", "steps", "slope", "blocks", "gapped", "file"]
+TERRAIN_KINDS: tuple[TerrainKind, ...] = ("flat", "heightfield", "steps", "slope", "blocks",
+                                          "gapped", "file")
+#: The keys each kind reads besides kind, seed, difficulty, center, size_m; any other key left
+#: set (not null) is an error, so a misplaced key is never silently ignored.
+TERRAIN_KEYS: dict[str, tuple[str, ...]] = {
+    "flat": (),
+    "heightfield": ("resolution_m", "amplitude_m", "feature_m", "bump_m"),
+    "steps": ("heading_deg", "start_m", "rise_m", "run_m", "count", "direction"),
+    "slope": ("heading_deg", "slope_deg"),
+    "blocks": ("heading_deg", "block_m", "block_height_m"),
+    "gapped": ("heading_deg", "start_m", "gap_m", "tile_m", "gap_depth_m"),
+    "file": ("path", "elevation_m"),
+}
+Length = Annotated[Float, Field(ge=0.0, le=10.0)]
+
+
+class TerrainConfig(FrozenModel):
+    """The ground (docs/terrain.md). Feature sizes left null follow `difficulty`, scaled to the
+    robot's leg length; a value given wins."""
+
+    kind: TerrainKind = "flat"
+    seed: Annotated[Int, Field(ge=0, le=2**32 - 1)] | None = None  # null: from config.seed
+    difficulty: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.5
+    center: Pair = (0.0, 0.0)
+    size_m: tuple[Annotated[Float, Field(gt=0.0, le=40.0)],
+                  Annotated[Float, Field(gt=0.0, le=40.0)]] = (4.0, 4.0)
+    heading_deg: Heading | None = None  # the features' direction; null: start.heading_deg
+    start_m: Annotated[Float, Field(ge=-20.0, le=20.0)] | None = None
+    resolution_m: Annotated[Float, Field(ge=0.002, le=0.1)] | None = None
+    amplitude_m: Length | None = None
+    feature_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+    bump_m: Length | None = None
+    rise_m: Length | None = None
+    run_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+    count: Annotated[Int, Field(ge=1, le=100)] | None = None
+    direction: Literal["up", "down"] | None = None
+    slope_deg: Annotated[Float, Field(ge=-45.0, le=45.0)] | None = None
+    block_m: Annotated[Float, Field(ge=0.01, le=10.0)] | None = None
+    block_height_m: Length | None = None
+    gap_m: Length | None = None
+    tile_m: Annotated[Float, Field(ge=0.01, le=10.0)] | None = None
+    gap_depth_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+    path: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
+    elevation_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+
+
 class WorldConfig(FrozenModel):
     obstacles: Annotated[tuple[ObstacleConfig, ...], Field(max_length=100)] = ()
+    terrain: TerrainConfig = TerrainConfig()
 
 
 class StartConfig(FrozenModel):
@@ -334,6 +385,7 @@ def semantic_problems(config: ExperimentConfig) -> Problems:
         *_timing_problems(config.simulation),
         *_sweep_problems(config.experiments.sweep),
         *_start_problems(config),
+        *_terrain_problems(config.world.terrain),
         *_gait_problems(config.gaits),
         *_run_size_problems(config),
     ]
@@ -492,6 +544,25 @@ def _start_problems(config: ExperimentConfig) -> Problems:
         return [("start.pose", f"must be 'home' or a stored pattern "
                                f"({', '.join(pattern_names)}), got {config.start.pose!r}")]
     return []
+
+
+def _terrain_problems(terrain: TerrainConfig) -> Problems:
+    """Only the kind's own keys are set; a file terrain names its file."""
+    problems: Problems = []
+    own = TERRAIN_KEYS[terrain.kind]
+    for key in dict.fromkeys(k for keys in TERRAIN_KEYS.values() for k in keys):
+        if key not in own and getattr(terrain, key) is not None:
+            users = [k for k, keys in TERRAIN_KEYS.items() if key in keys]
+            problems.append((f"world.terrain.{key}",
+                             f"applies to kind {' or '.join(users)}, not {terrain.kind}; "
+                             f"{terrain.kind} takes: {', '.join(own) or 'no feature keys'}"))
+    if terrain.kind == "file" and terrain.path is None:
+        problems.append(("world.terrain.path", "kind file needs the path of a .npy or "
+                                               "grayscale .png height map"))
+    if terrain.path is not None and not terrain.path.lower().endswith((".npy", ".png")):
+        problems.append(("world.terrain.path",
+                         f"must end in .npy or .png, got {terrain.path!r}"))
+    return problems
 
 
 def _gait_problems(gaits: tuple[GaitConfig, ...]) -> Problems:

@@ -79,6 +79,8 @@ world:
     - center: [-1.1, 0.2]     # m, world x y
       size: [0.22, 0.95]      # m, extent along x and along y
       yaw_deg: 0
+  terrain:                    # the ground (docs/terrain.md): flat | heightfield | steps | slope |
+    kind: flat                # blocks | gapped | file; feature sizes follow difficulty (0..1)
 start:
   position: [0.0, 0.0]        # m
   heading_deg: 180            # facing the minus x direction

@@ -30,7 +30,7 @@ from hexgait.gait.sensors import (
     episode_rng,
 )
 from hexgait.names import DISTANCE_SENSOR, JOINTS, LEGS, ORIENTATION_SENSOR
-from hexgait.sim.model import OBSTACLE_PREFIX, build_model
+from hexgait.sim.model import OBSTACLE_PREFIX, TERRAIN_GROUP, build_model
 from hexgait.sim.randomization import EpisodeVariation
 
 POSITION_SENSOR = "torso_position"
@@ -150,6 +150,8 @@ class BatchWorld:
             self.qpos[i, self.joint_qpos] = np.clip(angles, self.joint_range[:, 0],
                                                     self.joint_range[:, 1])
             self.qpos[i, 2] += e.drop_m
+        if config.world.terrain.kind != "flat":
+            self._spawn_above_ground(m)
         self.target = self.qpos[:, self.joint_qpos].copy()
         self.ctrl[:] = self.target
         self.batch.forward()
@@ -158,6 +160,34 @@ class BatchWorld:
         self._sample_path()
         if config.simulation.settle_s > 0:
             self.wait(config.simulation.settle_s)
+
+    def _spawn_above_ground(self, m: mujoco.MjModel) -> None:
+        """Shift each robot up (or down) by the highest ground under its feet (rays straight
+        down at each foot's centre and 8 points of its rim, on the terrain's geoms only), so
+        that it starts as it would on a flat floor at that height and no foot starts inside
+        the ground. The flat floor skips this: its robot starts exactly where it always has."""
+        self.batch.forward()
+        static = mujoco.MjData(m)
+        mujoco.mj_kinematics(m, static)
+        feet = np.array([m.geom(f"{leg}_foot").id for leg in LEGS])
+        angles = np.linspace(0, 2 * math.pi, 8, endpoint=False)
+        rim = np.vstack([[0.0, 0.0], np.column_stack([np.cos(angles), np.sin(angles)])])
+        group = np.zeros(6, dtype=np.uint8)
+        group[TERRAIN_GROUP] = 1
+        down = np.array([0.0, 0.0, -1.0])
+        hit = np.zeros(1, dtype=np.int32)
+        for i in range(self.nsim):
+            ground = []
+            for f in feet:
+                x, y, z = self.geom_xpos[i, f]
+                top = z + 0.5
+                for dx, dy in rim * m.geom_size[f, 0]:
+                    dist = mujoco.mj_ray(m, static, np.array([x + dx, y + dy, top]), down,
+                                         group, 1, -1, hit)
+                    if dist >= 0:
+                        ground.append(top - dist)
+            if ground:
+                self.qpos[i, 2] += max(ground)
 
     def _vary_model(self, m: mujoco.MjModel) -> None:
         """Per-simulation servo gains (the position loop's kp: gain and bias together) and

@@ -1,0 +1,337 @@
+"""Terrain as data: the ground of `world.terrain` (docs/terrain.md) as a height grid, boxes
+and a floor plane, generated with numpy alone from the config and the robot's size.
+`hexgait.sim.model` turns a `Ground` into MuJoCo geoms (an hfield, boxes, the floor plane).
+
+Feature sizes left null in the config follow `difficulty` (0..1), linearly between the two
+ends of `SCALES`, in units of the robot's leg length (`RobotScale`, measured on the model):
+difficulty 0 is flat ground, 1 about what the robot's 27 mm foot lift can no longer clear."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hexgait.config import ExperimentConfig, TerrainConfig
+from hexgait.reading import ConfigError
+
+#: The last word of the terrain generator's seed ([seed, TERRAIN_STREAM]); the episodes'
+#: streams (`hexgait.gait.sensors.Stream`) use other seeds, so no draw is shared.
+TERRAIN_STREAM = 101
+#: Bounds on what a terrain may build: hfield samples and boxes.
+MAX_SAMPLES = 4_000_000
+MAX_BOXES = 5_000
+MAX_FILE_SIDE = 4096
+#: Where steps and gaps begin ahead of the start when start_m is null: past the front feet
+#: (0.14 m ahead of the torso centre) with room for the settle.
+DEFAULT_START_M = 0.3
+DEFAULT_STEP_COUNT = 5
+#: Thickness of the hfield's base below its lowest point.
+HFIELD_BASE_M = 0.05
+
+#: Feature sizes at difficulty 0 and 1, in leg lengths (slope_deg in degrees). Linear between.
+SCALES: dict[str, dict[str, tuple[float, float]]] = {
+    "heightfield": {"amplitude_m": (0.0, 0.25), "feature_m": (4.0, 2.0), "bump_m": (0.0, 0.1)},
+    "steps": {"rise_m": (0.0, 0.3), "run_m": (3.0, 1.5)},
+    "slope": {"slope_deg": (0.0, 20.0)},
+    "blocks": {"block_height_m": (0.0, 0.3), "block_m": (2.0, 1.0)},
+    "gapped": {"gap_m": (0.0, 0.4), "tile_m": (3.0, 1.5), "gap_depth_m": (1.0, 1.0)},
+    "file": {"elevation_m": (0.0, 0.5)},
+}
+UNSCALED = {"slope_deg"}
+
+
+@dataclass(frozen=True)
+class RobotScale:
+    """The robot's sizes that terrain features are scaled to (measured on the model)."""
+
+    leg_m: float  # hip (lift axis) to the bottom of the foot, at home
+    foot_radius_m: float
+
+
+@dataclass(frozen=True)
+class Box:
+    center: tuple[float, float, float]
+    half: tuple[float, float, float]
+    yaw: float  # rad
+
+
+@dataclass(frozen=True)
+class HeightGrid:
+    """Absolute heights (m) on a regular grid: rows from -y to +y, columns from -x to +x
+    (MuJoCo's hfield order), spanning center +- half."""
+
+    heights: np.ndarray  # (nrow, ncol)
+    center: tuple[float, float]
+    half: tuple[float, float]
+
+    def at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Bilinear heights at points; -inf outside the grid. Exact at the samples (MuJoCo
+        splits each cell into two triangles, so between samples the two differ slightly)."""
+        nrow, ncol = self.heights.shape
+        fx = (x - self.center[0] + self.half[0]) / (2 * self.half[0]) * (ncol - 1)
+        fy = (y - self.center[1] + self.half[1]) / (2 * self.half[1]) * (nrow - 1)
+        inside = (fx >= -1e-9) & (fx <= ncol - 1 + 1e-9) & (fy >= -1e-9) & (fy <= nrow - 1 + 1e-9)
+        fx = np.clip(fx, 0, ncol - 1)
+        fy = np.clip(fy, 0, nrow - 1)
+        c0 = np.minimum(np.floor(fx).astype(int), ncol - 2)
+        r0 = np.minimum(np.floor(fy).astype(int), nrow - 2)
+        tx, ty = fx - c0, fy - r0
+        h = self.heights
+        z = ((1 - tx) * (1 - ty) * h[r0, c0] + tx * (1 - ty) * h[r0, c0 + 1]
+             + (1 - tx) * ty * h[r0 + 1, c0] + tx * ty * h[r0 + 1, c0 + 1])
+        return np.where(inside, z, -np.inf)
+
+
+@dataclass(frozen=True)
+class Ground:
+    """Everything the robot can stand on: the floor plane (at floor_z, or tilted through
+    `tilt_origin` rising by `tilt_rad` along `tilt_heading`), an optional height grid and boxes."""
+
+    kind: str
+    params: dict[str, float | int | str]  # the resolved feature sizes
+    floor_z: float = 0.0
+    tilt_rad: float = 0.0
+    tilt_heading: float = 0.0
+    tilt_origin: tuple[float, float] = (0.0, 0.0)
+    grid: HeightGrid | None = None
+    boxes: tuple[Box, ...] = ()
+
+    def height_at(self, x, y) -> np.ndarray:
+        """The top surface's height (m) at points (arrays of x and y)."""
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        s = ((x - self.tilt_origin[0]) * math.cos(self.tilt_heading)
+             + (y - self.tilt_origin[1]) * math.sin(self.tilt_heading))
+        z = self.floor_z + math.tan(self.tilt_rad) * s
+        if self.grid is not None:
+            z = np.maximum(z, self.grid.at(x, y))
+        for box in self.boxes:
+            c, sn = math.cos(box.yaw), math.sin(box.yaw)
+            dx, dy = x - box.center[0], y - box.center[1]
+            inside = ((np.abs(dx * c + dy * sn) <= box.half[0])
+                      & (np.abs(-dx * sn + dy * c) <= box.half[1]))
+            z = np.where(inside, np.maximum(z, box.center[2] + box.half[2]), z)
+        return z
+
+
+def terrain_seed(config: ExperimentConfig) -> int:
+    t = config.world.terrain
+    return config.seed if t.seed is None else t.seed
+
+
+def resolved(terrain: TerrainConfig, scale: RobotScale) -> dict[str, float | int | str]:
+    """The kind's feature sizes: given values, else the difficulty's (`SCALES`)."""
+    out: dict[str, float | int | str] = {}
+    d = terrain.difficulty
+    for key, (lo, hi) in SCALES.get(terrain.kind, {}).items():
+        given = getattr(terrain, key)
+        unit = 1.0 if key in UNSCALED else scale.leg_m
+        out[key] = float(given) if given is not None else (lo + (hi - lo) * d) * unit
+    if terrain.kind == "heightfield":
+        out["resolution_m"] = (terrain.resolution_m if terrain.resolution_m is not None
+                               else scale.foot_radius_m / 2)
+    if terrain.kind in ("steps", "gapped"):
+        out["start_m"] = DEFAULT_START_M if terrain.start_m is None else terrain.start_m
+    if terrain.kind == "steps":
+        out["count"] = DEFAULT_STEP_COUNT if terrain.count is None else terrain.count
+        out["direction"] = terrain.direction or "up"
+    return out
+
+
+def difficulty_table(kind: str, scale: RobotScale, levels=(0.0, 0.25, 0.5, 0.75, 1.0)
+                     ) -> dict[str, list[float]]:
+    """{key: value at each level} of a kind's difficulty-driven sizes (docs/terrain.md)."""
+    rows: dict[str, list[float]] = {}
+    for d in levels:
+        t = TerrainConfig(kind=kind, difficulty=d,
+                          path="x.npy" if kind == "file" else None)  # type: ignore[arg-type]
+        for key, value in resolved(t, scale).items():
+            if key in SCALES.get(kind, {}):
+                rows.setdefault(key, []).append(float(value))
+    return rows
+
+
+def generate(config: ExperimentConfig, scale: RobotScale) -> Ground:
+    """The config's ground. Same config (and seed), same arrays, bit for bit."""
+    t = config.world.terrain
+    p = resolved(t, scale)
+    rng = np.random.default_rng([terrain_seed(config), TERRAIN_STREAM])
+    heading = math.radians(config.start.heading_deg if t.heading_deg is None else t.heading_deg)
+    if t.kind == "flat":
+        return Ground("flat", p)
+    if t.kind in ("heightfield", "file"):
+        grid = _relief(t, p, rng) if t.kind == "heightfield" else \
+            _from_file(t, float(p["elevation_m"]))
+        # the floor plane lies under the field's base: outside the field, never through it
+        return Ground(t.kind, p, floor_z=float(grid.heights.min()) - HFIELD_BASE_M, grid=grid)
+    if t.kind == "slope":
+        return Ground(t.kind, p, tilt_rad=math.radians(float(p["slope_deg"])),
+                      tilt_heading=heading, tilt_origin=tuple(config.start.position))
+    frame = _Frame(t.center, t.size_m, heading, config.start.position)
+    if t.kind == "steps":
+        return Ground(t.kind, p, boxes=_steps(frame, p))
+    if t.kind == "blocks":
+        return Ground(t.kind, p, boxes=_blocks(frame, p, rng))
+    if t.kind == "gapped":
+        return Ground(t.kind, p, floor_z=-float(p["gap_depth_m"]), boxes=_gapped(frame, p))
+    raise AssertionError(t.kind)  # pragma: no cover - the config's Literal lists the kinds
+
+
+# -- generators ----------------------------------------------------------------------------------
+
+def _relief(t: TerrainConfig, p: dict, rng: np.random.Generator) -> HeightGrid:
+    """Smooth random relief (white noise low-passed by a Gaussian of sigma feature_m / 4,
+    scaled so its largest deviation is amplitude_m) plus uniform bumps in [0, bump_m) at
+    every sample."""
+    res = float(p["resolution_m"])
+    ncol = round(t.size_m[0] / res) + 1
+    nrow = round(t.size_m[1] / res) + 1
+    if nrow * ncol > MAX_SAMPLES:
+        raise ConfigError([f"world.terrain.resolution_m: {res:g} m over {t.size_m[0]:g} x "
+                           f"{t.size_m[1]:g} m would need {nrow * ncol:,} samples; at most "
+                           f"{MAX_SAMPLES:,} are allowed (coarser resolution or smaller size_m)"])
+    noise = rng.standard_normal((nrow, ncol))
+    bumps = rng.uniform(0.0, 1.0, (nrow, ncol)) * float(p["bump_m"])
+    sigma = float(p["feature_m"]) / 4
+    ky = np.fft.fftfreq(nrow, d=t.size_m[1] / (nrow - 1))
+    kx = np.fft.rfftfreq(ncol, d=t.size_m[0] / (ncol - 1))
+    gain = np.exp(-2 * math.pi ** 2 * sigma ** 2 * (ky[:, None] ** 2 + kx[None, :] ** 2))
+    relief = np.fft.irfft2(np.fft.rfft2(noise) * gain, s=noise.shape)
+    relief -= relief.mean()
+    peak = np.abs(relief).max()
+    relief = relief / peak * float(p["amplitude_m"]) if peak > 0 else relief * 0.0
+    return HeightGrid(relief + bumps, tuple(t.center), (t.size_m[0] / 2, t.size_m[1] / 2))
+
+
+def _from_file(t: TerrainConfig, elevation: float) -> HeightGrid:
+    """A .npy array (row 0 at -y, MuJoCo's order) or a grayscale .png (seen as a map from
+    above: its top row at +y), scaled to [0, elevation_m]."""
+    assert t.path is not None
+    path = Path(t.path)
+    key = "world.terrain.path"
+    try:
+        if path.suffix.lower() == ".npy":
+            data = np.load(path, allow_pickle=False)
+        else:
+            data = np.flipud(_read_png(path))
+    except ConfigError:
+        raise
+    except (OSError, ValueError) as exc:
+        raise ConfigError([f"{key}: cannot read {str(path)!r}: {str(exc)[:160]}"]) from None
+    if data.ndim != 2 or min(data.shape) < 2 or max(data.shape) > MAX_FILE_SIDE \
+            or data.dtype.kind not in "iuf":
+        raise ConfigError([f"{key}: {str(path)!r} must hold a 2-d array of numbers, each side "
+                           f"2..{MAX_FILE_SIDE}; got shape {data.shape} of {data.dtype}"])
+    data = data.astype(float)
+    if not np.isfinite(data).all():
+        raise ConfigError([f"{key}: {str(path)!r} holds NaN or infinite heights"])
+    span = data.max() - data.min()
+    heights = (data - data.min()) / span * elevation if span > 0 else data * 0.0
+    return HeightGrid(heights, tuple(t.center), (t.size_m[0] / 2, t.size_m[1] / 2))
+
+
+def _read_png(path: Path) -> np.ndarray:
+    try:
+        import imageio.v3 as iio
+        image = np.asarray(iio.imread(path))
+    except ImportError:
+        try:
+            from PIL import Image
+        except ImportError:
+            raise ConfigError(["world.terrain.path: reading a .png needs imageio or Pillow, "
+                               "neither is installed (pip install imageio), or save the heights "
+                               "with numpy.save as .npy"]) from None
+        with Image.open(path) as img:
+            image = np.asarray(img)
+    if image.ndim == 3:
+        if image.shape[2] == 4:
+            image = image[..., :3]
+        if not (image == image[..., :1]).all():
+            raise ConfigError([f"world.terrain.path: {str(path)!r} is a colour image; a height "
+                               "map must be grayscale"])
+        image = image[..., 0]
+    return image
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """The terrain rectangle turned to the heading: s along it, w across, from its centre;
+    s0 is the start position's s."""
+
+    center: tuple[float, float]
+    size: tuple[float, float]
+    heading: float
+    start: tuple[float, float]
+
+    @property
+    def s0(self) -> float:
+        return ((self.start[0] - self.center[0]) * math.cos(self.heading)
+                + (self.start[1] - self.center[1]) * math.sin(self.heading))
+
+    def box(self, s_lo: float, s_hi: float, w_lo: float, w_hi: float, z_lo: float,
+            z_hi: float) -> Box:
+        c, sn = math.cos(self.heading), math.sin(self.heading)
+        s, w = (s_lo + s_hi) / 2, (w_lo + w_hi) / 2
+        return Box((self.center[0] + s * c - w * sn, self.center[1] + s * sn + w * c,
+                    (z_lo + z_hi) / 2),
+                   ((s_hi - s_lo) / 2, (w_hi - w_lo) / 2, (z_hi - z_lo) / 2), self.heading)
+
+    def strip(self, s_lo: float, s_hi: float, z_lo: float, z_hi: float) -> Box | None:
+        """A box across the whole width over [s_lo, s_hi] clipped to the rectangle."""
+        lo, hi = max(s_lo, -self.size[0] / 2), min(s_hi, self.size[0] / 2)
+        if hi <= lo or z_hi <= z_lo:
+            return None
+        return self.box(lo, hi, -self.size[1] / 2, self.size[1] / 2, z_lo, z_hi)
+
+
+def _check_boxes(n: int, key: str) -> None:
+    if n > MAX_BOXES:
+        raise ConfigError([f"world.terrain.{key}: would build {n:,} boxes; at most "
+                           f"{MAX_BOXES:,} are allowed (larger features or smaller size_m)"])
+
+
+def _steps(f: _Frame, p: dict) -> tuple[Box, ...]:
+    """count risers of rise_m, run_m apart, the first start_m ahead of the start along the
+    heading; up: the floor, then each step higher; down: a landing count * rise_m high at the
+    start, each step lower, then the floor."""
+    rise, run, n = float(p["rise_m"]), float(p["run_m"]), int(p["count"])
+    first = f.s0 + float(p["start_m"])
+    edges = [-math.inf] + [first + k * run for k in range(n)] + [math.inf]
+    levels = list(range(n + 1)) if p["direction"] == "up" else list(range(n, -1, -1))
+    boxes = [f.strip(edges[k], edges[k + 1], 0.0, levels[k] * rise) for k in range(n + 1)]
+    return tuple(b for b in boxes if b is not None)
+
+
+def _blocks(f: _Frame, p: dict, rng: np.random.Generator) -> tuple[Box, ...]:
+    """A grid of blocks, heights uniform in [0, block_height_m); the block side is rounded so
+    that whole blocks tile size_m."""
+    nx = max(1, round(f.size[0] / float(p["block_m"])))
+    ny = max(1, round(f.size[1] / float(p["block_m"])))
+    _check_boxes(nx * ny, "block_m")
+    heights = rng.uniform(0.0, 1.0, (nx, ny)) * float(p["block_height_m"])
+    bx, by = f.size[0] / nx, f.size[1] / ny
+    boxes = [f.box(-f.size[0] / 2 + i * bx, -f.size[0] / 2 + (i + 1) * bx,
+                   -f.size[1] / 2 + j * by, -f.size[1] / 2 + (j + 1) * by, 0.0, heights[i, j])
+             for i in range(nx) for j in range(ny) if heights[i, j] > 0]
+    return tuple(boxes)
+
+
+def _gapped(f: _Frame, p: dict) -> tuple[Box, ...]:
+    """Solid floor (top at 0, gap_depth_m thick, over a floor plane at -gap_depth_m) up to
+    start_m ahead of the start, then gaps of gap_m between tiles of tile_m across the heading."""
+    gap, tile, depth = float(p["gap_m"]), float(p["tile_m"]), float(p["gap_depth_m"])
+    end = f.size[0] / 2
+    edges = [(-math.inf, f.s0 + float(p["start_m"]))]
+    s = edges[0][1]
+    if gap > 0:
+        _check_boxes(int((end - s) / (gap + tile)) + 2, "tile_m")
+        while s + gap < end:
+            edges.append((s + gap, s + gap + tile))
+            s += gap + tile
+    else:
+        edges = [(-math.inf, math.inf)]
+    boxes = [f.strip(lo, hi, -depth, 0.0) for lo, hi in edges]
+    return tuple(b for b in boxes if b is not None)
