@@ -57,9 +57,21 @@ def load_config(path: Path | None):
     from hexgait.reading import ConfigError
 
     try:
-        return load(path)
+        config = load(path)
     except ConfigError as exc:
         raise problems(exc) from None
+    if config.world.terrain.kind != "flat":
+        # what only building the terrain shows (an unreadable height map, too many samples
+        # or boxes) is reported here, as a config problem of this file
+        from hexgait.sim.model import robot_scale
+        from hexgait.sim.terrain import generate
+
+        try:
+            generate(config, robot_scale())
+        except ConfigError as exc:
+            source = str(path) if path is not None else "<embedded default>"
+            raise problems(ConfigError([f"{source}: {line}" for line in exc.problems])) from None
+    return config
 
 
 def progress(total: int, quiet: bool, label: str):

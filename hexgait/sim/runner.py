@@ -1,7 +1,8 @@
 """The paper's closed loop for B episodes of one world in lockstep: one batched sense, fault,
 encode, recall, decode and command per step (`run_episodes`). The arithmetic is the
 controller's (`hexgait.gait.controller`), done for the whole batch at once by
-`GaitMemory.complete_batch`."""
+`GaitMemory.complete_batch`. Episodes of different worlds (terrains) cannot share a batch,
+which has one model: `run_grouped` splits them by model and config."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from hexgait.gait.controller import GaitController
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.sensors import FaultProcess, SensorFaults
 from hexgait.names import LEGS
+from hexgait.sim.model import build_model, model_sha256
 from hexgait.sim.world import BatchWorld, EpisodeSpec
 
 
@@ -81,3 +83,41 @@ def run_episodes(config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
             on_step(record)
         world.wait(config.simulation.phase_s)
     return run
+
+
+@dataclass(frozen=True)
+class GroupedEpisode:
+    """Where one episode of `run_grouped` ran: its batch and its row in that batch's arrays
+    (`run.world.fell[index]`, `run.steps[k].similarity[index]`, `run.world.path(index)`)."""
+
+    run: BatchRun
+    index: int
+    model_sha256: str
+
+
+def run_grouped(items: Sequence[tuple[ExperimentConfig, EpisodeSpec]],
+                memory: GaitController | None = None, *, steps: int | None = None,
+                nthread: int | None = None) -> list[GroupedEpisode]:
+    """Episodes of possibly different worlds, one lockstep batch per (model, config): a
+    batch has one model, and one config (servos, sensors, timing). Each distinct config's
+    model is built once; the results come back in the order of `items`. `memory`: one
+    controller for every group; None: each group's config's own memory."""
+    models: dict[str, tuple[mujoco.MjModel, str]] = {}
+    groups: dict[tuple[str, str], list[int]] = {}
+    configs: dict[str, ExperimentConfig] = {}
+    for i, (config, _spec) in enumerate(items):
+        key = config.model_dump_json()
+        if key not in models:
+            model = build_model(config)
+            models[key] = (model, model_sha256(model))
+            configs[key] = config
+        groups.setdefault((models[key][1], key), []).append(i)
+    out: list[GroupedEpisode | None] = [None] * len(items)
+    for (digest, key), members in groups.items():
+        config = configs[key]
+        run = run_episodes(config, [items[i][1] for i in members],
+                           memory or GaitMemory.from_config(config), steps=steps,
+                           nthread=nthread, model=models[key][0])
+        for row, i in enumerate(members):
+            out[i] = GroupedEpisode(run, row, digest)
+    return [o for o in out if o is not None]
