@@ -1,7 +1,7 @@
 """Batch speed of the experiments, against baselines measured in the same run.
 
     python benchmarks/bench_batch.py [--poses 100] [--steps 30] [--threads N] [--serial 10]
-                                     [--json PATH]
+                                     [--terrain heightfield] [--json PATH]
 
 1. `hexgait recall`'s closed loop (the poses in lockstep on mujoco.batch.Batch, batched encode,
    recall and decode), in physics steps per second summed over episodes;
@@ -12,7 +12,10 @@
 3. the same episodes one at a time in a plain Python loop (SimRobot + controller.run_loop),
    measured on `--serial` of them;
 4. `hexgait --help` start-up time against `python -c pass`;
-5. numba compile time of the recall kernels: cold (empty cache) and warm (cache filled).
+5. numba compile time of the recall kernels: cold (empty cache) and warm (cache filled);
+6. items 1 and 2 again on a terrain (`--terrain`, default a heightfield at difficulty 0.5,
+   docs/terrain.md; `none` skips it): the closed loop against the bare replay of its
+   controls on the same terrain model.
 
 Absolute rates depend on the machine and its load; compare the ratios.
 """
@@ -30,7 +33,7 @@ import time
 import mujoco
 import mujoco.batch
 
-from hexgait.config import default_config
+from hexgait.config import _default_mapping, _merge, config_from_mapping, default_config
 from hexgait.gait.controller import run_loop
 from hexgait.sim.robot import SimRobot
 from hexgait.sim.runner import run_episodes
@@ -88,6 +91,30 @@ def replay(model, nthread: int, log: dict, substeps: int) -> float:
     return time.perf_counter() - t
 
 
+def loop_and_replay(run_config, memory, model, specs, steps: int, threads: int, repeat: int
+                    ) -> tuple[float, float, int]:
+    """(closed-loop seconds, bare replay seconds, physics steps summed over episodes), each
+    the best of `repeat`, after a warm-up run."""
+    from hexgait.sim.world import BatchWorld
+
+    holder = {}
+
+    def closed_loop():
+        holder["run"] = run_episodes(run_config, specs, memory, steps=steps, nthread=threads,
+                                     model=model)
+
+    closed_loop()
+    t_loop = best_of(closed_loop, repeat)
+    log, restore = record_controls(BatchWorld)
+    try:
+        closed_loop()
+    finally:
+        restore()
+    t_replay = min(replay(model, threads, log, run_config.simulation.control_substeps)
+                   for _ in range(repeat))
+    return t_loop, t_replay, holder["run"].world.physics_steps * len(specs)
+
+
 def startup_seconds(cmd: list[str], repeat: int) -> float:
     return best_of(lambda: subprocess.run(cmd, capture_output=True, check=True), repeat)
 
@@ -99,6 +126,8 @@ def main() -> int:
     parser.add_argument("--threads", type=int, default=0)
     parser.add_argument("--serial", type=int, default=10)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--terrain", default="heightfield",
+                        help="world.terrain.kind of the terrain case (none: skip it)")
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
 
@@ -157,6 +186,20 @@ def main() -> int:
         warm = min(float(subprocess.run([python, "-c", code], env=env, capture_output=True,
                                         text=True, check=True).stdout) for _ in range(3))
 
+    terrain = {}
+    if args.terrain != "none":
+        t_config = config_from_mapping(_merge(_default_mapping(), {
+            "world": {"terrain": {"kind": args.terrain}},
+            "experiments": {"recall": {"poses": args.poses, "steps": args.steps}}}),
+            "bench")
+        t_run_config, t_memory, t_model, t_specs = recall_setup(t_config)
+        tl, tr, tt = loop_and_replay(t_run_config, t_memory, t_model, t_specs, args.steps,
+                                     threads, args.repeat)
+        terrain = {"terrain_kind": args.terrain, "terrain_physics_steps_total": tt,
+                   "terrain_closed_loop_steps_per_s": tt / tl,
+                   "terrain_bare_batch_replay_steps_per_s": tt / tr,
+                   "terrain_ratio_vs_bare_replay": tr / tl}
+
     rate = total / t_loop
     results = {
         "episodes": len(specs), "recall_steps": args.steps, "threads": threads,
@@ -172,6 +215,7 @@ def main() -> int:
         "ratio_vs_serial": rate / serial_rate,
         "python_startup_s": t_pass, "hexgait_help_s": t_help,
         "numba_first_call_cold_s": cold, "numba_first_call_warm_s": warm,
+        **terrain,
     }
     print(f"{len(specs)} episodes x {args.steps} recalls, {threads} thread(s), "
           f"{total:,} physics steps; best of {args.repeat}\n")
@@ -184,6 +228,14 @@ def main() -> int:
         print(f"{label:<52} {r:>16,.0f} {rate / r:>7.2f}")
     print(f"{'one episode at a time, Python loop':<52} {serial_rate:>16,.0f} "
           f"{rate / serial_rate:>7.2f}")
+    if terrain:
+        print(f"\non terrain {args.terrain} (world.terrain.kind, difficulty 0.5), "
+              f"{terrain['terrain_physics_steps_total']:,} physics steps:")
+        print(f"{'  closed loop (batched)':<52} "
+              f"{terrain['terrain_closed_loop_steps_per_s']:>16,.0f} {1:>7.2f}")
+        print(f"{'  bare Batch replaying the loop controls':<52} "
+              f"{terrain['terrain_bare_batch_replay_steps_per_s']:>16,.0f} "
+              f"{terrain['terrain_ratio_vs_bare_replay']:>7.2f}")
     print("\n(ratio = closed loop / that line; >= 0.9 against a bare Batch is the target)\n")
     print(f"start-up: python -c pass {t_pass * 1000:.0f} ms, hexgait --help {t_help * 1000:.0f} ms"
           f" ({t_help / t_pass:.1f}x)")

@@ -150,7 +150,7 @@ def _add_ground(spec: mujoco.MjSpec, ground: Ground) -> None:
         geom.hfieldname = field.name
         geom.pos = [ground.grid.center[0], ground.grid.center[1], low]
         geom.group = TERRAIN_GROUP
-        geom.rgba = [0.45, 0.5, 0.42, 1.0]
+        geom.material = "groundplane"  # the floor's checker shows the relief's shading
     for i, box in enumerate(ground.boxes):
         geom = spec.worldbody.add_geom()
         geom.name = f"{TERRAIN_PREFIX}_{i}"

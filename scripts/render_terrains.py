@@ -1,0 +1,112 @@
+"""Render the pictures of docs/terrain.md: the robot standing (after the settle) on each
+terrain kind of the default config at difficulty 0.5, headless, one PNG per kind, and print
+the difficulty table of docs/terrain.md (feature sizes at each level, in m and leg lengths).
+
+    MUJOCO_GL=egl python scripts/render_terrains.py [--out docs/img] [--difficulty 0.5]
+                                                   [--width 360] [--height 220]
+
+MUJOCO_GL defaults to egl here (osmesa also works). The file kind renders a height map this
+script writes (concentric ripples, 81 x 81, saved as terrain_file_example.npy beside the
+pictures), so every picture is regenerated from the repository alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np
+
+from hexgait.config import TERRAIN_KINDS, _default_mapping, _merge, config_from_mapping
+
+#: Colours in the saved PNGs: a palette keeps each picture well under 100 KB.
+COLOURS = 96
+
+
+def example_heights() -> np.ndarray:
+    """Concentric ripples, 0.4 m apart: a height map for the file kind."""
+    g = np.linspace(-1.0, 1.0, 81)
+    r = np.hypot(*np.meshgrid(g, g))
+    return np.cos(2 * math.pi * r / 0.4).astype(np.float32)
+
+
+def render(config, path: Path, width: int, height: int) -> int:
+    import mujoco
+    from PIL import Image
+
+    from hexgait.sim.world import BatchWorld, EpisodeSpec
+
+    world = BatchWorld(config, [EpisodeSpec(seed=0)], nthread=1)
+    model = world.model
+    data = mujoco.MjData(model)
+    data.qpos[:] = world.qpos[0]
+    mujoco.mj_forward(model, data)
+    renderer = mujoco.Renderer(model, height=height, width=width)
+    try:
+        camera = mujoco.MjvCamera()
+        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        heading = math.radians(config.start.heading_deg)
+        # from behind the robot's left shoulder, looking along its heading into the features
+        camera.lookat[:] = data.qpos[:3] + np.array([0.45 * math.cos(heading),
+                                                     0.45 * math.sin(heading), -0.08])
+        camera.distance, camera.elevation = 1.5, -32.0
+        camera.azimuth = math.degrees(heading) - 40.0
+        option = mujoco.MjvOption()
+        option.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = False
+        renderer.update_scene(data, camera, scene_option=option)
+        image = Image.fromarray(renderer.render())
+    finally:
+        renderer.close()
+    image = image.quantize(colors=COLOURS, method=Image.Quantize.MEDIANCUT)
+    image.save(path, optimize=True)
+    return path.stat().st_size
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="docs/img")
+    parser.add_argument("--difficulty", type=float, default=0.5)
+    parser.add_argument("--width", type=int, default=360)
+    parser.add_argument("--height", type=int, default=220)
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    heights = out / "terrain_file_example.npy"
+    np.save(heights, example_heights())
+
+    from hexgait.sim.model import robot_scale
+    from hexgait.sim.terrain import difficulty_table
+
+    scale = robot_scale()
+    for kind in TERRAIN_KINDS:
+        terrain = {"kind": kind, "difficulty": args.difficulty}
+        if kind == "file":
+            terrain.update(path=str(heights), size_m=[3.0, 3.0], center=[-0.6, 0.0])
+        config = config_from_mapping(_merge(_default_mapping(), {"world": {"terrain": terrain}}),
+                                     "render_terrains")
+        path = out / f"terrain_{kind}.png"
+        size = render(config, path, args.width, args.height)
+        print(f"{path}: {size / 1024:.0f} KB", file=sys.stderr)
+
+    levels = (0.0, 0.25, 0.5, 0.75, 1.0)
+    print(f"leg length {scale.leg_m * 1000:.1f} mm, foot radius {scale.foot_radius_m * 1000:.1f}"
+          " mm\n")
+    print("| kind | key | " + " | ".join(f"d = {d:g}" for d in levels) + " |")
+    print("|---|---|" + "---:|" * len(levels))
+    for kind in TERRAIN_KINDS:
+        for key, values in difficulty_table(kind, scale, levels).items():
+            if key == "slope_deg":
+                cells = [f"{v:.1f} deg" for v in values]
+            else:
+                cells = [f"{v * 1000:.0f} mm ({v / scale.leg_m:.2f} L)" for v in values]
+            print(f"| {kind} | `{key}` | " + " | ".join(cells) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
