@@ -84,16 +84,21 @@ class AngleTable(FrozenModel):
     swing_front_deg: Angle
     swing_back_deg: Angle
     deadband_deg: Annotated[Float, Field(ge=0.0, le=45.0)]
+    #: A third lift level for gait states HF, HB (high stepping); null: none. Variables of
+    #: joint `lift_high` read a lift above the midpoint of lift_up_deg and this as +1.
+    lift_high_deg: Angle | None = None
 
 
 class VariableConfig(FrozenModel):
-    joint: Literal["lift", "swing"]
+    #: lift_high: the lift joints again, read against the midpoint of lift_up_deg and
+    #: lift_high_deg (+1: lifted high), so a code can tell a high step from a normal one
+    joint: Literal["lift", "swing", "lift_high"]
     legs: dict[LegName, Sign]
 
 
 class SegmentConfig(FrozenModel):
     name: Identifier
-    kind: Literal["angles", "touch", "distance"]
+    kind: Literal["angles", "touch", "distance", "mismatch"]
     time: Literal["current", "next"] = "current"
     thresholds_m: Annotated[tuple[Annotated[Float, Field(gt=0.0, le=10.0)], ...],
                             Field(max_length=64)] | None = None
@@ -102,6 +107,13 @@ class SegmentConfig(FrozenModel):
     #: e.g. one tripod vote [{L1: 1, R2: 1, L3: 1, R1: -1, L2: -1, R3: -1}].
     groups: Annotated[tuple[dict[LegName, Sign], ...], Field(min_length=1, max_length=64)
                       ] | None = None
+    #: Mismatch only (touch against the commanded lift, docs/rough.md): element i is +1 when
+    #: at least at_least[i] feet mismatch, else -1. Which mismatches count: `feet`.
+    at_least: Annotated[tuple[Annotated[Int, Field(ge=1, le=6)], ...],
+                        Field(min_length=1, max_length=64)] | None = None
+    #: lifted: a foot whose lift reads up but touches; lowered: a foot whose lift reads down
+    #: but does not touch; both. Mismatch only; null there means lifted.
+    feet: Literal["lifted", "lowered", "both"] | None = None
 
 
 class LayoutConfig(FrozenModel):
@@ -118,6 +130,9 @@ class GaitConfig(FrozenModel):
     patterns: Annotated[tuple[Name, ...], Field(max_length=32)]
     distance_m: Annotated[Float, Field(gt=0.0, le=10.0)]
     legs: dict[LegName, Annotated[tuple[LegState, ...], Field(max_length=32)]]
+    #: Mismatched feet stored with this gait (the mismatch segment's count): 0 on flat
+    #: ground; a rough-ground gait stores what the sensors report there (docs/rough.md).
+    mismatch_feet: Annotated[Int, Field(ge=0, le=6)] = 0
 
 
 class ObstacleConfig(FrozenModel):
@@ -431,6 +446,7 @@ def semantic_problems(config: ExperimentConfig) -> Problems:
         *_start_problems(config),
         *_terrain_problems(config.world.terrain),
         *_gait_problems(config.gaits),
+        *_rough_gait_problems(config),
         *_controller_problems(config),
         *_run_size_problems(config),
     ]
@@ -449,6 +465,12 @@ def _angle_problems(angles: AngleTable) -> Problems:
                          f"must exceed swing_back_deg + 2 * deadband_deg "
                          f"= {angles.swing_back_deg + 2 * angles.deadband_deg:g}, "
                          f"got {angles.swing_front_deg:g}"))
+    if (angles.lift_high_deg is not None
+            and angles.lift_high_deg <= angles.lift_up_deg + 2 * angles.deadband_deg):
+        problems.append(("layout.angles.lift_high_deg",
+                         f"must exceed lift_up_deg + 2 * deadband_deg "
+                         f"= {angles.lift_up_deg + 2 * angles.deadband_deg:g}, "
+                         f"got {angles.lift_high_deg:g}"))
     return problems
 
 
@@ -465,6 +487,9 @@ def _variable_problems(layout: LayoutConfig) -> Problems:
                                  f"{leg} {var.joint} is already carried by variable "
                                  f"{owner[(leg, var.joint)]!r}; each joint needs exactly one"))
             owner[(leg, var.joint)] = name
+        if var.joint == "lift_high" and layout.angles.lift_high_deg is None:
+            problems.append((f"layout.variables.{name}.joint",
+                             "lift_high needs layout.angles.lift_high_deg (a number, deg)"))
     for leg in LEGS:
         for kind in JOINT_KINDS:
             if (leg, kind) not in owner:
@@ -521,6 +546,13 @@ def _segment_problems(segments: tuple[SegmentConfig, ...]) -> Problems:
                 if not group:
                     problems.append((f"layout.segments[{i}].groups[{g}]",
                                      "a group needs at least one leg"))
+        for key in ("at_least", "feet"):
+            if seg.kind == "mismatch" and key == "at_least" and not seg.at_least:
+                problems.append((f"layout.segments[{i}].at_least",
+                                 "a mismatch segment needs at least one count (1..6 feet)"))
+            if seg.kind != "mismatch" and getattr(seg, key) is not None:
+                problems.append((f"layout.segments[{i}].{key}",
+                                 f"only a mismatch segment takes {key}, not {seg.kind}"))
         if seg.kind != "angles" and seg.time != "current":
             problems.append((f"layout.segments[{i}].time",
                              f"only angles can be the next state, not {seg.kind}"))
@@ -536,6 +568,9 @@ def _segment_problems(segments: tuple[SegmentConfig, ...]) -> Problems:
         k != ("angles", "next") for k in kinds[kinds.index(("angles", "next")) + 1:]
     ):
         problems.append(("layout.segments", "the next-angles segment must come last"))
+    if kinds.count(("mismatch", "current")) > 1:
+        problems.append(("layout.segments", "takes at most one mismatch segment, found "
+                                            f"{kinds.count(('mismatch', 'current'))}"))
     return problems
 
 
@@ -641,6 +676,31 @@ def _gait_problems(gaits: tuple[GaitConfig, ...]) -> Problems:
                 problems.append((f"gaits[{g}].legs",
                                  f"phase {k + 1} ({gait.patterns[k]}) has only {len(down)} legs "
                                  "on the ground; a static gait needs at least 3"))
+    return problems
+
+
+def _rough_gait_problems(config: ExperimentConfig) -> Problems:
+    """High states (HF, HB) need a high lift level and a lift_high variable for the leg, so
+    the code can carry them; a stored mismatch count needs a mismatch segment."""
+    problems: Problems = []
+    layout = config.layout
+    high_legs = {leg for var in layout.variables.values() if var.joint == "lift_high"
+                 for leg in var.legs}
+    has_mismatch = any(s.kind == "mismatch" for s in layout.segments)
+    for g, gait in enumerate(config.gaits):
+        for leg, states in gait.legs.items():
+            if not any(state[0] == "H" for state in states):
+                continue
+            if layout.angles.lift_high_deg is None:
+                problems.append((f"gaits[{g}].legs.{leg}", "states HF, HB need "
+                                 "layout.angles.lift_high_deg (a number, deg)"))
+            elif leg not in high_legs:
+                problems.append((f"gaits[{g}].legs.{leg}", "states HF, HB need a "
+                                 f"layout.variables entry of joint lift_high carrying {leg}"))
+        if gait.mismatch_feet and not has_mismatch:
+            problems.append((f"gaits[{g}].mismatch_feet",
+                             f"{gait.mismatch_feet} needs a segment of kind mismatch in "
+                             "layout.segments (or 0)"))
     return problems
 
 

@@ -41,9 +41,10 @@ COMMAND_COLUMNS: Final[tuple[str, ...]] = tuple(f"{joint}_cmd" for joint in JOIN
 REVERSED_COLUMNS: Final[tuple[str, ...]] = tuple(f"{s}_reversed" for s in TOUCH_SENSORS)
 CONTACT_COLUMNS: Final[tuple[str, ...]] = tuple(f"{leg}_contact" for leg in LEGS)
 
-#: Leg states in a gait table: lift (U up, D down) then swing (F front, B back).
-LegState = Literal["UF", "UB", "DF", "DB"]
-LEG_STATES: Final[tuple[LegState, ...]] = ("UF", "UB", "DF", "DB")
+#: Leg states in a gait table: lift (U up, D down, H up high: `layout.angles.lift_high_deg`)
+#: then swing (F front, B back).
+LegState = Literal["UF", "UB", "DF", "DB", "HF", "HB"]
+LEG_STATES: Final[tuple[LegState, ...]] = ("UF", "UB", "DF", "DB", "HF", "HB")
 
 
 def joint_index(leg: str, kind: str) -> int:
@@ -52,7 +53,13 @@ def joint_index(leg: str, kind: str) -> int:
 
 
 def leg_state_signs(state: str) -> tuple[int, int]:
-    """(lift, swing) signs of a gait-table state: up = +1, down = -1; front = +1, back = -1."""
-    lift = {"U": 1, "D": -1}[state[0]]
+    """(lift, swing) signs of a gait-table state: up (or up high) = +1, down = -1; front = +1,
+    back = -1."""
+    lift = {"U": 1, "H": 1, "D": -1}[state[0]]
     swing = {"F": 1, "B": -1}[state[1]]
     return lift, swing
+
+
+def leg_state_high(state: str) -> bool:
+    """Whether a gait-table state lifts the leg high (H): to `layout.angles.lift_high_deg`."""
+    return state[0] == "H"

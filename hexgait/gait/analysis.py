@@ -8,6 +8,7 @@ become the next sensed angles. It is what the memory alone promises, before phys
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,15 +64,19 @@ def pose_state(memory: GaitMemory, index: int, distance_m: float) -> RobotState:
     return RobotState(memory.codec.pose_angles(pose), pose_touch(pose), distance_m)
 
 
-def kinematic_walk(memory: GaitMemory, start: RobotState, distances_m: list[float]
+def kinematic_walk(memory: GaitMemory, start: RobotState, distances_m: list[float],
+                   touch_flips: Callable[[int, np.ndarray], np.ndarray] | None = None
                    ) -> list[Completion]:
     """Run the ideal-kinematics loop for len(distances_m) recalls from `start`; the distance
-    sensed at recall t is distances_m[t]."""
+    sensed at recall t is distances_m[t]. `touch_flips(t, touch)` (optional) gives the feet
+    (6 bools) whose touch reads the opposite of the ideal `touch` at recall t: rough ground,
+    a lifted foot that touches or a lowered one that finds no floor."""
     angles = start.angles.copy()
     touch = start.touch.copy()
     out = []
-    for distance in distances_m:
-        completion = memory.complete(RobotState(angles, touch, distance))
+    for t, distance in enumerate(distances_m):
+        sensed = touch if touch_flips is None else touch ^ np.asarray(touch_flips(t, touch), bool)
+        completion = memory.complete(RobotState(angles, sensed, distance))
         out.append(completion)
         target = memory.codec.decode_next(completion.state)
         known = ~np.isnan(target)
@@ -98,16 +103,47 @@ def cycle_sequence(memory: GaitMemory, start_index: int, steps: int) -> list[str
 
 
 def switch_recalls(memory: GaitMemory, start_index: int, distance_m: float,
-                   max_recalls: int = 12) -> int | None:
-    """Recalls from stored pose `start_index`, sensing `distance_m` throughout, until the
-    memory recalls (with similarity 1) a pattern of another gait; None if it never does."""
+                   max_recalls: int = 12,
+                   touch_flips: Callable[[int, np.ndarray], np.ndarray] | None = None,
+                   to: str | None = None) -> int | None:
+    """Recalls from stored pose `start_index`, sensing `distance_m` throughout (and the touch
+    flips of `kinematic_walk`), until the memory recalls (with similarity 1) a pattern of
+    another gait (`to`: of that gait); None if it never does."""
     walk = kinematic_walk(memory, pose_state(memory, start_index, distance_m),
-                          [distance_m] * max_recalls)
+                          [distance_m] * max_recalls, touch_flips)
     own = memory.patterns.gait_of[start_index]
     for t, c in enumerate(walk, start=1):
-        if c.similarity == 1.0 and memory.gait_name(c.nearest) != own:
+        gait = memory.gait_name(c.nearest)
+        if c.similarity == 1.0 and gait != own and (to is None or gait == to):
             return t
     return None
+
+
+def next_switch_recalls(memory: GaitMemory, start_index: int, distance_m: float, to: str,
+                        max_recalls: int = 12,
+                        touch_flips: Callable[[int, np.ndarray], np.ndarray] | None = None
+                        ) -> int | None:
+    """Like `switch_recalls`, but counts the recalls until the commanded next angles are
+    exactly those of a stored pattern of gait `to`: what the robot does, even while the
+    whole recall is a mixture (a forward pose recalling a rough next pose); None: never."""
+    walk = kinematic_walk(memory, pose_state(memory, start_index, distance_m),
+                          [distance_m] * max_recalls, touch_flips)
+    seg = memory.codec.next_angles.slice
+    targets = memory.patterns.matrix[[g == to for g in memory.patterns.gait_of]][:, seg]
+    for t, c in enumerate(walk, start=1):
+        if (targets == c.state[seg]).all(axis=1).any():
+            return t
+    return None
+
+
+def one_lifted_foot_touches(t: int, touch: np.ndarray) -> np.ndarray:
+    """`kinematic_walk` touch flips: the first lifted foot (names.LEGS order) touches, the
+    commonest rough-ground reading measured (docs/rough.md)."""
+    flips = np.zeros(len(touch), dtype=bool)
+    free = np.flatnonzero(~np.asarray(touch, dtype=bool))
+    if free.size:
+        flips[free[0]] = True
+    return flips
 
 
 # ---------------------------------------------------------------------------------------------

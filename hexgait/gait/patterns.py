@@ -14,13 +14,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hexgait.config import ExperimentConfig, GaitConfig, LayoutConfig
-from hexgait.names import JOINTS, LEGS, joint_index, leg_state_signs
+from hexgait.names import JOINTS, LEGS, joint_index, leg_state_high, leg_state_signs
 
 
 @dataclass(frozen=True)
 class Segment:
     name: str
-    kind: str  # angles | touch | distance
+    kind: str  # angles | touch | distance | mismatch
     time: str  # current | next
     start: int
     stop: int
@@ -70,15 +70,22 @@ class PatternCodec:
     element_terms: tuple[tuple[int, ...], ...] = ()
     #: (n_touch, 6) signed incidence of the touch groups; None: one element a foot.
     touch_groups: np.ndarray | None = field(default=None, repr=False)
+    #: (n_vars, 12) signed incidence of the lift_high variables on the lift joints; None:
+    #: the layout has none (a joint's only levels are up and down).
+    high_matrix: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def from_layout(cls, layout: LayoutConfig) -> PatternCodec:
         names = tuple(layout.variables)
         var_matrix = np.zeros((len(names), len(JOINTS)))
+        high_matrix = np.zeros((len(names), len(JOINTS)))
         for v, name in enumerate(names):
             var = layout.variables[name]
             for leg, sign in var.legs.items():
-                var_matrix[v, joint_index(leg, var.joint)] = sign
+                if var.joint == "lift_high":
+                    high_matrix[v, joint_index(leg, "lift")] = sign
+                else:
+                    var_matrix[v, joint_index(leg, var.joint)] = sign
         terms = tuple(tuple(names.index(t) for t in element) for element in layout.angle_code)
         segments, start = [], 0
         groups = None
@@ -90,11 +97,14 @@ class PatternCodec:
                     groups = np.array([[group.get(leg, 0) for leg in LEGS]
                                        for group in seg.groups], dtype=float)
                 size = len(LEGS) if groups is None else len(groups)
+            elif seg.kind == "mismatch":
+                size = len(seg.at_least or ())
             else:
                 size = len(seg.thresholds_m or ())
             segments.append(Segment(seg.name, seg.kind, seg.time, start, start + size))
             start += size
-        return cls(layout, tuple(segments), start, var_matrix, names, terms, groups)
+        return cls(layout, tuple(segments), start, var_matrix, names, terms, groups,
+                   high_matrix if high_matrix.any() else None)
 
     # -- segments -----------------------------------------------------------------------------
     def segment(self, name: str) -> Segment:
@@ -123,6 +133,11 @@ class PatternCodec:
         return self._find("distance")
 
     @property
+    def mismatch(self) -> Segment | None:
+        """The touch-against-lift segment, None when the layout has none (the default)."""
+        return next((s for s in self.segments if s.kind == "mismatch"), None)
+
+    @property
     def cue_size(self) -> int:
         """Elements before the next-angles segment: what the robot senses."""
         return self.next_angles.start
@@ -144,15 +159,34 @@ class PatternCodec:
         signs = np.where(off > band, 1, np.where(off < -band, -1, 0))
         return signs.astype(np.int8)  # nan compares false both ways: 0
 
-    def code_from_joint_signs(self, signs: np.ndarray) -> np.ndarray:
-        """Angle codes from joint signs, (12,) -> (n,) or (B, 12) -> (B, n)."""
+    def high_signs(self, angles_rad: np.ndarray) -> np.ndarray:
+        """Each lift joint's sign against the midpoint of lift_up_deg and lift_high_deg (+1:
+        lifted high, 0 in the dead band), 0 for the swing joints; (12,) or (B, 12)."""
+        a = self.layout.angles
+        deg = np.degrees(np.asarray(angles_rad, dtype=float))
+        is_lift = np.array([j.endswith("_lift") for j in JOINTS])
+        if a.lift_high_deg is None:
+            return np.zeros(deg.shape, dtype=np.int8)
+        off = deg - (a.lift_up_deg + a.lift_high_deg) / 2
+        band = a.deadband_deg
+        signs = np.where(off > band, 1, np.where(off < -band, -1, 0))
+        return np.where(is_lift, signs, 0).astype(np.int8)
+
+    def code_from_joint_signs(self, signs: np.ndarray, high: np.ndarray | None = None
+                              ) -> np.ndarray:
+        """Angle codes from joint signs, (12,) -> (n,) or (B, 12) -> (B, n); `high`: the
+        lift joints' high signs (`high_signs`), for layouts with lift_high variables."""
         signs = np.asarray(signs, dtype=float)
-        variables = np.sign(signs @ self.variable_matrix.T)  # (..., n_vars)
+        fields = signs @ self.variable_matrix.T  # (..., n_vars)
+        if self.high_matrix is not None and high is not None:
+            fields = fields + np.asarray(high, dtype=float) @ self.high_matrix.T
+        variables = np.sign(fields)
         elements = [np.prod(variables[..., list(t)], axis=-1) for t in self.element_terms]
         return np.stack(elements, axis=-1).astype(np.int8)
 
     def encode_angles(self, angles_rad: np.ndarray) -> np.ndarray:
-        return self.code_from_joint_signs(self.joint_signs(angles_rad))
+        high = self.high_signs(angles_rad) if self.high_matrix is not None else None
+        return self.code_from_joint_signs(self.joint_signs(angles_rad), high)
 
     def decode_angles(self, code: np.ndarray) -> np.ndarray:
         """Target angles (rad) from angle codes, (n,) -> (12,) or (B, n) -> (B, 12); nan
@@ -168,6 +202,10 @@ class PatternCodec:
         high = np.where(is_lift, a.lift_up_deg, a.swing_front_deg)
         low = np.where(is_lift, a.lift_down_deg, a.swing_back_deg)
         out = np.where(signs > 0, high, np.where(signs < 0, low, np.nan))
+        if self.high_matrix is not None and a.lift_high_deg is not None:
+            # a lifted joint whose lift_high variable reads +1 goes to the high level
+            lifted_high = (variables @ self.high_matrix > 0) & (signs > 0)
+            out = np.where(lifted_high, a.lift_high_deg, out)
         return np.radians(out)
 
     def pose_angles(self, leg_states: dict[str, str]) -> np.ndarray:
@@ -176,7 +214,8 @@ class PatternCodec:
         out = np.empty(len(JOINTS))
         for leg in LEGS:
             lift, swing = leg_state_signs(leg_states[leg])
-            out[joint_index(leg, "lift")] = a.lift_up_deg if lift > 0 else a.lift_down_deg
+            up = a.lift_high_deg if leg_state_high(leg_states[leg]) else a.lift_up_deg
+            out[joint_index(leg, "lift")] = up if lift > 0 else a.lift_down_deg
             out[joint_index(leg, "swing")] = a.swing_front_deg if swing > 0 else a.swing_back_deg
         return np.radians(out)
 
@@ -209,6 +248,32 @@ class PatternCodec:
         code = np.where(d < thresholds, 1, -1)
         return np.where(np.isnan(d), 0, code).astype(np.int8)
 
+    def encode_mismatch(self, angles_rad: np.ndarray, touch: np.ndarray) -> np.ndarray:
+        """Mismatch code of (B, 12) angles and (B, 6) touch states: per foot, touching while
+        its lift reads up (`lifted`) or free while it reads down (`lowered`); element i is +1
+        when at least at_least[i] feet mismatch, else -1. (B, 0) without the segment."""
+        seg = next((s for s in self.layout.segments if s.kind == "mismatch"), None)
+        touch = np.asarray(touch, dtype=bool)
+        if seg is None:
+            return np.zeros((touch.shape[0], 0), dtype=np.int8)
+        lift_cols = [joint_index(leg, "lift") for leg in LEGS]
+        lift = self.joint_signs(angles_rad)[..., lift_cols]
+        return self.mismatch_code(self.mismatch_count(lift, touch, seg.feet or "lifted"))
+
+    @staticmethod
+    def mismatch_count(lift: np.ndarray, touch: np.ndarray, feet: str) -> np.ndarray:
+        """Feet whose touch disagrees with their lift sign (0: dead band, never counted)."""
+        lifted = (lift > 0) & touch
+        lowered = (lift < 0) & ~touch
+        count = {"lifted": lifted, "lowered": lowered, "both": lifted | lowered}[feet]
+        return count.sum(axis=-1)
+
+    def mismatch_code(self, count: np.ndarray | int) -> np.ndarray:
+        """Thermometer code of mismatch counts, (B,) -> (B, n) or () -> (n,)."""
+        seg = next(s for s in self.layout.segments if s.kind == "mismatch")
+        c = np.asarray(count)[..., None]
+        return np.where(c >= np.asarray(seg.at_least), 1, -1).astype(np.int8)
+
     @property
     def distance_thresholds(self) -> tuple[float, ...]:
         seg = next(s for s in self.layout.segments if s.kind == "distance")
@@ -238,6 +303,8 @@ class PatternCodec:
         x[:, self.current_angles.slice] = self.encode_angles(angles)
         x[:, self.touch.slice] = self.encode_touch(touch)
         x[:, self.distance.slice] = self.encode_distance(np.asarray(distance_m, dtype=float))
+        if self.mismatch is not None:
+            x[:, self.mismatch.slice] = self.encode_mismatch(angles, touch)
         return x
 
     def decode_state(self, code: np.ndarray) -> RobotState:
@@ -308,11 +375,14 @@ def build_patterns(config: ExperimentConfig, codec: PatternCodec | None = None) 
         distance_code = codec.encode_distance(gait.distance_m)
         for k, name in enumerate(gait.patterns):
             x = np.zeros(codec.size, dtype=np.int8)
-            x[codec.current_angles.slice] = codec.code_from_joint_signs(_pose_signs(poses[k]))
+            x[codec.current_angles.slice] = codec.code_from_joint_signs(*_pose_signs(poses[k]))
             x[codec.touch.slice] = codec.encode_touch(pose_touch(poses[k]))
             x[codec.distance.slice] = distance_code
+            if codec.mismatch is not None:
+                # the count the gait is stored with: what its ground makes the sensors say
+                x[codec.mismatch.slice] = codec.mismatch_code(gait.mismatch_feet)
             next_pose = poses[(k + 1) % n]
-            x[codec.next_angles.slice] = codec.code_from_joint_signs(_pose_signs(next_pose))
+            x[codec.next_angles.slice] = codec.code_from_joint_signs(*_pose_signs(next_pose))
             names.append(name)
             gaits.append(gait.name)
             rows.append(x)
@@ -322,13 +392,16 @@ def build_patterns(config: ExperimentConfig, codec: PatternCodec | None = None) 
                           tuple(current), tuple(nxt))
 
 
-def _pose_signs(leg_states: dict[str, str]) -> np.ndarray:
+def _pose_signs(leg_states: dict[str, str]) -> tuple[np.ndarray, np.ndarray]:
+    """Joint signs and lift-high signs (+1 for an H state, -1 otherwise) of a table pose."""
     signs = np.zeros(len(JOINTS), dtype=np.int8)
+    high = np.zeros(len(JOINTS), dtype=np.int8)
     for leg in LEGS:
         lift, swing = leg_state_signs(leg_states[leg])
         signs[joint_index(leg, "lift")] = lift
         signs[joint_index(leg, "swing")] = swing
-    return signs
+        high[joint_index(leg, "lift")] = 1 if leg_state_high(leg_states[leg]) else -1
+    return signs, high
 
 
 __all__ = [
