@@ -22,12 +22,12 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _report import run_report  # noqa: E402
+from _report import run_report
 
-from hexgait.config import ExperimentConfig, load_config, with_overrides  # noqa: E402
-from hexgait.names import LEGS, joint_index  # noqa: E402
-from hexgait.sim.runner import run_grouped  # noqa: E402
-from hexgait.sim.world import EpisodeSpec  # noqa: E402
+from hexgait.config import ExperimentConfig, load_config, with_overrides
+from hexgait.names import LEGS, joint_index
+from hexgait.sim.runner import run_grouped
+from hexgait.sim.world import EpisodeSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_CONFIGS = [ROOT / "configs" / "rough" / "walsh_high.yaml",
@@ -121,9 +121,9 @@ def measure(path: Path | None, seeds: int, steps: int) -> dict[str, Any]:
                 lifted += int(((lift > 0) & touch[i]).sum())
                 lowered += int(((lift < 0) & ~touch[i]).sum())
                 recalls += 1
-            path = run.world.path(i)
+            torso = run.world.path(i)
             heading = math.radians(base.start.heading_deg)
-            d = path[-1][1:3] - path[0][1:3]
+            d = torso[-1][1:3] - torso[0][1:3]
             progress.append(float(d[0] * math.cos(heading) + d[1] * math.sin(heading)))
             falls += bool(run.world.fell[i])
         rows.append({"terrain": label, "recalls": recalls,
