@@ -24,7 +24,8 @@ def test_help_imports_no_heavy_modules():
         "sys.argv = ['hexgait', '--help']\n"
         "import hexgait.cli\n"
         "try:\n    hexgait.cli.main()\nexcept SystemExit:\n    pass\n"
-        "heavy = [m for m in ('numba', 'mujoco', 'matplotlib') if m in sys.modules]\n"
+        "heavy = [m for m in ('numba', 'mujoco', 'matplotlib', 'dask', 'distributed')\n"
+        "         if m in sys.modules]\n"
         "print('HEAVY', heavy)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

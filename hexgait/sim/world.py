@@ -41,9 +41,28 @@ _INSTABILITY_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
                                           mujoco.mjtWarning.mjWARN_BADCTRL)]
 
 
+#: The most threads the batch physics may use in this process, when set to a positive
+#: integer. Dask workers run with it at 1 (hexgait.study.executors): each worker is already
+#: one of many processes, and more threads each would oversubscribe the cores.
+THREADS_ENV = "HEXGAIT_THREADS"
+
+
+def thread_limit() -> int | None:
+    """The process's cap on batch-physics threads (HEXGAIT_THREADS), or None: no cap."""
+    raw = os.environ.get(THREADS_ENV, "").strip()
+    if not raw:
+        return None
+    if not raw.isdigit() or int(raw) < 1:
+        raise ValueError(f"{THREADS_ENV}={raw!r}: expected a positive integer")
+    return int(raw)
+
+
 def default_threads() -> int:
-    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-               else os.cpu_count() or 1)
+    """This machine's cores (the process's CPU affinity), at most HEXGAIT_THREADS."""
+    cores = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                else os.cpu_count() or 1)
+    limit = thread_limit()
+    return min(cores, limit) if limit else cores
 
 
 @dataclass(frozen=True)
@@ -79,7 +98,8 @@ class BatchWorld:
             raise ValueError("episodes: need at least one")
         m = model if model is not None else build_model(config)
         self.model = m
-        self.nthread = nthread or default_threads()
+        # the cap holds for explicit thread counts too (a config's experiments.threads)
+        self.nthread = min(nthread or default_threads(), thread_limit() or 1 << 30)
         self.batch = mujoco.batch.Batch(m, self.nsim, min(self.nthread, self.nsim),
                                         persistent=True)
         actuators = [m.actuator(i).name for i in range(m.nu)]
