@@ -199,7 +199,7 @@ def _run_dask(distributed, chunks: list[Any], keys: list[str], fn: Callable[[Any
 
             cluster = distributed.LocalCluster(
                 n_workers=workers or default_threads(), threads_per_worker=1, processes=True,
-                dashboard_address=dashboard_address, silence_logs=logging.ERROR)
+                silence_logs=logging.ERROR, **local_dashboard(dashboard_address))
             client = distributed.Client(cluster, timeout=timeout_s)
         else:
             client = _connect(distributed, address, timeout_s)
@@ -240,6 +240,15 @@ def _run_dask(distributed, chunks: list[Any], keys: list[str], fn: Callable[[Any
             client.close()
         if cluster is not None:
             cluster.close()
+
+
+def local_dashboard(address: str | None) -> dict[str, Any]:
+    """LocalCluster arguments for a dashboard at `address`, or none. The scheduler serves
+    HTTP (/health) even without a dashboard, on 8787 by default: on a free port then, so a
+    busy 8787 is no warning."""
+    if address is not None:
+        return {"dashboard_address": address}
+    return {"dashboard_address": ":0", "scheduler_kwargs": {"dashboard": False}}
 
 
 def _connect(distributed, address: str, timeout_s: float):
