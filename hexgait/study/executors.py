@@ -220,7 +220,9 @@ def _run_dask(distributed, chunks: list[Any], keys: list[str], fn: Callable[[Any
                                    retries=RETRIES, pure=False)
             pending[future] = chunk
         done = 0
-        for future in distributed.as_completed(list(pending)):
+        # this client's loop: as_completed would take the default client's, another one
+        # when the process has several clients
+        for future in distributed.as_completed(list(pending), loop=client.loop):
             chunk = pending.pop(future)
             try:
                 result = future.result()
