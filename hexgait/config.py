@@ -299,10 +299,20 @@ class SweepExperimentConfig(FrozenModel):
     batch_episodes: Annotated[Int, Field(ge=1, le=1000)] = 60
 
 
+class GridExperimentConfig(FrozenModel):
+    """Grid runs (`hexgait benchmark`, docs/benchmark.md): what counts as an episode's
+    success."""
+
+    #: m: an episode succeeds when its torso gets this far along its start heading, without
+    #: a fall or a collision, within its time limit (the episode's length)
+    goal_m: Annotated[Float, Field(gt=0.0, le=100.0)] = 1.0
+
+
 class ExperimentsConfig(FrozenModel):
     threads: Annotated[Int, Field(ge=0, le=1024)] = 0  # 0: the machine's cores
     recall: RecallExperimentConfig = RecallExperimentConfig()
     sweep: SweepExperimentConfig = SweepExperimentConfig()
+    grid: GridExperimentConfig = GridExperimentConfig()
 
 
 #: The distance rule of the baselines: turn while the reading is below this (m).
@@ -771,7 +781,7 @@ def with_overrides(config: ExperimentConfig, overrides: Mapping[str, Any],
 # The example configs (configs/ in the checkout; hexgait/examples in the wheel)
 
 #: Folders of configs/ that are not experiment configs.
-_NOT_EXAMPLES = ("calibration",)
+_NOT_EXAMPLES = ("calibration", "benchmark")  # benchmark/: suites, not configs
 
 
 def examples_dir() -> Path:

@@ -151,6 +151,8 @@ experiments:
                               # [L1, R2, L3, R1, L2, R3]: the first k are reversed
     min_rank_correlation: 0.7 # the claims' threshold on |Spearman rho|
     batch_episodes: 60        # episodes per lockstep batch (finished batches are saved)
+  grid:                       # `hexgait benchmark` (docs/benchmark.md)
+    goal_m: 1.0               # m along the start heading: success, if no fall or collision
 
 controller:                  # what chooses the next joint targets (docs/controllers.md)
   kind: associatron           # associatron (the memory) | tripod | cpg (baselines)

@@ -126,12 +126,21 @@ class BatchWorld:
         self.ctrl = self.batch.bind("ctrl")
         self.sensordata = self.batch.bind("sensordata")
         self.geom_xpos = self.batch.bind("geom_xpos")
+        # mechanical power of the servos, for the cost of transport (`work_j`)
+        self.actuator_force = self.batch.bind("actuator_force")
+        self.actuator_velocity = self.batch.bind("actuator_velocity")
+        #: kg: the robot's mass (everything under the torso), for the cost of transport
+        self.robot_mass = float(m.body_subtreemass[torso])
+        self.gravity = float(np.linalg.norm(m.opt.gravity))
 
         self.active = np.ones(self.nsim, dtype=bool)
         self.unstable = np.zeros(self.nsim, dtype=bool)
         self.fell = np.zeros(self.nsim, dtype=bool)
         self.collided = np.zeros(self.nsim, dtype=bool)
         self.min_clearance = np.full(self.nsim, np.inf)
+        #: (B,) J: sum over the servos of |actuator force x velocity| x dt, sampled once per
+        #: control chunk (the power at its end times its length: a cheap, not exact, integral)
+        self.work_j = np.zeros(self.nsim)
         self.touch = np.zeros((self.nsim, len(LEGS)), dtype=bool)
         self.physics_steps = 0
         self.chunks = 0
@@ -288,6 +297,9 @@ class BatchWorld:
         bad = (blown | ~np.isfinite(self.qpos).all(axis=1)) & self.active
         if bad.any():
             self._mark_unstable(np.flatnonzero(bad))
+        # after the check: an episode that just blew up adds no (meaningless) work
+        power = np.abs(self.actuator_force * self.actuator_velocity).sum(axis=1)
+        self.work_j += np.where(self.active, power, 0.0) * (self.substeps * self.dt)
         self._update_touch()
         if self.obstacle_touch_adr.size:
             hit = (self.sensordata[:, self.obstacle_touch_adr] > 0).any(axis=1)

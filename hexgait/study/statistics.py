@@ -63,6 +63,27 @@ def bootstrap_ci(values: Sequence[float] | np.ndarray, statistic=np.median, *,
 
 
 @dataclass(frozen=True)
+class ProportionCI:
+    """k successes of n trials: the rate and its Wilson score interval (nan for n = 0)."""
+
+    n: int
+    k: int
+    rate: float
+    ci_low: float
+    ci_high: float
+
+
+def proportion_ci(k: int, n: int, confidence: float = CONFIDENCE) -> ProportionCI:
+    """The success rate k / n with its Wilson score interval (scipy.stats.binomtest): unlike
+    the normal approximation it stays inside [0, 1] and is not empty at 0 % or 100 %."""
+    if n == 0:
+        return ProportionCI(0, 0, math.nan, math.nan, math.nan)
+    ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence,
+                                                       method="wilson")
+    return ProportionCI(int(n), int(k), k / n, float(ci.low), float(ci.high))
+
+
+@dataclass(frozen=True)
 class Correlation:
     rho: float
     p: float

@@ -1,0 +1,74 @@
+"""`hexgait benchmark`: the controllers x terrains x sensor faults suite (docs/benchmark.md).
+Thin: the suite, the grid and the tables live in hexgait.study.benchmark."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from hexgait.cli.common import OutOpt, QuietOpt, ThreadsOpt, fail
+from hexgait.cli.common import progress as _progress
+
+app = typer.Typer(no_args_is_help=False, add_completion=False, pretty_exceptions_enable=False)
+
+
+@app.command()
+def benchmark(
+    suite_file: Annotated[Path | None, typer.Argument(
+        metavar="[FILE]", help="YAML benchmark suite; none: configs/benchmark/default.yaml.",
+        show_default=False)] = None,
+    seeds: Annotated[int | None, typer.Option("--seeds", min=1, max=10000,
+                                              help="Seeds (episodes) per cell; default: the "
+                                                   "suite's.", show_default=False)] = None,
+    quick: Annotated[bool, typer.Option("--quick", help="The suite's tiny `quick` version "
+                                                        "(for CI).")] = False,
+    goal: Annotated[float | None, typer.Option("--goal", min=0.001, max=100.0,
+                                               help="Success distance (m) along the start "
+                                                    "heading; default: the suite's "
+                                                    "experiments.grid.goal_m.",
+                                               show_default=False)] = None,
+    out: OutOpt = Path("results"), threads: ThreadsOpt = 0, quiet: QuietOpt = False,
+    resume: Annotated[Path | None, typer.Option("--resume", help="Finish an interrupted "
+                                                                 "benchmark in this run "
+                                                                 "folder.")] = None,
+) -> None:
+    """Controllers x terrains x sensor faults x seeds on open ground: success rates and
+    progress with 95 % intervals, per cell (benchmark.csv, cells.csv, benchmark.md, bar
+    charts)."""
+    from dataclasses import replace
+
+    from hexgait.reading import ConfigError
+    from hexgait.runs import RunFolderError
+    from hexgait.study import benchmark as bench
+
+    try:
+        if resume is not None and suite_file is None and not (quick or seeds or goal):
+            suite = bench.resume_suite(resume)
+        else:
+            suite = bench.load_suite(suite_file)
+            if quick:
+                suite = bench.quick_suite(suite)
+            if seeds is not None:
+                suite = replace(suite, seeds=seeds)
+            if goal is not None:
+                suite = replace(suite, base={**suite.base,
+                                                   "experiments.grid.goal_m": goal})
+    except ConfigError as exc:
+        raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
+    except RunFolderError as exc:
+        raise fail(str(exc), 2) from None
+    with _progress(bench.total_episodes(suite), quiet, "benchmark", unit="episodes") as advance:
+        try:
+            bench.run_benchmark(suite, out, resume=resume, threads=threads or None,
+                                progress=advance, echo=typer.echo)
+        except KeyboardInterrupt:
+            typer.echo("interrupted: finished chunks are in benchmark.csv; resume with "
+                       "--resume RUN_DIR (the manifest says INCOMPLETE)", err=True)
+            raise typer.Exit(130) from None
+        except (ConfigError, RunFolderError) as exc:
+            raise fail(exc.problems[0] if isinstance(exc, ConfigError) else str(exc),
+                       2) from None
+        except OSError as exc:
+            raise fail(str(exc), 1) from None
