@@ -5,11 +5,11 @@
 name: default
 seeds: 30                   # episodes per cell: seeds 0..29, each its own randomization
 chunk_size: 30              # episodes per chunk (one lockstep batch of one model)
-duration_s: 20              # each episode's time limit: recall_steps = duration_s / phase_s
+duration_s: 12              # each episode's time limit: recall_steps = duration_s / phase_s
 pass_rate: 0.8              # a difficulty level is passed at this success rate or above
-base:                       # every episode: open ground, no box, success at 1 m
+base:                       # every episode: open ground, no box, success at 0.6 m
   world.obstacles: []
-  experiments.grid.goal_m: 1.0
+  experiments.grid.goal_m: 0.6
 controllers:
   associatron: {controller.kind: associatron}
   tripod: {controller.kind: tripod}

@@ -1,0 +1,245 @@
+"""The grid engine (hexgait.study.grid) and `hexgait benchmark`: rows that do not depend on
+the chunking, the cost of transport, resuming an interrupted run, the quick suite end to end
+through the CLI, and one-line errors for bad suites."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from hexgait.cli import app
+from hexgait.config import default_config
+from hexgait.reading import ConfigError
+from hexgait.runs import COMPLETED, INCOMPLETE, read_manifest
+from hexgait.study import benchmark as bench
+from hexgait.study.check import check_run
+from hexgait.study.grid import METRIC_FIELDS, plan_chunks, run_chunk
+
+OPEN = {"world.obstacles": [], "simulation.recall_steps": 6}
+FAULTS = {"sensors.touch_faults.reversed": 2, "sensors.touch_faults.model": "periodic",
+          "sensors.touch_faults.interval_steps": 1}
+POINTS = [OPEN, {**OPEN, **FAULTS}, {**OPEN, "controller.kind": "tripod"}]
+
+
+@pytest.fixture(scope="module")
+def chunked():
+    """The same 3 points x 3 seeds run one episode a chunk and one point a chunk."""
+    base = default_config()
+    single = plan_chunks(base, POINTS, 3, 1)
+    whole = plan_chunks(base, POINTS, 3, 3)
+    return ([r for c in single for r in run_chunk(c)], [r for c in whole for r in run_chunk(c)],
+            single, whole)
+
+
+def test_rows_do_not_depend_on_the_chunking(chunked):
+    single, whole, single_chunks, whole_chunks = chunked
+    assert len(single_chunks) == 9 and len(whole_chunks) == 3
+    assert len(single) == len(whole) == 9
+    assert single == whole  # every metric, to the last digit
+    assert [(r["point"], r["seed"]) for r in whole] == [(p, s) for p in range(3)
+                                                        for s in range(3)]
+    assert list(whole[0]) == [*METRIC_FIELDS, "recalls_forward", "recalls_turn_left"]
+    # a point with touch faults is measured against its own seeds' fault-free runs
+    assert all(r["deviation_m"] is None for r in whole if r["point"] != 1)
+    faulty = [r["deviation_m"] for r in whole if r["point"] == 1]
+    assert all(d is not None and d >= 0 for d in faulty)
+    # the memory reports its similarity, a baseline none
+    assert all(r["mean_similarity"] is not None for r in whole if r["point"] == 0)
+    assert all(r["mean_similarity"] is None for r in whole if r["point"] == 2)
+    for r in whole:
+        assert math.isclose(r["recalls_forward"] + r["recalls_turn_left"], 1.0, abs_tol=1e-5)
+        assert r["episode_s"] == pytest.approx(6 * 0.3)
+
+
+def test_the_cost_of_transport_of_a_walk_is_positive_and_finite(chunked):
+    _single, whole, _s, _w = chunked
+    for r in whole:
+        assert r["progress_m"] > 0.05 and r["fell"] == 0  # they walked
+        cot = r["cost_of_transport"]
+        assert cot is not None and math.isfinite(cot) and 0.1 < cot < 100, r
+        assert r["work_j"] > 0
+        # CoT = work / (m g progress): the same number from the row's own columns
+        weight = cot * r["progress_m"]
+        assert weight == pytest.approx(whole[0]["cost_of_transport"] * whole[0]["progress_m"],
+                                       rel=1e-3)
+
+
+def test_a_bad_grid_point_is_one_line_before_anything_runs():
+    with pytest.raises(ConfigError) as info:
+        plan_chunks(default_config(), [OPEN, {"world.terrain.kindd": "flat"}], 2, 1)
+    (line,) = info.value.problems
+    assert line.startswith("grid: point 1: world.terrain.kindd: no such config key")
+
+
+# -- the benchmark ------------------------------------------------------------------------------
+
+TINY = {"name": "tiny", "seeds": 3, "chunk_size": 1, "duration_s": 0.6,
+        "base": {"world.obstacles": [], "experiments.grid.goal_m": 0.02},
+        "controllers": {"associatron": {}}, "terrains": {"flat": {}},
+        "faults": {"none": {}, "touch2": FAULTS}}
+
+
+def _csv(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_an_interrupted_benchmark_resumes_from_its_finished_chunks(tmp_path):
+    suite = bench.parse_suite(TINY, "tiny.yaml")
+    straight = bench.run_benchmark(suite, tmp_path / "straight", echo=lambda _s: None)
+
+    def stop_after(k):
+        def executor(chunks, fn):
+            for i, chunk in enumerate(chunks):
+                if i == k:
+                    raise KeyboardInterrupt
+                yield chunk, fn(chunk)
+        return executor
+
+    with pytest.raises(KeyboardInterrupt):
+        bench.run_benchmark(suite, tmp_path / "cut", executor=stop_after(2), echo=lambda _s: None)
+    (run_dir,) = (tmp_path / "cut").iterdir()
+    manifest = read_manifest(run_dir)
+    assert manifest["status"] == INCOMPLETE
+    assert manifest["grid"]["chunks_done"] == [0, 1]
+    assert len(_csv(run_dir / bench.DATA_FILE)) == 2
+    # interrupted between the two writes: a row of chunk 2 on disk, the chunk never recorded
+    # as finished; then a torn line
+    lines = (straight / bench.DATA_FILE).read_text().splitlines()
+    (row,) = [line for line in lines[1:] if line.split(",")[3] == "2"]
+    with open(run_dir / bench.DATA_FILE, "a") as handle:
+        handle.write(row + "\n" + row[:20])
+    ran: list[int] = []
+
+    def counting(chunks, fn):
+        for chunk in chunks:
+            ran.append(chunk.id)
+            yield chunk, fn(chunk)
+
+    notes: list[str] = []
+    bench.run_benchmark(suite, resume=run_dir, executor=counting, echo=notes.append)
+    assert ran == [2, 3, 4, 5]  # the finished chunks are not run again
+    assert any("1 row(s) of unfinished chunks dropped" in n for n in notes), notes
+    assert read_manifest(run_dir)["status"] == COMPLETED
+    key = lambda r: (r["point"], r["seed"])  # noqa: E731
+    assert sorted(_csv(run_dir / bench.DATA_FILE), key=key) == sorted(
+        _csv(straight / bench.DATA_FILE), key=key)
+    assert _csv(run_dir / bench.CELLS_FILE) == _csv(straight / bench.CELLS_FILE)
+    assert check_run(run_dir)[0] == 0
+    # another suite cannot finish this run
+    with pytest.raises(ValueError, match="the suite differs"):
+        bench.run_benchmark(bench.parse_suite({**TINY, "seeds": 4}, "tiny.yaml"),
+                            resume=run_dir, echo=lambda _s: None)
+
+
+def test_the_quick_benchmark_end_to_end_through_the_cli(tmp_path):
+    result = CliRunner().invoke(app, ["benchmark", "--quick", "--out", str(tmp_path),
+                                      "--quiet"])
+    assert result.exit_code == 0, result.output
+    (run_dir,) = tmp_path.iterdir()
+    suite = bench.quick_suite(bench.load_suite())
+    cells = len(suite.controllers) * len(suite.terrains) * len(suite.faults)
+    episodes = _csv(run_dir / bench.DATA_FILE)
+    assert len(episodes) == cells * suite.seeds
+    assert list(episodes[0]) == ["controller", "terrain", "fault", "chunk", *METRIC_FIELDS,
+                                 "recalls_forward", "recalls_turn_left"]
+    goal = float(episodes[0]["goal_m"])
+    assert goal == suite.base["experiments.grid.goal_m"]
+    for r in episodes:
+        success = r["success"] == "1"
+        if float(r["progress_m"]) >= goal and r["fell"] == "0":
+            assert success  # ended past the goal, standing: a success
+        if success:
+            assert 0 <= float(r["time_to_goal_s"]) <= float(r["episode_s"])
+    table = _csv(run_dir / bench.CELLS_FILE)
+    assert len(table) == cells and all(int(c["n"]) == suite.seeds for c in table)
+    for c in table:
+        sel = [r for r in episodes if (r["controller"], r["terrain"], r["fault"])
+               == (c["controller"], c["terrain"], c["fault"])]
+        assert int(c["successes"]) == sum(r["success"] == "1" for r in sel)
+        mean = sum(float(r["progress_m"]) for r in sel) / len(sel)
+        assert float(c["progress_mean_m"]) == pytest.approx(mean, abs=1e-4)
+        assert float(c["progress_ci_low_m"]) <= mean <= float(c["progress_ci_high_m"])
+        assert 0 <= float(c["success_ci_low"]) <= float(c["success_rate"]) \
+            <= float(c["success_ci_high"]) <= 1
+    report = (run_dir / bench.REPORT_FILE).read_text()
+    assert report in result.output  # printed and written
+    for c in table:
+        assert (f"| {c['controller']} | {c['terrain']} | {c['fault']} | {suite.seeds} | "
+                f"{100 * float(c['success_rate']):.0f} [") in report
+    assert "## Highest difficulty level passed" in report
+    assert "| heightfield | associatron | none |" in report
+    assert "## Which gait the Associatron recalled where" in report
+    for stem in ("benchmark_success", "benchmark_progress"):
+        assert (run_dir / f"{stem}.png").stat().st_size > 1000
+    manifest = read_manifest(run_dir)
+    assert manifest["command"] == "benchmark" and manifest["status"] == COMPLETED
+    assert manifest["suite"]["name"] == "default-quick"
+    assert check_run(run_dir)[0] == 0
+
+
+def test_the_default_suite_is_the_documented_grid():
+    suite = bench.load_suite()
+    plan = bench.plan_suite(suite)
+    assert (len(suite.controllers), len(suite.terrains), len(suite.faults)) == (3, 9, 2)
+    assert suite.seeds == 30 and len(plan.points) == 54
+    steps = {lab["controller"]: p["simulation.recall_steps"]
+             for lab, p in zip(plan.labels, plan.points, strict=True)}
+    # one time limit for every controller, whatever its control period
+    assert steps == {"associatron": round(suite.duration_s / 0.3),
+                     "tripod": round(suite.duration_s / 0.3),
+                     "cpg": round(suite.duration_s / 0.05)}
+
+
+@pytest.mark.parametrize(("text", "names"), [
+    ("seedz: 3\n", ["seedz", "not a suite key"]),
+    ("terrains: {}\n", ["terrains", "non-empty mapping"]),
+    ("terrains: {flat: {world.terrain.kindd: flat}}\n",
+     ["terrains.flat", "world.terrain.kindd", "no such config key"]),
+    ("terrains: {rough: {world.terrain.difficulty: 2}}\n",
+     ["terrains.rough", "world.terrain.difficulty", "less than or equal to 1"]),
+    ("seeds: -1\n", ["seeds", "1..10000", "-1"]),
+    ("levels: {heightfield: [nowhere]}\n", ["levels.heightfield", "nowhere"]),
+    ("- just a list\n", ["mapping"]),
+])
+def test_a_bad_suite_file_is_one_line(tmp_path, text, names):
+    good = bench.default_suite_path().read_text()
+    path = tmp_path / "suite.yaml"
+    # the bad key laid over the default suite (a later YAML key would be a duplicate)
+    path.write_text(text if text.startswith("-") else _replace_top_key(good, text))
+    result = CliRunner().invoke(app, ["benchmark", str(path), "--out", str(tmp_path / "r")])
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(f"error: {path}"), result.output
+    for name in names:
+        assert name in lines[0], lines[0]
+    assert not (tmp_path / "r").exists()
+
+
+def _replace_top_key(suite_text: str, line: str) -> str:
+    """The suite with one top-level key (and its indented block) replaced by `line`."""
+    key = line.split(":", 1)[0]
+    out, skipping = [], False
+    for row in suite_text.splitlines():
+        if row.startswith(f"{key}:"):
+            skipping = True
+            continue
+        if skipping and (row.startswith(" ") or not row.strip()):
+            continue
+        skipping = False
+        out.append(row)
+    return "\n".join(out) + "\n" + line
+
+
+def test_the_manifest_records_the_suite_as_run(tmp_path):
+    suite = bench.parse_suite({**TINY, "seeds": 1,
+                               "faults": {"none": {}}}, "tiny.yaml")
+    run_dir = bench.run_benchmark(suite, tmp_path, echo=lambda _s: None)
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert bench.parse_suite(manifest["suite"], "m").as_json() == suite.as_json()
+    assert bench.resume_suite(run_dir).as_json() == suite.as_json()
