@@ -57,16 +57,18 @@ def test_rows_do_not_depend_on_the_chunking(chunked):
 
 
 def test_the_cost_of_transport_of_a_walk_is_positive_and_finite(chunked):
+    from hexgait.sim.model import build_model
+
+    model = build_model(default_config())
+    weight = model.body_subtreemass[model.body("torso").id] * 9.81  # N, the robot's weight
     _single, whole, _s, _w = chunked
     for r in whole:
         assert r["progress_m"] > 0.05 and r["fell"] == 0  # they walked
         cot = r["cost_of_transport"]
         assert cot is not None and math.isfinite(cot) and 0.1 < cot < 100, r
         assert r["work_j"] > 0
-        # CoT = work / (m g progress): the same number from the row's own columns
-        weight = cot * r["progress_m"]
-        assert weight == pytest.approx(whole[0]["cost_of_transport"] * whole[0]["progress_m"],
-                                       rel=1e-3)
+        # CoT = work / (m g progress), from the row's own columns and the model's mass
+        assert r["work_j"] / (cot * r["progress_m"]) == pytest.approx(weight, rel=1e-3)
 
 
 def test_a_bad_grid_point_is_one_line_before_anything_runs():
@@ -196,22 +198,24 @@ def test_the_default_suite_is_the_documented_grid():
                      "cpg": round(suite.duration_s / 0.05)}
 
 
-@pytest.mark.parametrize(("text", "names"), [
-    ("seedz: 3\n", ["seedz", "not a suite key"]),
-    ("terrains: {}\n", ["terrains", "non-empty mapping"]),
-    ("terrains: {flat: {world.terrain.kindd: flat}}\n",
+@pytest.mark.parametrize(("change", "names"), [
+    ({"seedz": 3}, ["seedz", "not a suite key"]),
+    ({"terrains": {}}, ["terrains", "non-empty mapping"]),
+    ({"terrains": {"flat": {"world.terrain.kindd": "flat"}}},
      ["terrains.flat", "world.terrain.kindd", "no such config key"]),
-    ("terrains: {rough: {world.terrain.difficulty: 2}}\n",
+    ({"terrains": {"rough": {"world.terrain.difficulty": 2}}},
      ["terrains.rough", "world.terrain.difficulty", "less than or equal to 1"]),
-    ("seeds: -1\n", ["seeds", "1..10000", "-1"]),
-    ("levels: {heightfield: [nowhere]}\n", ["levels.heightfield", "nowhere"]),
-    ("- just a list\n", ["mapping"]),
+    ({"seeds": -1}, ["seeds", "1..10000", "-1"]),
+    ({"levels": {"heightfield": ["nowhere"]}}, ["levels.heightfield", "nowhere"]),
+    ({"faults": {"f": {"sensors.touch_faults.reversed": 9}}},
+     ["faults.f", "sensors.touch_faults.reversed"]),
+    (["a list"], ["mapping"]),
 ])
-def test_a_bad_suite_file_is_one_line(tmp_path, text, names):
-    good = bench.default_suite_path().read_text()
+def test_a_bad_suite_file_is_one_line(tmp_path, change, names):
+    import yaml
+
     path = tmp_path / "suite.yaml"
-    # the bad key laid over the default suite (a later YAML key would be a duplicate)
-    path.write_text(text if text.startswith("-") else _replace_top_key(good, text))
+    path.write_text(yaml.safe_dump({**TINY, **change} if isinstance(change, dict) else change))
     result = CliRunner().invoke(app, ["benchmark", str(path), "--out", str(tmp_path / "r")])
     assert result.exit_code == 2, result.output
     lines = [line for line in result.output.splitlines() if line.strip()]
@@ -219,21 +223,6 @@ def test_a_bad_suite_file_is_one_line(tmp_path, text, names):
     for name in names:
         assert name in lines[0], lines[0]
     assert not (tmp_path / "r").exists()
-
-
-def _replace_top_key(suite_text: str, line: str) -> str:
-    """The suite with one top-level key (and its indented block) replaced by `line`."""
-    key = line.split(":", 1)[0]
-    out, skipping = [], False
-    for row in suite_text.splitlines():
-        if row.startswith(f"{key}:"):
-            skipping = True
-            continue
-        if skipping and (row.startswith(" ") or not row.strip()):
-            continue
-        skipping = False
-        out.append(row)
-    return "\n".join(out) + "\n" + line
 
 
 def test_the_manifest_records_the_suite_as_run(tmp_path):

@@ -187,7 +187,8 @@ def quick_suite(suite: Suite) -> Suite:
     terrains = keep.get("terrains", suite.terrains)
     levels = {g: [n for n in names if n in terrains] for g, names in suite.levels.items()}
     return replace(suite, **{k: q[k] for k in ("seeds", "chunk_size", "duration_s") if k in q},
-                   **keep, base={**suite.base, **(q.get("base") or {})}, levels={g: n for g, n in levels.items() if n},
+                   **keep, base={**suite.base, **(q.get("base") or {})},
+                   levels={g: n for g, n in levels.items() if n},
                    name=f"{suite.name}-quick", quick={})
 
 
