@@ -183,6 +183,12 @@ def test_the_quick_benchmark_end_to_end_through_the_cli(tmp_path):
     assert manifest["command"] == "benchmark" and manifest["status"] == COMPLETED
     assert manifest["suite"]["name"] == "default-quick"
     assert check_run(run_dir)[0] == 0
+    again = CliRunner().invoke(app, ["benchmark", "--resume", str(run_dir), "--quiet"])
+    assert again.exit_code == 0 and "already complete" in again.output
+    other = CliRunner().invoke(app, ["benchmark", "--quick", "--seeds", "3", "--resume",
+                                     str(run_dir), "--quiet"])
+    assert other.exit_code == 2 and other.output.count("\n") == 1
+    assert other.output.startswith(f"error: --resume {run_dir}: the suite differs")
 
 
 def test_the_default_suite_is_the_documented_grid():

@@ -17,7 +17,7 @@ app = typer.Typer(no_args_is_help=False, add_completion=False, pretty_exceptions
 @app.command()
 def benchmark(
     suite_file: Annotated[Path | None, typer.Argument(
-        metavar="[FILE]", help="YAML benchmark suite; none: configs/benchmark/default.yaml.",
+        metavar="FILE", help="YAML benchmark suite; none: configs/benchmark/default.yaml.",
         show_default=False)] = None,
     seeds: Annotated[int | None, typer.Option("--seeds", min=1, max=10000,
                                               help="Seeds (episodes) per cell; default: the "
@@ -58,7 +58,7 @@ def benchmark(
     except ConfigError as exc:
         raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
     except RunFolderError as exc:
-        raise fail(str(exc), 2) from None
+        raise fail(_resume_error(resume, exc), 2) from None
     with _progress(bench.total_episodes(suite), quiet, "benchmark", unit="episodes") as advance:
         try:
             bench.run_benchmark(suite, out, resume=resume, threads=threads or None,
@@ -67,8 +67,15 @@ def benchmark(
             typer.echo("interrupted: finished chunks are in benchmark.csv; resume with "
                        "--resume RUN_DIR (the manifest says INCOMPLETE)", err=True)
             raise typer.Exit(130) from None
-        except (ConfigError, RunFolderError) as exc:
-            raise fail(exc.problems[0] if isinstance(exc, ConfigError) else str(exc),
-                       2) from None
+        except ConfigError as exc:
+            raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
+        except RunFolderError as exc:
+            raise fail(_resume_error(resume, exc), 2) from None
         except OSError as exc:
             raise fail(str(exc), 1) from None
+
+
+def _resume_error(resume: Path | None, exc: Exception) -> str:
+    """The message, naming --resume when it is about the run folder given there."""
+    text = str(exc)
+    return text if resume is None or text.startswith("--resume") else f"--resume {resume}: {text}"

@@ -487,11 +487,18 @@ def run_benchmark(suite: Suite, out_dir: str | Path = "results", *,
     started = time.perf_counter()
     fn = partial(run_chunk, nthread=threads) if threads else run_chunk
     with context as run:
+        prior = run.manifest.get("wall_seconds", 0)
+
+        def on_chunk(chunk, rows: Rows) -> None:
+            if progress is not None:
+                progress(len(chunk.seeds))
+            if rows:  # an interrupted run keeps the time it took
+                run.update(wall_seconds=round(prior + time.perf_counter() - started, 3))
+
         result = run_grid(run, chunks, data_file=DATA_FILE, labels=plan.labels,
                           resume=resume is not None, executor=executor, fn=fn, echo=echo,
-                          on_chunk=(lambda c, _rows: progress(len(c.seeds))) if progress
-                          else None)
-        wall = round(time.perf_counter() - started + run.manifest.get("wall_seconds", 0), 3)
+                          on_chunk=on_chunk)
+        wall = round(time.perf_counter() - started + prior, 3)
         cells = cell_rows(result.rows, suite)
         levels = level_rows(cells, suite)
         gaits = gait_rows(result.rows, plan, suite)
