@@ -417,9 +417,10 @@ def figures(run_dir: Path, suite: Suite, cells: Sequence[dict[str, Any]]) -> Non
             ax.set_ylabel(label, fontsize=8)
             ax.set_title(f"faults: {f}", fontsize=9)
             if key == "success_rate":
-                ax.set_ylim(0, 105)
+                ax.set_ylim(0, 125)  # room above 100 % for the legend
+                ax.set_yticks(range(0, 101, 20))
                 ax.axhline(100 * suite.pass_rate, color="0.5", lw=0.8, ls="--")
-        axes[0].legend(fontsize=8, ncols=len(controllers))
+        axes[0].legend(fontsize=8, ncols=len(controllers), loc="upper center")
         fig.suptitle(f"benchmark {suite.name}: {label}, {CONFIDENCE:.0%} intervals",
                      fontsize=10)
         fig.tight_layout()
