@@ -1,0 +1,90 @@
+"""`hexgait sweep`: any dotted config keys x seeds, here or on a Dask cluster (docs/cluster.md).
+Thin: the grid, the summaries and the figures live in hexgait.study.gridsweep."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from hexgait.cli.common import ConfigArg, OutOpt, QuietOpt, ThreadsOpt, fail
+from hexgait.cli.common import load_config as _load_config
+from hexgait.cli.common import progress as _progress
+
+app = typer.Typer(no_args_is_help=False, add_completion=False, pretty_exceptions_enable=False)
+
+
+@app.command()
+def sweep(
+    config_path: ConfigArg = None,
+    grid: Annotated[list[str] | None, typer.Option(
+        "--grid", metavar="KEY=V1,V2,...",
+        help="A dotted config key and its values (YAML, comma-separated); repeat for more "
+             "keys: the sweep is their Cartesian product.", show_default=False)] = None,
+    seeds: Annotated[int, typer.Option("--seeds", min=1, max=10000,
+                                       help="Episodes (seeds 0..N-1) per grid point.")] = 5,
+    metric: Annotated[list[str] | None, typer.Option(
+        "--metric", help="Metric(s) for the table and the figures (default progress_m); "
+                         "every metric is in sweep.csv and summary.csv.",
+        show_default=False)] = None,
+    chunk_size: Annotated[int, typer.Option("--chunk-size", min=1, max=10000,
+                                            help="Seeds per chunk (one batch, one task).")] = 10,
+    executor: Annotated[str, typer.Option("--executor", help="local (this machine's "
+                                                             "threads) or dask.")] = "local",
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", help="Dask scheduler address (default: DASK_SCHEDULER_ADDRESS; "
+                            "none: a LocalCluster).", show_default=False)] = None,
+    workers: Annotated[int | None, typer.Option(
+        "--workers", min=1, max=1024, help="LocalCluster worker processes (--executor dask "
+                                           "without a scheduler).", show_default=False)] = None,
+    timeout: Annotated[float | None, typer.Option(
+        "--timeout", min=0.1, max=86400.0, help="Seconds to reach the scheduler and get a "
+                                                "worker (default 30).",
+        show_default=False)] = None,
+    out: OutOpt = Path("results"), threads: ThreadsOpt = 0, quiet: QuietOpt = False,
+    resume: Annotated[Path | None, typer.Option("--resume", help="Finish an interrupted "
+                                                                 "sweep in this run folder "
+                                                                 "(its grid and seeds).")] = None,
+) -> None:
+    """Sweep any config keys: every combination of the --grid values x --seeds episodes, with
+    the standard metrics per episode (sweep.csv), per point with 95 % intervals (summary.csv,
+    summary.md) and a figure per key."""
+    from hexgait.reading import ConfigError
+    from hexgait.runs import RunFolderError
+    from hexgait.study import gridsweep
+    from hexgait.study.executors import ExecutorError
+
+    try:
+        if resume is not None:
+            if grid or config_path is not None:
+                raise fail("--resume takes the grid, seeds and config of the run it finishes; "
+                           "give no FILE or --grid with it", 2)
+            plan = gridsweep.resume_plan(resume)
+        else:
+            base = _load_config(config_path)
+            spec = gridsweep.parse_grid(grid or [])
+            plan = gridsweep.SweepPlan(base, spec, seeds, chunk_size,
+                                       gridsweep.check_metrics(metric or []))
+    except ConfigError as exc:
+        raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
+    except RunFolderError as exc:
+        raise fail(str(exc), 2) from None
+    total = int(len(plan.grid.points()) * plan.seeds)
+    with _progress(total, quiet, "sweep", unit="episodes") as advance:
+        try:
+            gridsweep.run_sweep(plan, out, resume=resume, threads=threads or None,
+                                executor=executor, scheduler=scheduler, workers=workers,
+                                timeout_s=timeout, progress=advance, echo=typer.echo)
+        except KeyboardInterrupt:
+            typer.echo("interrupted: finished chunks are in sweep.csv; resume with "
+                       "--resume RUN_DIR (the manifest says INCOMPLETE)", err=True)
+            raise typer.Exit(130) from None
+        except ExecutorError as exc:
+            raise fail(str(exc), 2) from None
+        except ConfigError as exc:
+            raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
+        except RunFolderError as exc:
+            raise fail(str(exc), 2) from None
+        except OSError as exc:
+            raise fail(str(exc), 1) from None

@@ -1,0 +1,345 @@
+"""`hexgait sweep --grid KEY=V1,V2 ...`: the Cartesian product of any dotted config keys, times
+N seeds, run on the grid engine (`study.grid`: chunks of episodes, one row of standard metrics
+an episode, CSV appended per chunk, resume) by the local executor or a Dask cluster
+(`study.executors`), with the same numbers whichever ran it (docs/cluster.md).
+
+The run folder holds sweep.csv (one row per episode, a column per grid key), summary.csv and
+summary.md (per point: n, the mean of each metric with its t interval, the rates of success,
+falls and collisions with Wilson intervals) and one figure per grid key (the chosen metrics
+against the key's values, a line per combination of the other keys)."""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from hexgait.config import ExperimentConfig, config_from_mapping, parse_override
+from hexgait.reading import ConfigError
+from hexgait.runs import COMPLETED, MANIFEST, RunFolderError, atomic_write, read_manifest
+from hexgait.study.grid import METRIC_FIELDS, Rows, plan_chunks, run_chunk, run_grid
+from hexgait.study.statistics import CONFIDENCE, mean_ci, proportion_ci
+
+COMMAND = "sweep"
+DATA_FILE = "sweep.csv"
+SUMMARY_FILE = "summary.csv"
+REPORT_FILE = "summary.md"
+SPEC_KEY = "sweep"  # the manifest's record of the grid (run_grid keeps its own under "grid")
+#: Metrics summarised by mean and t interval; the 0/1 ones by rate and Wilson interval.
+MEAN_METRICS = tuple(m for m in METRIC_FIELDS
+                     if m not in ("point", "seed", "episode_s", "goal_m", "success", "fell",
+                                  "collided", "unstable"))
+RATE_METRICS = ("success", "fell", "collided", "unstable")
+DEFAULT_METRICS = ("progress_m",)
+MAX_POINTS = 10_000
+MAX_SERIES = 12  # lines in one figure; more combinations are left out of the figure (said)
+
+Progress = Callable[[int], None]
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    """The grid: its keys in the order given and each key's values."""
+
+    keys: tuple[str, ...]
+    values: tuple[tuple[Any, ...], ...]
+
+    def points(self) -> list[dict[str, Any]]:
+        return [dict(zip(self.keys, combo, strict=True))
+                for combo in itertools.product(*self.values)]
+
+    def labels(self) -> list[dict[str, str]]:
+        return [{k: value_text(v) for k, v in p.items()} for p in self.points()]
+
+    def as_json(self) -> dict[str, Any]:
+        return {"keys": list(self.keys), "values": [list(v) for v in self.values]}
+
+
+def value_text(value: Any) -> str:
+    """A grid value as it goes into a CSV cell and a label: YAML flow style, one line."""
+    if isinstance(value, str):
+        return value
+    return json.dumps(value, separators=(",", ":")) if isinstance(value, list | dict) else \
+        yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+
+
+def parse_grid(texts: Sequence[str], source: str = "--grid") -> GridSpec:
+    """Each 'dotted.key=V1,V2,...' (the values read as one YAML flow list, so a value may itself
+    be a list: `world.obstacles.0.center=[-1.1,0.2],[-1.3,0.2]`). ConfigError of one line
+    naming the option, the key and what is wrong."""
+    if not texts:
+        raise ConfigError([f"{source}: give at least one --grid KEY=V1,V2,..."])
+    keys: list[str] = []
+    values: list[tuple[Any, ...]] = []
+    for text in texts:
+        key = parse_override(text.partition("=")[0] + "=", source)[0]  # checks the key
+        raw_text = text.partition("=")[2].strip()
+        if key in keys:
+            raise ConfigError([f"{source} {key}: the key is given twice; put all its values "
+                               "in one --grid"])
+        try:
+            parsed = yaml.safe_load("[" + raw_text + "]") if raw_text else []
+        except yaml.YAMLError as exc:
+            reason = str(exc).splitlines()[0]
+            raise ConfigError([f"{source} {key}: {raw_text!r} is not a comma-separated list "
+                               f"of YAML values ({reason})"]) from None
+        if not isinstance(parsed, list) or not parsed:
+            raise ConfigError([f"{source} {key}: no values; expected KEY=V1,V2,..."])
+        if len({json.dumps(v, sort_keys=True) for v in parsed}) != len(parsed):
+            raise ConfigError([f"{source} {key}: a value is given twice: {raw_text!r}"])
+        keys.append(key)
+        values.append(tuple(parsed))
+    total = int(np.prod([len(v) for v in values]))
+    if total > MAX_POINTS:
+        raise ConfigError([f"{source}: the grid has {total} points; at most {MAX_POINTS} are "
+                           "allowed"])
+    return GridSpec(tuple(keys), tuple(values))
+
+
+def grid_from_json(data: Any, source: str) -> GridSpec:
+    try:
+        keys = tuple(str(k) for k in data["keys"])
+        values = tuple(tuple(v) for v in data["values"])
+    except (KeyError, TypeError) as exc:
+        raise RunFolderError(f"{source}: the sweep's grid record is unreadable ({exc})") from None
+    if len(keys) != len(values) or not keys:
+        raise RunFolderError(f"{source}: the sweep's grid record is unreadable")
+    return GridSpec(keys, values)
+
+
+# ---------------------------------------------------------------------------------------------
+# Summaries
+
+
+def _r(value: float, digits: int = 4) -> float | None:
+    return round(float(value), digits) if np.isfinite(value) else None
+
+
+def summary_rows(rows: Rows, grid: GridSpec) -> list[dict[str, Any]]:
+    """One row per grid point: its key values, n, each metric's mean and t interval, each
+    rate and its Wilson interval (statistics.CONFIDENCE)."""
+    out = []
+    labels = grid.labels()
+    for i, label in enumerate(labels):
+        sel = [r for r in rows if r["point"] == i]
+        row: dict[str, Any] = {**label, "n": len(sel)}
+        for m in MEAN_METRICS:
+            ci = mean_ci([np.nan if r.get(m) is None else r[m] for r in sel])
+            row.update({f"{m}_mean": _r(ci.mean), f"{m}_ci_low": _r(ci.ci_low),
+                        f"{m}_ci_high": _r(ci.ci_high), f"{m}_n": ci.n})
+        for m in RATE_METRICS:
+            ci = proportion_ci(sum(int(r[m] or 0) for r in sel), len(sel))
+            row.update({f"{m}_rate": _r(ci.rate), f"{m}_ci_low": _r(ci.ci_low),
+                        f"{m}_ci_high": _r(ci.ci_high)})
+        out.append(row)
+    return out
+
+
+def summary_fields(grid: GridSpec) -> list[str]:
+    fields = [*grid.keys, "n"]
+    for m in MEAN_METRICS:
+        fields += [f"{m}_mean", f"{m}_ci_low", f"{m}_ci_high", f"{m}_n"]
+    for m in RATE_METRICS:
+        fields += [f"{m}_rate", f"{m}_ci_low", f"{m}_ci_high"]
+    return fields
+
+
+def _fmt(row: Mapping[str, Any], metric: str) -> str:
+    if metric in RATE_METRICS:
+        rate, low, high = (row[f"{metric}_{s}"] for s in ("rate", "ci_low", "ci_high"))
+        return "–" if rate is None else f"{rate:.0%} [{low:.0%}, {high:.0%}]"
+    mean, low, high = (row[f"{metric}_{s}"] for s in ("mean", "ci_low", "ci_high"))
+    if mean is None:
+        return "–"
+    return f"{mean:.3g}" if low is None else f"{mean:.3g} [{low:.3g}, {high:.3g}]"
+
+
+def markdown(grid: GridSpec, summary: Sequence[Mapping[str, Any]], metrics: Sequence[str],
+             seeds: int, wall_s: float, where: str) -> str:
+    shown = [*metrics, *(m for m in ("success", "fell", "collided") if m not in metrics)]
+    lines = [f"# sweep: {len(summary)} points x {seeds} seeds ({where}, {wall_s:.0f} s)", "",
+             f"Means with {CONFIDENCE:.0%} t intervals; rates with Wilson intervals.", "",
+             "| " + " | ".join([*grid.keys, "n", *shown]) + " |",
+             "|" + "---|" * (len(grid.keys) + 1 + len(shown))]
+    for row in summary:
+        cells = [str(row[k]) for k in grid.keys] + [str(row["n"])]
+        cells += [_fmt(row, m) for m in shown]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def figures(run_dir: Path, grid: GridSpec, summary: Sequence[Mapping[str, Any]],
+            metrics: Sequence[str]) -> list[str]:
+    """sweep_<key>.png per grid key: each metric against the key's values (categorical), a
+    line per combination of the other keys, with the intervals as error bars."""
+    from matplotlib.figure import Figure
+
+    notes = []
+    for k_index, key in enumerate(grid.keys):
+        others = [k for k in grid.keys if k != key]
+        combos = sorted({tuple(r[o] for o in others) for r in summary})
+        if len(combos) > MAX_SERIES:
+            notes.append(f"sweep_{_file_part(key)}.png: the first {MAX_SERIES} of "
+                         f"{len(combos)} combinations of the other keys")
+            combos = combos[:MAX_SERIES]
+        fig = Figure(figsize=(4.2 * len(metrics), 3.4), layout="constrained")
+        axes = fig.subplots(1, len(metrics), squeeze=False)[0]
+        xs = [value_text(v) for v in grid.values[k_index]]
+        for ax, metric in zip(axes, metrics, strict=True):
+            rate = metric in RATE_METRICS
+            mid = f"{metric}_rate" if rate else f"{metric}_mean"
+            for combo in combos:
+                sel = {r[key]: r for r in summary if tuple(r[o] for o in others) == combo}
+                y = np.array([np.nan if sel[x][mid] is None else sel[x][mid] for x in xs])
+                low = np.array([np.nan if sel[x][f"{metric}_ci_low"] is None
+                                else sel[x][f"{metric}_ci_low"] for x in xs])
+                high = np.array([np.nan if sel[x][f"{metric}_ci_high"] is None
+                                 else sel[x][f"{metric}_ci_high"] for x in xs])
+                err = np.vstack([np.nan_to_num(y - low), np.nan_to_num(high - y)])
+                label = ", ".join(f"{o}={c}" for o, c in zip(others, combo, strict=True))
+                ax.errorbar(range(len(xs)), y, yerr=err, marker="o", capsize=3,
+                            label=label or None)
+            ax.set_xticks(range(len(xs)), xs)
+            ax.set_xlabel(key)
+            ax.set_ylabel(metric + (" (rate)" if rate else " (mean)"))
+            ax.grid(alpha=0.3)
+            if others:
+                ax.legend(fontsize=6)
+        fig.savefig(run_dir / f"sweep_{_file_part(key)}.png", dpi=110)
+    return notes
+
+
+def _file_part(key: str) -> str:
+    return "".join(c if c.isalnum() or c in "._-" else "_" for c in key)
+
+
+def _write_csv(path: Path, fields: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> None:
+    with atomic_write(path, newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(fields))
+        writer.writeheader()
+        writer.writerows({k: "" if r[k] is None else r[k] for k in fields} for r in rows)
+
+
+# ---------------------------------------------------------------------------------------------
+# Running it
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    base: ExperimentConfig
+    grid: GridSpec
+    seeds: int
+    chunk_size: int
+    metrics: tuple[str, ...]
+
+    def as_json(self) -> dict[str, Any]:
+        return {"grid": self.grid.as_json(), "seeds": self.seeds, "chunk_size": self.chunk_size,
+                "metrics": list(self.metrics)}
+
+
+def check_metrics(metrics: Sequence[str]) -> tuple[str, ...]:
+    allowed = (*MEAN_METRICS, *RATE_METRICS)
+    for m in metrics:
+        if m not in allowed and not m.startswith("recalls_"):
+            raise ConfigError([f"--metric {m!r}: expected one of {', '.join(allowed)} or "
+                               "recalls_<gait>"])
+    return tuple(metrics) or DEFAULT_METRICS
+
+
+def resume_plan(run_dir: str | Path) -> SweepPlan:
+    """The plan of the sweep in `run_dir` (base config, grid, seeds, chunking) from its
+    manifest, for `--resume`."""
+    manifest = read_manifest(run_dir)
+    source = str(Path(run_dir) / MANIFEST)
+    spec = manifest.get(SPEC_KEY)
+    if manifest.get("command") != COMMAND or not isinstance(spec, dict):
+        raise RunFolderError(f"--resume {run_dir}: not a sweep run")
+    try:
+        base = config_from_mapping(manifest["config"], f"{source}: config")
+        return SweepPlan(base, grid_from_json(spec.get("grid"), source), int(spec["seeds"]),
+                         int(spec["chunk_size"]), tuple(spec.get("metrics") or DEFAULT_METRICS))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise RunFolderError(f"{source}: the sweep record is unreadable ({exc})") from None
+
+
+def make_executor(executor: str, scheduler: str | None, workers: int | None,
+                  timeout_s: float | None, echo: Callable[[str], None]):
+    """The `run_grid` executor: `executors.execute` with these settings, telling `echo` where
+    the chunks run (and the Dask dashboard, when there is one)."""
+    from hexgait.study import executors
+
+    def on_progress(event) -> None:
+        if event.kind == "ready":
+            echo(event.info.describe())
+
+    def run(chunks, fn):
+        kwargs = {} if timeout_s is None else {"timeout_s": timeout_s}
+        return executors.execute(chunks, fn, executor=executor, scheduler=scheduler,
+                                 workers=workers, on_progress=on_progress, **kwargs)
+
+    # argument checks now (a bad --executor or a missing extra), not after the run folder
+    executors.execute([], run_chunk, executor=executor, scheduler=scheduler, workers=workers)
+    return run
+
+
+def run_sweep(plan: SweepPlan, out_dir: str | Path = "results", *,
+              resume: Path | None = None, threads: int | None = None,
+              executor: str = "local", scheduler: str | None = None,
+              workers: int | None = None, timeout_s: float | None = None,
+              progress: Progress | None = None, echo: Callable[[str], None] = print) -> Path:
+    """Run (or finish) the sweep; returns the run folder."""
+    from hexgait.runs import open_run, resume_run
+    from hexgait.sim.model import model_file
+
+    labels = plan.grid.labels()
+    chunks = plan_chunks(plan.base, plan.grid.points(), plan.seeds, plan.chunk_size,
+                         source="--grid", labels=[" ".join(f"{k}={v}" for k, v in lab.items())
+                                                  for lab in labels])
+    run_executor = make_executor(executor, scheduler, workers, timeout_s, echo)
+    if resume is None:
+        context = open_run(out_dir, COMMAND, plan.base, model_path=model_file(),
+                           extra={SPEC_KEY: plan.as_json(),
+                                  "episodes_total": len(labels) * plan.seeds})
+    else:
+        manifest = read_manifest(resume)
+        if manifest.get("status") == COMPLETED:
+            echo(f"{resume}: already complete")
+            return Path(resume)
+        context = resume_run(resume)
+    started = time.perf_counter()
+    fn = partial(run_chunk, nthread=threads) if threads else run_chunk
+    with context as run:
+        prior = float(run.manifest.get("wall_seconds", 0) or 0)
+
+        def on_chunk(chunk, rows: Rows) -> None:
+            if progress is not None:
+                progress(len(chunk.seeds))
+            if rows:
+                run.update(wall_seconds=round(prior + time.perf_counter() - started, 3))
+
+        result = run_grid(run, chunks, data_file=DATA_FILE, labels=labels,
+                          resume=resume is not None, executor=run_executor, fn=fn,
+                          echo=echo, on_chunk=on_chunk)
+        wall = round(time.perf_counter() - started + prior, 3)
+        summary = summary_rows(result.rows, plan.grid)
+        _write_csv(run.path / SUMMARY_FILE, summary_fields(plan.grid), summary)
+        text = markdown(plan.grid, summary, plan.metrics, plan.seeds, wall, executor)
+        with atomic_write(run.path / REPORT_FILE) as handle:
+            handle.write(text)
+        for note in figures(run.path, plan.grid, summary, plan.metrics):
+            echo(note)
+        run.update(wall_seconds=wall, confidence=CONFIDENCE, episodes=len(result.rows),
+                   chunks_run=result.ran, executor=executor)
+    echo(text)
+    echo(f"sweep: {len(result.rows)} episodes in {wall:.0f} s")
+    echo(f"run folder: {run.path}")
+    return run.path

@@ -1,0 +1,155 @@
+"""`hexgait sweep --grid`: the grid's parsing, its table and figures, resume, and the same
+sweep.csv numbers from the local executor and a Dask LocalCluster (issue 14)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from hexgait.cli import app
+from hexgait.config import load_config, with_overrides
+from hexgait.reading import ConfigError
+from hexgait.study import gridsweep
+
+SHORT = {"simulation.recall_steps": 12}
+GRID = ["--grid", "sensors.touch_faults.reversed=0,2", "--grid",
+        "memory.learning=orthogonal,correlation"]
+
+
+def _short_file(tmp_path: Path) -> Path:
+    path = tmp_path / "short.yaml"
+    path.write_text("simulation:\n  recall_steps: 12\n")
+    return path
+
+
+def _rows(run_dir: Path) -> list[dict[str, str]]:
+    with open(run_dir / "sweep.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    for r in rows:
+        r.pop("chunk")  # chunk ids follow the chunk size; the numbers must not
+    return sorted(rows, key=lambda r: (int(r["point"]), int(r["seed"])))
+
+
+def _run_dir(out: Path) -> Path:
+    (run,) = sorted(out.glob("sweep-*"))
+    return run
+
+
+def test_parse_grid_values_and_points():
+    spec = gridsweep.parse_grid(["sensors.touch_faults.reversed=0,2,4",
+                                 "memory.learning=orthogonal,correlation",
+                                 "world.obstacles.0.center=[-1.1,0.2],[-1.3,0.2]"])
+    assert spec.keys == ("sensors.touch_faults.reversed", "memory.learning",
+                         "world.obstacles.0.center")
+    assert spec.values[0] == (0, 2, 4) and spec.values[2] == ([-1.1, 0.2], [-1.3, 0.2])
+    points = spec.points()
+    assert len(points) == 12 and points[0] == {"sensors.touch_faults.reversed": 0,
+                                               "memory.learning": "orthogonal",
+                                               "world.obstacles.0.center": [-1.1, 0.2]}
+    assert spec.labels()[-1] == {"sensors.touch_faults.reversed": "4",
+                                 "memory.learning": "correlation",
+                                 "world.obstacles.0.center": "[-1.3,0.2]"}
+    config = with_overrides(load_config(None), points[-1])
+    assert config.world.obstacles[0].center == (-1.3, 0.2)
+
+
+@pytest.mark.parametrize("texts, needle", [
+    ([], "give at least one --grid"),
+    (["memory.learning"], "expected KEY=V1,V2"),
+    (["=1,2"], "expected KEY=VALUE"),
+    (["memory.learning="], "no values"),
+    (["a=1", "a=2"], "the key is given twice"),
+    (["memory.tolerance=0.1,0.1"], "a value is given twice"),
+    (["memory.tolerance=[0.1"], "not a comma-separated list"),
+    (["seed=" + ",".join(str(i) for i in range(101)), "memory.tolerance="
+      + ",".join(str(i / 1000) for i in range(101))], "at most 10000"),
+])
+def test_bad_grids_are_one_line(texts, needle):
+    with pytest.raises(ConfigError) as info:
+        gridsweep.parse_grid(texts)
+    (line,) = info.value.problems
+    assert needle in line and "\n" not in line
+
+
+def test_cli_sweep_table_figures_and_bad_input(tmp_path):
+    runner = CliRunner()
+    short = _short_file(tmp_path)
+    result = runner.invoke(app, ["sweep", str(short), *GRID, "--seeds", "2", "--out",
+                                 str(tmp_path / "out"), "--quiet", "--metric", "progress_m",
+                                 "--metric", "deviation_m"])
+    assert result.exit_code == 0, result.output
+    run = _run_dir(tmp_path / "out")
+    rows = _rows(run)
+    assert len(rows) == 8 and {"sensors.touch_faults.reversed", "memory.learning"} <= set(rows[0])
+    # deviation is defined exactly where there are touch faults
+    for r in rows:
+        assert (r["deviation_m"] == "") == (r["sensors.touch_faults.reversed"] == "0")
+    with open(run / "summary.csv", newline="") as handle:
+        summary = list(csv.DictReader(handle))
+    assert [int(s["n"]) for s in summary] == [2, 2, 2, 2]
+    mean = sum(float(r["progress_m"]) for r in rows if r["point"] == "0") / 2
+    assert float(summary[0]["progress_m_mean"]) == pytest.approx(mean, abs=1e-4)
+    assert (run / "sweep_sensors.touch_faults.reversed.png").stat().st_size > 1000
+    assert (run / "sweep_memory.learning.png").is_file()
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["status"] == "COMPLETED" and manifest["episodes"] == 8
+    assert "| 2 | correlation | 2 |" in (run / "summary.md").read_text()
+    for args, needle in [(["--grid", "memory.learnin=orthogonal"], "memory.learnin: no such"),
+                         (["--grid", "memory.learning=fast"], "memory.learning: Input should"),
+                         ([*GRID, "--metric", "speed"], "--metric 'speed'"),
+                         ([*GRID, "--executor", "slurm"], "--executor 'slurm'"),
+                         ([*GRID, "--workers", "2"], "--workers needs --executor dask")]:
+        bad = runner.invoke(app, ["sweep", str(short), *args, "--seeds", "1", "--out",
+                                  str(tmp_path / "bad"), "--quiet"])
+        assert bad.exit_code == 2, (args, bad.output)
+        assert needle in bad.output and "Traceback" not in bad.output
+    assert not (tmp_path / "bad").exists() or not list((tmp_path / "bad").glob("sweep-*/"
+                                                                                "sweep.csv"))
+
+
+def test_interrupted_sweep_resumes_to_the_same_numbers(tmp_path):
+    base = with_overrides(load_config(None), SHORT)
+    spec = gridsweep.parse_grid(["sensors.touch_faults.reversed=0,2"])
+    plan = gridsweep.SweepPlan(base, spec, 3, 1, ("progress_m",))
+    whole = gridsweep.run_sweep(plan, tmp_path / "whole", echo=lambda _: None)
+    seen = []
+
+    def stop_after_two(n: int) -> None:
+        seen.append(n)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        gridsweep.run_sweep(plan, tmp_path / "cut", progress=stop_after_two,
+                            echo=lambda _: None)
+    cut = _run_dir(tmp_path / "cut")
+    manifest = json.loads((cut / "manifest.json").read_text())
+    assert manifest["status"] == "INCOMPLETE" and len(manifest["grid"]["chunks_done"]) == 2
+    resumed = gridsweep.resume_plan(cut)
+    assert resumed.grid == spec and resumed.seeds == 3
+    gridsweep.run_sweep(resumed, resume=cut, echo=lambda _: None)
+    assert _rows(cut) == _rows(whole)
+    assert json.loads((cut / "manifest.json").read_text())["status"] == "COMPLETED"
+
+
+@pytest.mark.cluster
+def test_local_and_dask_give_the_same_sweep_csv(tmp_path):
+    """The issue's check: the same sweep with both executors (and other chunk sizes), the
+    same numbers in sweep.csv."""
+    runner = CliRunner()
+    short = _short_file(tmp_path)
+    common = ["sweep", str(short), *GRID, "--seeds", "3", "--quiet"]
+    local = runner.invoke(app, [*common, "--out", str(tmp_path / "local")])
+    assert local.exit_code == 0, local.output
+    dask = runner.invoke(app, [*common, "--out", str(tmp_path / "dask"), "--executor", "dask",
+                               "--workers", "2", "--chunk-size", "2"])
+    assert dask.exit_code == 0, dask.output
+    assert "dask: 2 worker(s) of a LocalCluster" in dask.output
+    a, b = _rows(_run_dir(tmp_path / "local")), _rows(_run_dir(tmp_path / "dask"))
+    assert len(a) == 12 and a == b
+    # faults moved some walk: the comparison is not of identical rows by construction
+    assert len({r["progress_m"] for r in a}) > 4
