@@ -153,3 +153,27 @@ def test_local_and_dask_give_the_same_sweep_csv(tmp_path):
     assert len(a) == 12 and a == b
     # faults moved some walk: the comparison is not of identical rows by construction
     assert len({r["progress_m"] for r in a}) > 4
+
+
+@pytest.mark.cluster
+def test_benchmark_runs_on_dask_with_the_same_numbers(tmp_path):
+    """`hexgait benchmark` is a preset of the same engine: its quick suite on a 2-worker
+    LocalCluster writes the benchmark.csv the local executor writes."""
+    runner = CliRunner()
+    common = ["benchmark", "--quick", "--seeds", "2", "--quiet"]
+    local = runner.invoke(app, [*common, "--out", str(tmp_path / "local")])
+    dask = runner.invoke(app, [*common, "--out", str(tmp_path / "dask"), "--executor", "dask",
+                               "--workers", "2"])
+    assert local.exit_code == 0 and dask.exit_code == 0, (local.output, dask.output)
+
+    def rows(out: Path) -> list[dict[str, str]]:
+        (run,) = sorted(out.glob("benchmark-*"))
+        with open(run / "benchmark.csv", newline="") as handle:
+            return sorted(csv.DictReader(handle), key=lambda r: (int(r["chunk"]),
+                                                                 int(r["seed"])))
+
+    a, b = rows(tmp_path / "local"), rows(tmp_path / "dask")
+    assert len(a) >= 12 and a == b
+    bad = runner.invoke(app, [*common, "--workers", "2", "--out", str(tmp_path / "bad")])
+    assert bad.exit_code == 2 and "--workers needs --executor dask" in bad.output
+    assert not (tmp_path / "bad").exists()

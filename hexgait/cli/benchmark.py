@@ -8,7 +8,16 @@ from typing import Annotated
 
 import typer
 
-from hexgait.cli.common import OutOpt, QuietOpt, ThreadsOpt, fail
+from hexgait.cli.common import (
+    ExecutorOpt,
+    OutOpt,
+    QuietOpt,
+    SchedulerOpt,
+    ThreadsOpt,
+    TimeoutOpt,
+    WorkersOpt,
+    fail,
+)
 from hexgait.cli.common import progress as _progress
 
 app = typer.Typer(no_args_is_help=False, add_completion=False, pretty_exceptions_enable=False)
@@ -29,6 +38,8 @@ def benchmark(
                                                     "heading; default: the suite's "
                                                     "experiments.grid.goal_m.",
                                                show_default=False)] = None,
+    executor: ExecutorOpt = "local", scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None, timeout: TimeoutOpt = None,
     out: OutOpt = Path("results"), threads: ThreadsOpt = 0, quiet: QuietOpt = False,
     resume: Annotated[Path | None, typer.Option("--resume", help="Finish an interrupted "
                                                                  "benchmark in this run "
@@ -42,6 +53,7 @@ def benchmark(
     from hexgait.reading import ConfigError
     from hexgait.runs import RunFolderError
     from hexgait.study import benchmark as bench
+    from hexgait.study.executors import ExecutorError, bind
 
     try:
         if resume is not None and suite_file is None and not (quick or seeds or goal):
@@ -59,10 +71,17 @@ def benchmark(
         raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
     except RunFolderError as exc:
         raise fail(_resume_error(resume, exc), 2) from None
+    try:
+        run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
+                      echo=typer.echo)
+    except ExecutorError as exc:
+        raise fail(str(exc), 2) from None
     with _progress(bench.total_episodes(suite), quiet, "benchmark", unit="episodes") as advance:
         try:
             bench.run_benchmark(suite, out, resume=resume, threads=threads or None,
-                                progress=advance, echo=typer.echo)
+                                progress=advance, echo=typer.echo, executor=run_on)
+        except ExecutorError as exc:
+            raise fail(str(exc), 2) from None
         except KeyboardInterrupt:
             typer.echo("interrupted: finished chunks are in benchmark.csv; resume with "
                        "--resume RUN_DIR (the manifest says INCOMPLETE)", err=True)

@@ -19,6 +19,17 @@ ThreadsOpt = Annotated[int, typer.Option("--threads", min=0, max=MAX_THREADS,
                                          help="Threads for the batch physics (0: the config's, "
                                               "else all cores; at most 1024).")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress bar (for CI).")]
+ExecutorOpt = Annotated[str, typer.Option("--executor", help="local (this machine's threads) "
+                                                             "or dask (docs/cluster.md).")]
+SchedulerOpt = Annotated[str | None, typer.Option(
+    "--scheduler", help="Dask scheduler address (default: DASK_SCHEDULER_ADDRESS; none: a "
+                        "LocalCluster).", show_default=False)]
+WorkersOpt = Annotated[int | None, typer.Option(
+    "--workers", min=1, max=1024, help="LocalCluster worker processes (--executor dask without "
+                                       "a scheduler).", show_default=False)]
+TimeoutOpt = Annotated[float | None, typer.Option(
+    "--timeout", min=0.1, max=86400.0, help="Seconds to reach the Dask scheduler and get a "
+                                            "worker (default 30).", show_default=False)]
 CalibrationOpt = Annotated[
     Path | None,
     typer.Option("--calibration", help="Folder with servos.yaml, distance.yaml, board.yaml "

@@ -8,7 +8,17 @@ from typing import Annotated
 
 import typer
 
-from hexgait.cli.common import ConfigArg, OutOpt, QuietOpt, ThreadsOpt, fail
+from hexgait.cli.common import (
+    ConfigArg,
+    ExecutorOpt,
+    OutOpt,
+    QuietOpt,
+    SchedulerOpt,
+    ThreadsOpt,
+    TimeoutOpt,
+    WorkersOpt,
+    fail,
+)
 from hexgait.cli.common import load_config as _load_config
 from hexgait.cli.common import progress as _progress
 
@@ -30,18 +40,8 @@ def sweep(
         show_default=False)] = None,
     chunk_size: Annotated[int, typer.Option("--chunk-size", min=1, max=10000,
                                             help="Seeds per chunk (one batch, one task).")] = 10,
-    executor: Annotated[str, typer.Option("--executor", help="local (this machine's "
-                                                             "threads) or dask.")] = "local",
-    scheduler: Annotated[str | None, typer.Option(
-        "--scheduler", help="Dask scheduler address (default: DASK_SCHEDULER_ADDRESS; "
-                            "none: a LocalCluster).", show_default=False)] = None,
-    workers: Annotated[int | None, typer.Option(
-        "--workers", min=1, max=1024, help="LocalCluster worker processes (--executor dask "
-                                           "without a scheduler).", show_default=False)] = None,
-    timeout: Annotated[float | None, typer.Option(
-        "--timeout", min=0.1, max=86400.0, help="Seconds to reach the scheduler and get a "
-                                                "worker (default 30).",
-        show_default=False)] = None,
+    executor: ExecutorOpt = "local", scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None, timeout: TimeoutOpt = None,
     out: OutOpt = Path("results"), threads: ThreadsOpt = 0, quiet: QuietOpt = False,
     resume: Annotated[Path | None, typer.Option("--resume", help="Finish an interrupted "
                                                                  "sweep in this run folder "

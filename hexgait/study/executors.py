@@ -127,6 +127,31 @@ def execute(chunks: Iterable[Any], fn: Callable[[Any], Any], *,
                      on_progress, timeout_s, dashboard_address)
 
 
+def bind(executor: str = "local", *, scheduler: str | None = None, workers: int | None = None,
+         timeout_s: float | None = None, echo: Callable[[str], None] | None = None
+         ) -> Callable[[Iterable[Any], Callable[[Any], Any]], Iterator[tuple[Any, Any]]]:
+    """`execute` with these settings as a `(chunks, fn)` executor for the grid engine
+    (`study.grid.run_grid`), telling `echo` where the chunks run (and the Dask dashboard).
+    The arguments (and the `cluster` extra, for dask) are checked now, before a run folder
+    exists."""
+    execute([], _noop, executor=executor, scheduler=scheduler, workers=workers,
+            timeout_s=timeout_s or DEFAULT_TIMEOUT_S)
+
+    def on_progress(event: ExecutorEvent) -> None:
+        if event.kind == "ready" and echo is not None:
+            echo(event.info.describe())
+
+    def run(chunks: Iterable[Any], fn: Callable[[Any], Any]) -> Iterator[tuple[Any, Any]]:
+        return execute(chunks, fn, executor=executor, scheduler=scheduler, workers=workers,
+                       on_progress=on_progress, timeout_s=timeout_s or DEFAULT_TIMEOUT_S)
+
+    return run
+
+
+def _noop(chunk: Any) -> None:  # pragma: no cover - never called: `bind` checks arguments
+    return None
+
+
 def import_distributed():
     """The distributed module, or ExecutorError naming the extra to install."""
     try:

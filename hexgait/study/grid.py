@@ -10,10 +10,11 @@ touch faults runs each seed's fault-free reference in the same batch and reports
 deviation from it. Every episode's numbers are independent of its batch
 (tests/test_batch.py), so the rows are the same however the seeds are chunked.
 
-The executor is one function, `execute_local(chunks, fn)`, yielding (chunk, rows) as chunks
-finish: another executor (Dask, issue 14) only has to keep that signature. `run_grid` appends
-each finished chunk's rows to a CSV in the run folder (flushed and fsynced) and then records
-the chunk id in the manifest, so an interrupted run resumes from its finished chunks."""
+The executor is a `(chunks, fn)` callable yielding (chunk, rows) as chunks finish:
+`execute_local` here, or `executors.bind("dask", ...)` for a Dask cluster (docs/cluster.md).
+`run_grid` appends each finished chunk's rows to a CSV in the run folder (flushed and
+fsynced) and then records the chunk id in the manifest, so an interrupted run resumes
+from its finished chunks."""
 
 from __future__ import annotations
 
@@ -235,9 +236,10 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> Rows:
 def execute_local(chunks: Sequence[Chunk], fn: Callable[[Chunk], Rows]
                   ) -> Iterator[tuple[Chunk, Rows]]:
     """Run the chunks here, one after another (each batch uses every thread it is given),
-    yielding each with its rows as it finishes. The one place a grid runs its chunks."""
-    for chunk in chunks:
-        yield chunk, fn(chunk)
+    yielding each with its rows as it finishes: `executors.execute`'s local executor."""
+    from hexgait.study.executors import execute
+
+    return execute(chunks, fn)
 
 
 GRID_KEY = "grid"  # the manifest's record of the plan and the finished chunks

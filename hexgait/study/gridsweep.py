@@ -26,6 +26,7 @@ import yaml
 from hexgait.config import ExperimentConfig, config_from_mapping, parse_override
 from hexgait.reading import ConfigError
 from hexgait.runs import COMPLETED, MANIFEST, RunFolderError, atomic_write, read_manifest
+from hexgait.study.executors import bind
 from hexgait.study.grid import METRIC_FIELDS, Rows, plan_chunks, run_chunk, run_grid
 from hexgait.study.statistics import CONFIDENCE, mean_ci, proportion_ci
 
@@ -271,26 +272,6 @@ def resume_plan(run_dir: str | Path) -> SweepPlan:
         raise RunFolderError(f"{source}: the sweep record is unreadable ({exc})") from None
 
 
-def make_executor(executor: str, scheduler: str | None, workers: int | None,
-                  timeout_s: float | None, echo: Callable[[str], None]):
-    """The `run_grid` executor: `executors.execute` with these settings, telling `echo` where
-    the chunks run (and the Dask dashboard, when there is one)."""
-    from hexgait.study import executors
-
-    def on_progress(event) -> None:
-        if event.kind == "ready":
-            echo(event.info.describe())
-
-    def run(chunks, fn):
-        kwargs = {} if timeout_s is None else {"timeout_s": timeout_s}
-        return executors.execute(chunks, fn, executor=executor, scheduler=scheduler,
-                                 workers=workers, on_progress=on_progress, **kwargs)
-
-    # argument checks now (a bad --executor or a missing extra), not after the run folder
-    executors.execute([], run_chunk, executor=executor, scheduler=scheduler, workers=workers)
-    return run
-
-
 def run_sweep(plan: SweepPlan, out_dir: str | Path = "results", *,
               resume: Path | None = None, threads: int | None = None,
               executor: str = "local", scheduler: str | None = None,
@@ -304,7 +285,8 @@ def run_sweep(plan: SweepPlan, out_dir: str | Path = "results", *,
     chunks = plan_chunks(plan.base, plan.grid.points(), plan.seeds, plan.chunk_size,
                          source="--grid", labels=[" ".join(f"{k}={v}" for k, v in lab.items())
                                                   for lab in labels])
-    run_executor = make_executor(executor, scheduler, workers, timeout_s, echo)
+    run_executor = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout_s,
+                        echo=echo)
     if resume is None:
         context = open_run(out_dir, COMMAND, plan.base, model_path=model_file(),
                            extra={SPEC_KEY: plan.as_json(),
