@@ -35,13 +35,18 @@ def ref_quantize(u: np.ndarray, tol: float = 1e-9) -> np.ndarray:
 
 
 def ref_recall(
-    M: np.ndarray, x: np.ndarray, tol: float = 1e-9, max_steps: int = 50
+    M: np.ndarray, x: np.ndarray, tol: float = 1e-9, max_steps: int = 50, clamp: bool = False
 ) -> tuple[np.ndarray, int, int]:
-    """Same step/status semantics as the module docstring, written independently."""
-    cur = np.asarray(x, dtype=np.int8).copy()
+    """Same step/status semantics as the module docstring, written independently; with
+    `clamp` the cue's non-zero elements are reset after every update."""
+    x = np.asarray(x, dtype=np.int8)
+    known = x != 0
+    cur = x.copy()
     prev = None
     for k in range(1, max_steps + 1):
         nxt = ref_quantize(M @ cur.astype(np.float64), tol)
+        if clamp:
+            nxt[known] = x[known]
         if np.array_equal(nxt, cur):
             return cur, k - 1, A.FIXED_POINT
         if prev is not None and np.array_equal(nxt, prev):
@@ -373,25 +378,6 @@ def test_inputs_are_converted():
     assert M2.flags.c_contiguous and M2.shape == (4, 4)
 
 
-def ref_recall_clamped(M: np.ndarray, x: np.ndarray, tol: float = 1e-9, max_steps: int = 50
-                       ) -> tuple[np.ndarray, int, int]:
-    """Clamped recall written independently: the cue's non-zero elements are reset after
-    every update, then the same fixed-point / 2-cycle / cap rules."""
-    x = np.asarray(x, dtype=np.int8)
-    known = x != 0
-    cur = x.copy()
-    prev = None
-    for k in range(1, max_steps + 1):
-        nxt = ref_quantize(M @ cur.astype(np.float64), tol)
-        nxt[known] = x[known]
-        if np.array_equal(nxt, cur):
-            return cur, k - 1, A.FIXED_POINT
-        if prev is not None and np.array_equal(nxt, prev):
-            return nxt, k, A.TWO_CYCLE
-        prev, cur = cur, nxt
-    return cur, max_steps, A.STEP_CAP
-
-
 @SETTINGS
 @given(data=memories(), rule=rules, zero_diagonal=st.booleans(), max_steps=st.integers(1, 12))
 def test_clamped_recall_matches_reference(data, rule, zero_diagonal, max_steps):
@@ -399,7 +385,8 @@ def test_clamped_recall_matches_reference(data, rule, zero_diagonal, max_steps):
     M = A.learn(X, rule, zero_diagonal=zero_diagonal)
     states, steps, status = A.recall_batch(M, cues, max_steps=max_steps, clamp=True)
     for b, cue in enumerate(cues):
-        want_state, want_steps, want_status = ref_recall_clamped(M, cue, max_steps=max_steps)
+        want_state, want_steps, want_status = ref_recall(M, cue, max_steps=max_steps,
+                                                        clamp=True)
         np.testing.assert_array_equal(states[b], want_state)
         assert (int(steps[b]), int(status[b])) == (want_steps, want_status)
         single = A.recall(M, cue, max_steps=max_steps, clamp=True)

@@ -17,6 +17,7 @@ from hexgait.cli.common import (
     TimeoutOpt,
     WorkersOpt,
     fail,
+    grid_run_errors,
 )
 from hexgait.cli.common import progress as _progress
 
@@ -76,22 +77,10 @@ def benchmark(
                       echo=typer.echo)
     except ExecutorError as exc:
         raise fail(str(exc), 2) from None
-    with _progress(bench.total_episodes(suite), quiet, "benchmark", unit="episodes") as advance:
-        try:
-            bench.run_benchmark(suite, out, resume=resume, threads=threads or None,
-                                progress=advance, echo=typer.echo, executor=run_on)
-        except ExecutorError as exc:
-            raise fail(str(exc), 2) from None
-        except KeyboardInterrupt:
-            typer.echo("interrupted: finished chunks are in benchmark.csv; resume with "
-                       "--resume RUN_DIR (the manifest says INCOMPLETE)", err=True)
-            raise typer.Exit(130) from None
-        except ConfigError as exc:
-            raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
-        except RunFolderError as exc:
-            raise fail(_resume_error(resume, exc), 2) from None
-        except OSError as exc:
-            raise fail(str(exc), 1) from None
+    with _progress(bench.total_episodes(suite), quiet, "benchmark", unit="episodes") as advance, \
+            grid_run_errors("benchmark.csv", lambda exc: _resume_error(resume, exc)):
+        bench.run_benchmark(suite, out, resume=resume, threads=threads or None,
+                            progress=advance, echo=typer.echo, executor=run_on)
 
 
 def _resume_error(resume: Path | None, exc: Exception) -> str:

@@ -3,6 +3,8 @@ errors with an exit code, loading a config, the progress bar. Imports only typer
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -60,6 +62,30 @@ def problems(exc: Any, code: int = 2) -> typer.Exit:
     for line in exc.problems:
         typer.echo(f"error: {line}", err=True)
     return typer.Exit(code)
+
+
+@contextmanager
+def grid_run_errors(data_file: str, run_folder_message: Callable[[Exception], str] = str):
+    """The one-line errors of a run on the grid engine (sweep, benchmark): bad input exit 2,
+    the disk exit 1, Ctrl-C exit 130 with where the finished chunks are."""
+    from hexgait.reading import ConfigError
+    from hexgait.runs import RunFolderError
+    from hexgait.study.executors import ExecutorError
+
+    try:
+        yield
+    except KeyboardInterrupt:
+        typer.echo(f"interrupted: finished chunks are in {data_file}; resume with --resume "
+                   "RUN_DIR (the manifest says INCOMPLETE)", err=True)
+        raise typer.Exit(130) from None
+    except ExecutorError as exc:
+        raise fail(str(exc), 2) from None
+    except ConfigError as exc:
+        raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
+    except RunFolderError as exc:
+        raise fail(run_folder_message(exc), 2) from None
+    except OSError as exc:
+        raise fail(str(exc), 1) from None
 
 
 def load_config(path: Path | None):

@@ -18,6 +18,7 @@ from hexgait.cli.common import (
     TimeoutOpt,
     WorkersOpt,
     fail,
+    grid_run_errors,
 )
 from hexgait.cli.common import load_config as _load_config
 from hexgait.cli.common import progress as _progress
@@ -53,7 +54,6 @@ def sweep(
     from hexgait.reading import ConfigError
     from hexgait.runs import RunFolderError
     from hexgait.study import gridsweep
-    from hexgait.study.executors import ExecutorError
 
     try:
         if resume is not None:
@@ -71,20 +71,8 @@ def sweep(
     except RunFolderError as exc:
         raise fail(str(exc), 2) from None
     total = int(len(plan.grid.points()) * plan.seeds)
-    with _progress(total, quiet, "sweep", unit="episodes") as advance:
-        try:
-            gridsweep.run_sweep(plan, out, resume=resume, threads=threads or None,
-                                executor=executor, scheduler=scheduler, workers=workers,
-                                timeout_s=timeout, progress=advance, echo=typer.echo)
-        except KeyboardInterrupt:
-            typer.echo("interrupted: finished chunks are in sweep.csv; resume with "
-                       "--resume RUN_DIR (the manifest says INCOMPLETE)", err=True)
-            raise typer.Exit(130) from None
-        except ExecutorError as exc:
-            raise fail(str(exc), 2) from None
-        except ConfigError as exc:
-            raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
-        except RunFolderError as exc:
-            raise fail(str(exc), 2) from None
-        except OSError as exc:
-            raise fail(str(exc), 1) from None
+    with _progress(total, quiet, "sweep", unit="episodes") as advance, \
+            grid_run_errors("sweep.csv"):
+        gridsweep.run_sweep(plan, out, resume=resume, threads=threads or None,
+                            executor=executor, scheduler=scheduler, workers=workers,
+                            timeout_s=timeout, progress=advance, echo=typer.echo)
