@@ -471,7 +471,8 @@ def test_composed_cli_has_each_command_once_and_keeps_help_light():
         "print('DUPLICATES', len(names) - len(set(names)))\n"
         "sys.argv = ['hexgait', '--help']\n"
         "try:\n    app()\nexcept SystemExit:\n    pass\n"
-        "heavy = [m for m in ('numba', 'mujoco', 'matplotlib', 'serial', 'imageio', 'pandas')"
+        "heavy = [m for m in ('numba', 'mujoco', 'matplotlib', 'serial', 'imageio', 'pandas',"
+        " 'dask', 'distributed')"
         " if m in sys.modules]\n"
         "print('HEAVY', heavy)\n"
     )
@@ -479,10 +480,10 @@ def test_composed_cli_has_each_command_once_and_keeps_help_light():
                          check=True, cwd=REPO)
     assert "DUPLICATES 0" in out.stdout and "HEAVY []" in out.stdout
     names = out.stdout.split("NAMES ", 1)[1].split("\n", 1)[0].split()
-    assert len(names) == 16
+    assert len(names) == 17
     for name in ("run-robot", "virtual-robot", "compare", "firmware-header", "simulate",
                  "sweep-sensor-errors", "validate", "render", "replay", "export-world",
-                 "compare-runs", "benchmark"):
+                 "compare-runs", "benchmark", "sweep"):
         assert name in names
 
 
