@@ -59,9 +59,8 @@ def load_measured(path: str | Path) -> np.ndarray:
 def load_run(run_dir: str | Path) -> tuple[ExperimentConfig, np.ndarray, dict[str, Any]]:
     """The config and the torso path (t >= 0: after settling) of a simulate or
     virtual-robot run folder."""
-    from hexgait.config import config_from_mapping
-    from hexgait.reading import ConfigError
     from hexgait.runs import RunFolderError, read_manifest
+    from hexgait.study.experiment_common import manifest_config
 
     run_dir = Path(run_dir)
     if not (run_dir / "manifest.json").is_file():
@@ -71,13 +70,9 @@ def load_run(run_dir: str | Path) -> tuple[ExperimentConfig, np.ndarray, dict[st
                            "`hexgait simulate` or `hexgait virtual-robot` run")
     try:
         manifest = read_manifest(run_dir)
+        config = manifest_config(manifest, str(run_dir / "manifest.json"))
     except RunFolderError as exc:
         raise CompareError(str(exc)) from None
-    try:
-        config = config_from_mapping(manifest["config"], str(run_dir / "manifest.json"))
-    except (KeyError, ConfigError) as exc:
-        raise CompareError(f"{run_dir}/manifest.json: its config cannot be read ({exc})"
-                           ) from None
     path = np.loadtxt(run_dir / "path.csv", delimiter=",", skiprows=1, ndmin=2)
     path = path[path[:, 0] >= 0]
     if len(path) < 2:

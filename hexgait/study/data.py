@@ -28,22 +28,16 @@ class RunDataError(ValueError):
 
 
 def read_run_config(run_dir: str | Path) -> tuple[dict[str, Any], ExperimentConfig]:
-    """The manifest of a run folder and the config it ran with."""
-    from hexgait.config import config_from_mapping
-    from hexgait.reading import ConfigError
+    """The manifest of a run folder and the config it ran with (RunDataError, one line)."""
     from hexgait.runs import RunFolderError, read_manifest
+    from hexgait.study.experiment_common import manifest_config
 
     run_dir = Path(run_dir)
     try:
         manifest = read_manifest(run_dir)
+        return manifest, manifest_config(manifest, str(run_dir / "manifest.json"))
     except RunFolderError as exc:
         raise RunDataError(str(exc)) from None
-    try:
-        config = config_from_mapping(manifest["config"], str(run_dir / "manifest.json"))
-    except (KeyError, TypeError, ConfigError) as exc:
-        raise RunDataError(f"{run_dir}/manifest.json: its config cannot be read "
-                           f"({type(exc).__name__}: {exc})") from None
-    return manifest, config
 
 
 @dataclass
