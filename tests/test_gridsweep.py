@@ -177,3 +177,34 @@ def test_benchmark_runs_on_dask_with_the_same_numbers(tmp_path):
     bad = runner.invoke(app, [*common, "--workers", "2", "--out", str(tmp_path / "bad")])
     assert bad.exit_code == 2 and "--workers needs --executor dask" in bad.output
     assert not (tmp_path / "bad").exists()
+
+
+@pytest.mark.cluster
+def test_sweep_sensor_errors_runs_on_dask_with_the_same_files(tmp_path):
+    """`sweep-sensor-errors` sends its batches of conditions through the same executors:
+    on a 2-worker LocalCluster it writes the episodes.csv, sweep.csv and condition files
+    that the local executor writes, and its claims."""
+    import numpy as np
+
+    config = tmp_path / "small.yaml"
+    config.write_text("simulation: {recall_steps: 20}\n"
+                      "experiments:\n"
+                      "  sweep: {fault_models: [periodic, random], counts: [0, 2], "
+                      "intervals: [1, 5], seeds: 2, batch_episodes: 2}\n")
+    runner = CliRunner()
+    runs = {}
+    for name, extra in (("local", []), ("dask", ["--executor", "dask", "--workers", "2"])):
+        result = runner.invoke(app, ["sweep-sensor-errors", str(config), "--out",
+                                     str(tmp_path / name), "--quiet", *extra])
+        assert result.exit_code == 0, result.output
+        (runs[name],) = sorted((tmp_path / name).glob("sweep-sensor-errors-*"))
+    for table in ("episodes.csv", "sweep.csv"):
+        assert (runs["local"] / table).read_text() == (runs["dask"] / table).read_text()
+    files = sorted(p.name for p in (runs["local"] / "episodes").glob("*.npz"))
+    assert len(files) >= 4
+    for name in files:
+        a, b = np.load(runs["local"] / "episodes" / name), np.load(runs["dask"] / "episodes" / name)
+        for key in a.files:
+            np.testing.assert_array_equal(a[key], b[key])
+    local_claims = json.loads((runs["local"] / "manifest.json").read_text())["claims"]
+    assert local_claims == json.loads((runs["dask"] / "manifest.json").read_text())["claims"]

@@ -10,9 +10,13 @@ import typer
 
 from hexgait.cli.common import (
     ConfigArg,
+    ExecutorOpt,
     OutOpt,
     QuietOpt,
+    SchedulerOpt,
     ThreadsOpt,
+    TimeoutOpt,
+    WorkersOpt,
     fail,
     load_config,
     new_app,
@@ -92,7 +96,8 @@ def recall(config: ConfigArg = None, out: OutOpt = Path("results"), threads: Thr
 @app.command("sweep-sensor-errors")
 def sweep_sensor_errors(
     config: ConfigArg = None, out: OutOpt = Path("results"), threads: ThreadsOpt = 0,
-    quiet: QuietOpt = False,
+    quiet: QuietOpt = False, executor: ExecutorOpt = "local", scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None, timeout: TimeoutOpt = None,
     resume: Annotated[Path | None, typer.Option("--resume", help="Finish an interrupted "
                                                                  "sweep in this run folder.")
                       ] = None,
@@ -113,11 +118,17 @@ def sweep_sensor_errors(
             raise typer.Exit(2) from None
     if resume is None or config is not None:
         cfg = load_config(config)
+    from hexgait.study.executors import ExecutorError, bind
     from hexgait.study.sweep import run_sweep, total_recall_steps
 
-    with _progress(total_recall_steps(cfg), quiet, "sweep") as advance:
-        _run_experiment(run_sweep, cfg, out, resume=resume, threads=threads or None,
-                        progress=advance, echo=typer.echo)
+    try:  # the batches of conditions run here or on a Dask cluster, same files either way
+        run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
+                      echo=None if quiet else typer.echo)
+        with _progress(total_recall_steps(cfg), quiet, "sweep") as advance:
+            _run_experiment(run_sweep, cfg, out, resume=resume, threads=threads or None,
+                            progress=advance, echo=typer.echo, executor=run_on)
+    except ExecutorError as exc:
+        raise fail(str(exc), 2) from None
 
 
 @app.command()

@@ -17,8 +17,9 @@ import csv
 import io
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +44,7 @@ from hexgait.runs import (
 from hexgait.sim.runner import BatchRun, run_episodes
 from hexgait.sim.world import EpisodeSpec
 from hexgait.study.deviation import sample_aligned
+from hexgait.study.executors import execute
 from hexgait.study.experiment_common import (
     Progress,
     claim,
@@ -141,22 +143,58 @@ def sweep_data_files(config: ExperimentConfig) -> set[str]:
     return {SWEEP_DATA, "sweep.csv"} | {episode_rel(c) for c in episode_conditions(config)}
 
 
-def _save_condition(run_dir: Path, c: Condition, run: BatchRun, ids: list[int]
-                    ) -> dict[str, Any]:
-    """Write the condition's episodes whole (or not at all); returns the file's record."""
+def condition_arrays(run: BatchRun, ids: list[int]) -> dict[str, np.ndarray]:
+    """The arrays of a condition's episode file, from the batch rows `ids`."""
     world = run.world
     paths = [world.path(i) for i in ids]
     n = max(len(p) for p in paths)
     padded = np.full((len(ids), n, 4), np.nan)
     for j, p in enumerate(paths):
         padded[j, : len(p)] = p
+    return {"paths": padded, "lengths": np.array([len(p) for p in paths]),
+            "collided": world.collided[ids], "fell": world.fell[ids],
+            "unstable": world.unstable[ids], "min_clearance": world.min_clearance[ids]}
+
+
+def _save_condition(run_dir: Path, c: Condition, arrays: dict[str, np.ndarray]
+                    ) -> dict[str, Any]:
+    """Write the condition's episodes whole (or not at all); returns the file's record."""
     run_subdir(run_dir, EPISODES)
     target = _episode_file(run_dir, c)
     with atomic_write(target, "wb") as handle:
-        np.savez(handle, paths=padded, lengths=np.array([len(p) for p in paths]),
-                 collided=world.collided[ids], fell=world.fell[ids],
-                 unstable=world.unstable[ids], min_clearance=world.min_clearance[ids])
+        np.savez(handle, **{k: arrays[k] for k in _EPISODE_ARRAYS})
     return file_record(target)
+
+
+@dataclass(frozen=True)
+class SweepChunk:
+    """A batch of the sweep's conditions as plain data (the config as JSON, the conditions):
+    what an executor ships to a worker (study.executors)."""
+
+    id: int
+    config: dict[str, Any]
+    conditions: tuple[Condition, ...]
+
+
+@dataclass(frozen=True)
+class SweepChunkResult:
+    arrays: tuple[dict[str, np.ndarray], ...]  # one per condition, in the chunk's order
+    physics_steps: int
+
+
+def run_sweep_chunk(chunk: SweepChunk, nthread: int | None = None) -> SweepChunkResult:
+    """Run the chunk's conditions as one lockstep batch; the arrays of each condition's
+    episode file. An episode's numbers do not depend on its batch (tests/test_batch.py)."""
+    from hexgait.config import config_from_mapping
+
+    config = config_from_mapping(chunk.config, f"sweep chunk {chunk.id}")
+    seeds = config.experiments.sweep.seeds
+    specs = [spec for c in chunk.conditions for spec in episode_specs(config, c)]
+    batch = run_episodes(config, specs, build_controller(config),
+                         nthread=nthread or config.experiments.threads or None)
+    arrays = tuple(condition_arrays(batch, list(range(j * seeds, (j + 1) * seeds)))
+                   for j in range(len(chunk.conditions)))
+    return SweepChunkResult(arrays, int(batch.world.physics_steps * len(specs)))
 
 
 def _load_condition(run_dir: Path, c: Condition, seeds: int | None = None
@@ -370,15 +408,18 @@ def _open(config: ExperimentConfig, out_dir: str | Path, resume: Path | None,
 
 def run_sweep(config: ExperimentConfig, out_dir: str | Path = "results", *,
               resume: Path | None = None, threads: int | None = None,
-              progress: Progress | None = None, echo: Callable[[str], None] = print) -> Path:
-    """Run (or finish) the sweep; returns the run folder."""
+              progress: Progress | None = None, echo: Callable[[str], None] = print,
+              executor: Callable[..., Iterable[tuple[SweepChunk, SweepChunkResult]]]
+              | None = None) -> Path:
+    """Run (or finish) the sweep; returns the run folder. `executor`: where the batches run
+    (`executors.bind(...)`; default this process, in order). Each finished batch's condition
+    files are written at once, so an interrupted sweep resumes from them."""
     from hexgait.study import plots
 
     context = _open(config, out_dir, resume, echo)
     if context is None:
         return Path(resume)  # type: ignore[arg-type]
     s = config.experiments.sweep
-    memory = build_controller(config)
     started = time.perf_counter()
     conditions = episode_conditions(config)
     with context as run:
@@ -395,20 +436,21 @@ def run_sweep(config: ExperimentConfig, out_dir: str | Path = "results", *,
         physics_steps = run.manifest.get("physics_steps", 0)
         loaded: dict[str, dict[str, Any]] = {}  # every condition file, read once
         rows: list[dict[str, Any]] | None = None
-        for start in range(0, len(pending), per_batch):
-            group = pending[start:start + per_batch]
-            specs = [spec for c in group for spec in episode_specs(config, c)]
-            batch = run_episodes(config, specs, memory,
-                                 nthread=threads or config.experiments.threads or None,
-                                 on_step=(lambda _s: progress(1)) if progress else None)
-            for j, c in enumerate(group):
-                recorded[c.key] = _save_condition(run_dir, c, batch,
-                                                  list(range(j * s.seeds, (j + 1) * s.seeds)))
-            physics_steps += batch.world.physics_steps * len(specs)
+        dump = config.model_dump(mode="json")
+        chunks = [SweepChunk(i, dump, tuple(pending[start:start + per_batch]))
+                  for i, start in enumerate(range(0, len(pending), per_batch))]
+        fn = partial(run_sweep_chunk, nthread=threads) if threads else run_sweep_chunk
+        done = len(conditions) - len(pending)
+        for chunk, result in (executor or execute)(chunks, fn):
+            for c, arrays in zip(chunk.conditions, result.arrays, strict=True):
+                recorded[c.key] = _save_condition(run_dir, c, arrays)
+            physics_steps += result.physics_steps
+            done += len(chunk.conditions)
             rows = episode_rows(config, run_dir, loaded)
             table = _write_tables(run_dir, rows)
-            run.update(conditions_done=len(conditions) - len(pending) + start + len(group),
-                       physics_steps=physics_steps, episodes=recorded)
+            run.update(conditions_done=done, physics_steps=physics_steps, episodes=recorded)
+            if progress is not None:
+                progress(config.simulation.recall_steps)  # a batch is recall_steps steps
         if rows is None:  # a resume with nothing left to run
             rows = episode_rows(config, run_dir, loaded)
             table = _write_tables(run_dir, rows)
