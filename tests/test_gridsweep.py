@@ -208,3 +208,26 @@ def test_sweep_sensor_errors_runs_on_dask_with_the_same_files(tmp_path):
             np.testing.assert_array_equal(a[key], b[key])
     local_claims = json.loads((runs["local"] / "manifest.json").read_text())["claims"]
     assert local_claims == json.loads((runs["dask"] / "manifest.json").read_text())["claims"]
+
+
+def test_sweep_sensor_errors_takes_its_batches_in_any_order(tmp_path):
+    """A cluster finishes batches out of order (the fault-free reference's batch may come
+    last): the sweep's files do not depend on the order the batches arrive in."""
+    from hexgait.study.sweep import run_sweep
+
+    config_file = tmp_path / "small.yaml"
+    config_file.write_text("simulation: {recall_steps: 12}\n"
+                           "experiments:\n"
+                           "  sweep: {fault_models: [periodic], counts: [0, 2], "
+                           "intervals: [1, 5], seeds: 2, batch_episodes: 2}\n")
+    config = load_config(config_file)
+
+    def backwards(chunks, fn):
+        return [(c, fn(c)) for c in reversed(list(chunks))]
+
+    forward = run_sweep(config, tmp_path / "forward", echo=lambda _: None)
+    reverse = run_sweep(config, tmp_path / "reverse", echo=lambda _: None, executor=backwards)
+    for table in ("episodes.csv", "sweep.csv"):
+        assert (forward / table).read_text() == (reverse / table).read_text()
+    assert json.loads((forward / "manifest.json").read_text())["claims"] == \
+        json.loads((reverse / "manifest.json").read_text())["claims"]

@@ -446,8 +446,10 @@ def run_sweep(config: ExperimentConfig, out_dir: str | Path = "results", *,
                 recorded[c.key] = _save_condition(run_dir, c, arrays)
             physics_steps += result.physics_steps
             done += len(chunk.conditions)
-            rows = episode_rows(config, run_dir, loaded)
-            table = _write_tables(run_dir, rows)
+            # the tables need the fault-free reference; a cluster may finish its batch later
+            if _episode_file(run_dir, REFERENCE).exists():
+                rows = episode_rows(config, run_dir, loaded)
+                table = _write_tables(run_dir, rows)
             run.update(conditions_done=done, physics_steps=physics_steps, episodes=recorded)
             if progress is not None:
                 progress(config.simulation.recall_steps)  # a batch is recall_steps steps
