@@ -174,6 +174,10 @@ def test_benchmark_runs_on_dask_with_the_same_numbers(tmp_path):
 
     a, b = rows(tmp_path / "local"), rows(tmp_path / "dask")
     assert len(a) >= 12 and a == b
+    # and the files themselves, byte for byte: written in plan order whatever finished first
+    (run_a,) = sorted((tmp_path / "local").glob("benchmark-*"))
+    (run_b,) = sorted((tmp_path / "dask").glob("benchmark-*"))
+    assert (run_a / "benchmark.csv").read_bytes() == (run_b / "benchmark.csv").read_bytes()
     bad = runner.invoke(app, [*common, "--workers", "2", "--out", str(tmp_path / "bad")])
     assert bad.exit_code == 2 and "--workers needs --executor dask" in bad.output
     assert not (tmp_path / "bad").exists()

@@ -352,4 +352,11 @@ def run_grid(run: Run, chunks: Sequence[Chunk], *, data_file: str,
             if on_chunk is not None:
                 on_chunk(chunk, rows)
     rows = sorted(read_rows(path, fields, label_keys), key=lambda r: (r["point"], r["seed"]))
+    if len(done) == len(chunks):
+        # chunks arrive in any order (a cluster, a resume): the finished file is written in
+        # plan order, so the same grid gives the same file whichever executor ran it
+        with atomic_write(path, newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=fields)
+            writer.writeheader()
+            writer.writerows({k: _cell(v) for k, v in r.items()} for r in rows)
     return GridResult(rows, ran)
