@@ -74,13 +74,6 @@ class Outcome:
     paths: list[np.ndarray] = field(repr=False, default_factory=list)
 
 
-def _with(config: ExperimentConfig, **sections) -> ExperimentConfig:
-    update = {}
-    for name, values in sections.items():
-        update[name] = getattr(config, name).model_copy(update=values)
-    return config.model_copy(update=update)
-
-
 def run_condition(config: ExperimentConfig, memory: GaitMemory, faults: list[TouchFaults],
                   seeds: int) -> list[Outcome]:
     """One batch: every fault setting of `faults` for seeds 0..seeds-1, randomized."""
@@ -185,7 +178,7 @@ def walking_targets(config: ExperimentConfig, memory: GaitMemory, seeds: int, qu
     worst_k2 = min([progress["k1"], progress["k2"], *pair_ratio.values()])
     worst_k4 = min(progress[f"k{k}"] for k in range(5))
 
-    open_config = _with(config, world={"obstacles": ()})
+    open_config = with_overrides(config, {"world.obstacles": []})
     opens = run_condition(open_config, memory, [TouchFaults(k, 1, None, "periodic")
                                                 for k in range(3)], seeds)
     turn_open = {f"k{k}": float(np.mean(o.turn_fraction)) for k, o in enumerate(opens)}
@@ -220,7 +213,7 @@ def start_targets(config: ExperimentConfig, memory: GaitMemory, seeds: int) -> d
     poses = ["home", *memory.patterns.names]
     starts = {}
     for pose in poses:
-        cfg = _with(config, start={"pose": pose})
+        cfg = with_overrides(config, {"start.pose": pose})
         start_joint_angles(cfg)  # validates the pose
         o = run_condition(cfg, memory, [TouchFaults()], seeds)[0]
         starts[pose] = {"turned": int(o.turned.sum()), "collided": int(o.collided.sum()),

@@ -235,3 +235,30 @@ def test_sweep_sensor_errors_takes_its_batches_in_any_order(tmp_path):
         assert (forward / table).read_text() == (reverse / table).read_text()
     assert json.loads((forward / "manifest.json").read_text())["claims"] == \
         json.loads((reverse / "manifest.json").read_text())["claims"]
+
+
+def test_cli_resume_finishes_an_interrupted_sweep(tmp_path):
+    """`hexgait sweep --resume RUN_DIR` takes the grid and seeds from the manifest and
+    finishes the run; with a --grid beside it, one line and exit 2."""
+    base = with_overrides(load_config(None), SHORT)
+    plan = gridsweep.SweepPlan(base, gridsweep.parse_grid(["memory.learning=orthogonal,"
+                                                           "correlation"]), 2, 1,
+                               ("progress_m",))
+    calls = []
+
+    def stop_after_one(n: int) -> None:
+        calls.append(n)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        gridsweep.run_sweep(plan, tmp_path, progress=stop_after_one, echo=lambda _: None)
+    run = _run_dir(tmp_path)
+    runner = CliRunner()
+    clash = runner.invoke(app, ["sweep", "--resume", str(run), "--grid", "seed=1,2", "--quiet"])
+    assert clash.exit_code == 2 and "--resume takes the grid" in clash.output
+    done = runner.invoke(app, ["sweep", "--resume", str(run), "--quiet"])
+    assert done.exit_code == 0, done.output
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["status"] == "COMPLETED" and manifest["episodes"] == 4
+    assert manifest["chunks_run"] == 3  # one chunk ran before the interrupt
+    assert len(_rows(run)) == 4

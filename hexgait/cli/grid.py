@@ -51,25 +51,18 @@ def sweep(
     """Sweep any config keys: every combination of the --grid values x --seeds episodes, with
     the standard metrics per episode (sweep.csv), per point with 95 % intervals (summary.csv,
     summary.md) and a figure per key."""
-    from hexgait.reading import ConfigError
-    from hexgait.runs import RunFolderError
     from hexgait.study import gridsweep
 
-    try:
+    if resume is not None and (grid or config_path is not None):
+        raise fail("--resume takes the grid, seeds and config of the run it finishes; give no "
+                   "FILE or --grid with it", 2)
+    with grid_run_errors("sweep.csv"):
         if resume is not None:
-            if grid or config_path is not None:
-                raise fail("--resume takes the grid, seeds and config of the run it finishes; "
-                           "give no FILE or --grid with it", 2)
             plan = gridsweep.resume_plan(resume)
         else:
-            base = _load_config(config_path)
-            spec = gridsweep.parse_grid(grid or [])
-            plan = gridsweep.SweepPlan(base, spec, seeds, chunk_size,
+            plan = gridsweep.SweepPlan(_load_config(config_path),
+                                       gridsweep.parse_grid(grid or []), seeds, chunk_size,
                                        gridsweep.check_metrics(metric or []))
-    except ConfigError as exc:
-        raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
-    except RunFolderError as exc:
-        raise fail(str(exc), 2) from None
     total = int(len(plan.grid.points()) * plan.seeds)
     with _progress(total, quiet, "sweep", unit="episodes") as advance, \
             grid_run_errors("sweep.csv"):

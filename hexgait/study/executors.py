@@ -134,8 +134,9 @@ def bind(executor: str = "local", *, scheduler: str | None = None, workers: int 
     (`study.grid.run_grid`), telling `echo` where the chunks run (and the Dask dashboard).
     The arguments (and the `cluster` extra, for dask) are checked now, before a run folder
     exists."""
-    execute([], _noop, executor=executor, scheduler=scheduler, workers=workers,
-            timeout_s=timeout_s or DEFAULT_TIMEOUT_S)
+    timeout_s = timeout_s or DEFAULT_TIMEOUT_S
+    execute([], lambda chunk: None, executor=executor, scheduler=scheduler, workers=workers,
+            timeout_s=timeout_s)  # checks only: no chunk, nothing runs
 
     def on_progress(event: ExecutorEvent) -> None:
         if event.kind == "ready" and echo is not None:
@@ -143,13 +144,9 @@ def bind(executor: str = "local", *, scheduler: str | None = None, workers: int 
 
     def run(chunks: Iterable[Any], fn: Callable[[Any], Any]) -> Iterator[tuple[Any, Any]]:
         return execute(chunks, fn, executor=executor, scheduler=scheduler, workers=workers,
-                       on_progress=on_progress, timeout_s=timeout_s or DEFAULT_TIMEOUT_S)
+                       on_progress=on_progress, timeout_s=timeout_s)
 
     return run
-
-
-def _noop(chunk: Any) -> None:  # pragma: no cover - never called: `bind` checks arguments
-    return None
 
 
 def import_distributed():

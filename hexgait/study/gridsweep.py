@@ -66,11 +66,9 @@ class GridSpec:
 
 
 def value_text(value: Any) -> str:
-    """A grid value as it goes into a CSV cell and a label: YAML flow style, one line."""
-    if isinstance(value, str):
-        return value
-    return json.dumps(value, separators=(",", ":")) if isinstance(value, list | dict) else \
-        yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+    """A grid value as it goes into a CSV cell and a label: a string as it is, anything else
+    as compact JSON (which YAML reads back: 2, 0.1, true, null, [-1.1,0.2])."""
+    return value if isinstance(value, str) else json.dumps(value, separators=(",", ":"))
 
 
 def parse_grid(texts: Sequence[str], source: str = "--grid") -> GridSpec:
