@@ -80,7 +80,7 @@ def test_cli_sweep_table_figures_and_bad_input(tmp_path):
     short = _short_file(tmp_path)
     result = runner.invoke(app, ["sweep", str(short), *GRID, "--seeds", "2", "--out",
                                  str(tmp_path / "out"), "--quiet", "--metric", "progress_m",
-                                 "--metric", "deviation_m"])
+                                 "--metric", "deviation_m", "--metric", "recalls_turn_left"])
     assert result.exit_code == 0, result.output
     run = _run_dir(tmp_path / "out")
     rows = _rows(run)
@@ -93,6 +93,8 @@ def test_cli_sweep_table_figures_and_bad_input(tmp_path):
     assert [int(s["n"]) for s in summary] == [2, 2, 2, 2]
     mean = sum(float(r["progress_m"]) for r in rows if r["point"] == "0") / 2
     assert float(summary[0]["progress_m_mean"]) == pytest.approx(mean, abs=1e-4)
+    share = sum(float(r["recalls_turn_left"]) for r in rows if r["point"] == "0") / 2
+    assert float(summary[0]["recalls_turn_left_mean"]) == pytest.approx(share, abs=1e-4)
     assert (run / "sweep_sensors.touch_faults.reversed.png").stat().st_size > 1000
     assert (run / "sweep_memory.learning.png").is_file()
     manifest = json.loads((run / "manifest.json").read_text())
@@ -101,6 +103,7 @@ def test_cli_sweep_table_figures_and_bad_input(tmp_path):
     for args, needle in [(["--grid", "memory.learnin=orthogonal"], "memory.learnin: no such"),
                          (["--grid", "memory.learning=fast"], "memory.learning: Input should"),
                          ([*GRID, "--metric", "speed"], "--metric 'speed'"),
+                         ([*GRID, "--metric", "recalls_trot"], "--metric 'recalls_trot'"),
                          ([*GRID, "--executor", "slurm"], "--executor 'slurm'"),
                          ([*GRID, "--workers", "2"], "--workers needs --executor dask")]:
         bad = runner.invoke(app, ["sweep", str(short), *args, "--seeds", "1", "--out",

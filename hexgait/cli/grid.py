@@ -60,9 +60,9 @@ def sweep(
         if resume is not None:
             plan = gridsweep.resume_plan(resume)
         else:
-            plan = gridsweep.SweepPlan(_load_config(config_path),
-                                       gridsweep.parse_grid(grid or []), seeds, chunk_size,
-                                       gridsweep.check_metrics(metric or []))
+            base = _load_config(config_path)
+            plan = gridsweep.SweepPlan(base, gridsweep.parse_grid(grid or []), seeds,
+                                       chunk_size, gridsweep.check_metrics(metric or [], base))
     total = int(len(plan.grid.points()) * plan.seeds)
     with _progress(total, quiet, "sweep", unit="episodes") as advance, \
             grid_run_errors("sweep.csv"):

@@ -123,6 +123,12 @@ def _r(value: float, digits: int = 4) -> float | None:
     return round(float(value), digits) if np.isfinite(value) else None
 
 
+def mean_metrics(rows: Rows) -> list[str]:
+    """The metrics summarised by their mean: MEAN_METRICS and each gait's recall share."""
+    recalls = dict.fromkeys(k for r in rows for k in r if k.startswith("recalls_"))
+    return [*MEAN_METRICS, *recalls]
+
+
 def summary_rows(rows: Rows, grid: GridSpec) -> list[dict[str, Any]]:
     """One row per grid point: its key values, n, each metric's mean and t interval, each
     rate and its Wilson interval (statistics.CONFIDENCE)."""
@@ -131,7 +137,7 @@ def summary_rows(rows: Rows, grid: GridSpec) -> list[dict[str, Any]]:
     for i, label in enumerate(labels):
         sel = [r for r in rows if r["point"] == i]
         row: dict[str, Any] = {**label, "n": len(sel)}
-        for m in MEAN_METRICS:
+        for m in mean_metrics(rows):
             ci = mean_ci([np.nan if r.get(m) is None else r[m] for r in sel])
             row.update({f"{m}_mean": _r(ci.mean), f"{m}_ci_low": _r(ci.ci_low),
                         f"{m}_ci_high": _r(ci.ci_high), f"{m}_n": ci.n})
@@ -143,9 +149,9 @@ def summary_rows(rows: Rows, grid: GridSpec) -> list[dict[str, Any]]:
     return out
 
 
-def summary_fields(grid: GridSpec) -> list[str]:
+def summary_fields(grid: GridSpec, rows: Rows) -> list[str]:
     fields = [*grid.keys, "n"]
-    for m in MEAN_METRICS:
+    for m in mean_metrics(rows):
         fields += [f"{m}_mean", f"{m}_ci_low", f"{m}_ci_high", f"{m}_n"]
     for m in RATE_METRICS:
         fields += [f"{m}_rate", f"{m}_ci_low", f"{m}_ci_high"]
@@ -245,12 +251,12 @@ class SweepPlan:
                 "metrics": list(self.metrics)}
 
 
-def check_metrics(metrics: Sequence[str]) -> tuple[str, ...]:
-    allowed = (*MEAN_METRICS, *RATE_METRICS)
+def check_metrics(metrics: Sequence[str], config: ExperimentConfig) -> tuple[str, ...]:
+    """The --metric names, each a summarised metric or `recalls_<gait>` of the config's gaits."""
+    allowed = (*MEAN_METRICS, *RATE_METRICS, *(f"recalls_{g.name}" for g in config.gaits))
     for m in metrics:
-        if m not in allowed and not m.startswith("recalls_"):
-            raise ConfigError([f"--metric {m!r}: expected one of {', '.join(allowed)} or "
-                               "recalls_<gait>"])
+        if m not in allowed:
+            raise ConfigError([f"--metric {m!r}: expected one of {', '.join(allowed)}"])
     return tuple(metrics) or DEFAULT_METRICS
 
 
@@ -311,7 +317,7 @@ def run_sweep(plan: SweepPlan, out_dir: str | Path = "results", *,
                           echo=echo, on_chunk=on_chunk)
         wall = round(time.perf_counter() - started + prior, 3)
         summary = summary_rows(result.rows, plan.grid)
-        _write_csv(run.path / SUMMARY_FILE, summary_fields(plan.grid), summary)
+        _write_csv(run.path / SUMMARY_FILE, summary_fields(plan.grid, result.rows), summary)
         text = markdown(plan.grid, summary, plan.metrics, plan.seeds, wall, executor)
         with atomic_write(run.path / REPORT_FILE) as handle:
             handle.write(text)
