@@ -38,7 +38,7 @@ from hexgait.gait.controller import run_loop
 from hexgait.sim.robot import SimRobot
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import default_threads
-from hexgait.study.recall import recall_setup
+from hexgait.study.experiments.recall import recall_setup
 
 
 def best_of(fn, repeat: int) -> float:

@@ -3,7 +3,7 @@
     PYTHONPATH=. python benchmarks/bench_cluster.py [--chunks 16] [--size 4] [--steps 24]
         [--repeat 2] [--memory-episodes 10000] [--json PATH]
 
-1. Scaling: the same chunks of short randomized episodes (`hexgait.study.probe`) run by
+1. Scaling: the same chunks of short randomized episodes (`hexgait.study.experiments.probe`) run by
    `--executor local` (this process, all its threads), a 2-worker LocalCluster and a
    1-worker LocalCluster (single-threaded worker processes). Each executor is warmed up
    first (imports, numba cache, first model) and timed `--repeat` times in alternating
@@ -31,8 +31,8 @@ from pathlib import Path
 
 from hexgait.config import default_config, with_overrides
 from hexgait.sim.world import default_threads
-from hexgait.study.executors import execute, local_dashboard
-from hexgait.study.probe import probe_chunks, run_probe_chunk
+from hexgait.study.engine.executors import execute, local_dashboard
+from hexgait.study.experiments.probe import probe_chunks, run_probe_chunk
 
 GB = 1024**3
 
@@ -50,7 +50,7 @@ def rows_of(stream) -> dict[int, tuple]:
 def warm_worker(config_data: dict) -> int:
     """One 1-episode chunk on a worker: its imports, numba cache and first model, so that
     the timed runs measure steady work."""
-    from hexgait.study.probe import ProbeChunk
+    from hexgait.study.experiments.probe import ProbeChunk
 
     run_probe_chunk(ProbeChunk("warm", config_data, (0,)))
     return 1

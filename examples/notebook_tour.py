@@ -24,7 +24,7 @@ print(f"in memory: {len(result.records)} recalls, first turn at recall "
 print("qpos at the path samples:", result.motion["qpos"].shape)
 
 # -- 2. a run folder, read back ------------------------------------------------------------------
-from hexgait.study.episode import simulate  # noqa: E402  (what `hexgait simulate` runs)
+from hexgait.study.experiments.simulate import simulate  # noqa: E402  (what `hexgait simulate` runs)
 
 out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="hexgait-"))
 run_dir = simulate(short, out, echo=lambda _line: None)

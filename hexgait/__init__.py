@@ -13,12 +13,12 @@ __version__ = "0.1.0"
 
 #: name -> (module, attribute); None: the module itself
 _LAZY = {
-    "load_run": ("hexgait.study.data", "load_run"),
-    "RunData": ("hexgait.study.data", "RunData"),
-    "run_episode": ("hexgait.study.episode", "run_episode"),
+    "load_run": ("hexgait.study.rundata.data", "load_run"),
+    "RunData": ("hexgait.study.rundata.data", "RunData"),
+    "run_episode": ("hexgait.study.experiments.simulate", "run_episode"),
     "load_config": ("hexgait.config", "load_config"),
     "default_config": ("hexgait.config", "default_config"),
-    "plots": ("hexgait.study.plots", None),
+    "plots": ("hexgait.study.views.plots", None),
 }
 
 __all__ = ["__version__", *_LAZY]

@@ -171,7 +171,7 @@ def closed_loop(config: ExperimentConfig, intervals: list[int], seeds: int,
 
     from hexgait.sim.runner import run_episodes
     from hexgait.sim.world import EpisodeSpec
-    from hexgait.study.deviation import sample_aligned
+    from hexgait.study.measures.deviation import sample_aligned
 
     memory = GaitMemory.from_config(config)
     conditions = [("basic", 1, 0)] + [(m, n, count) for m in models for n in intervals]

@@ -12,7 +12,7 @@ import time
 
 from hexgait.config import load_config
 from hexgait.sim.replay import replay_gait
-from hexgait.study.episode import run_episode
+from hexgait.study.experiments.simulate import run_episode
 
 
 def main() -> int:

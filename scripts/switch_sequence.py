@@ -73,7 +73,7 @@ def cue_difference(memory: GaitMemory, cue: np.ndarray, pose: str) -> str:
 def episode_window(config: ExperimentConfig, memory: GaitMemory, seed: int, before: int,
                    after: int) -> dict:
     from hexgait.sim.robot import SimRobot
-    from hexgait.study.episode import run_episode
+    from hexgait.study.experiments.simulate import run_episode
 
     cfg = config.model_copy(update={"seed": seed})
     robot = SimRobot.from_config(cfg)

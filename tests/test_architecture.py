@@ -29,7 +29,7 @@ def test_import_contracts_hold():
 
 
 @pytest.mark.parametrize(("module", "upward"), [
-    ("gait/memory.py", "from hexgait.study import deviation"),  # gait -> study
+    ("gait/memory.py", "from hexgait.study.measures import deviation"),  # gait -> study
     ("sim/world.py", "from hexgait.hardware import protocol"),  # sibling rooms
     ("hardware/robot.py", "import hexgait.sim.world"),  # only the virtual body may
     ("names.py", "import hexgait.gait.associatron"),  # the foundation imports nothing above

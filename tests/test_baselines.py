@@ -56,7 +56,7 @@ def box_front_x(config):
 
 @pytest.mark.parametrize("kind", ["tripod", "cpg"])
 def test_baseline_walks_the_basic_motion_without_collision(kind):
-    from hexgait.study.episode import run_episode
+    from hexgait.study.experiments.simulate import run_episode
 
     config = load_config(CONFIGS / f"{kind}.yaml")
     result = run_episode(config)
@@ -73,7 +73,7 @@ def test_baseline_walks_the_basic_motion_without_collision(kind):
 def test_cpg_runs_are_reproducible_alone_and_in_a_batch(cpg_config):
     from hexgait.sim.runner import run_episodes
     from hexgait.sim.world import EpisodeSpec
-    from hexgait.study.episode import run_episode
+    from hexgait.study.experiments.simulate import run_episode
 
     config = cpg_config.model_copy(update={"simulation": cpg_config.simulation.model_copy(
         update={"recall_steps": 120})})

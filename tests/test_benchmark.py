@@ -1,4 +1,4 @@
-"""The grid engine (hexgait.study.grid) and `hexgait benchmark`: rows that do not depend on
+"""The grid engine (hexgait.study.engine.grid) and `hexgait benchmark`: rows that do not depend on
 the chunking, the cost of transport, resuming an interrupted run, the quick suite end to end
 through the CLI, and one-line errors for bad suites."""
 
@@ -16,9 +16,9 @@ from hexgait.cli import app
 from hexgait.config import default_config
 from hexgait.reading import ConfigError
 from hexgait.runs import COMPLETED, INCOMPLETE, read_manifest
-from hexgait.study import benchmark as bench
-from hexgait.study.check import check_run
-from hexgait.study.grid import METRIC_FIELDS, plan_chunks, run_chunk
+from hexgait.study.engine.grid import METRIC_FIELDS, plan_chunks, run_chunk
+from hexgait.study.experiments import benchmark as bench
+from hexgait.study.rundata.check import check_run
 
 OPEN = {"world.obstacles": [], "simulation.recall_steps": 6}
 FAULTS = {"sensors.touch_faults.reversed": 2, "sensors.touch_faults.model": "periodic",

@@ -55,7 +55,7 @@ def test_random_config_files_never_give_a_traceback(tmp_path, content, command):
 
 @pytest.mark.parametrize("debug", ["0", "1"])
 def test_an_unexpected_exception_is_one_line_and_exit_3(tmp_path, debug):
-    code = ("import sys, hexgait.study.episode as e\n"
+    code = ("import sys, hexgait.study.experiments.simulate as e\n"
             "def boom(*a, **k):\n    raise ZeroDivisionError('a bug')\n"
             "e.simulate = boom\n"
             f"sys.argv = ['hexgait', 'simulate', '--out', {str(tmp_path)!r}]\n"

@@ -1,4 +1,4 @@
-"""The deviation measures (hexgait.study.deviation) and `hexgait compare` (paper E5, Fig. 10)."""
+"""The deviation measures (hexgait.study.measures.deviation) and `hexgait compare` (E5)."""
 
 import csv
 import subprocess
@@ -10,9 +10,9 @@ import pytest
 
 from hexgait.config import load_config
 from hexgait.runs import COMPLETED, read_manifest
-from hexgait.study.compare import CompareError, compare, load_measured
-from hexgait.study.deviation import distances_to_polyline, path_distance, time_aligned
-from hexgait.study.episode import simulate
+from hexgait.study.experiments.compare import CompareError, compare, load_measured
+from hexgait.study.experiments.simulate import simulate
+from hexgait.study.measures.deviation import distances_to_polyline, path_distance, time_aligned
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,4 @@
-"""The executors of hexgait.study.executors: the same numbers whichever executor, worker count
+"""The executors (hexgait.study.engine.executors): same numbers whichever executor, worker count
 or chunk size, a killed worker's chunk retried elsewhere, and one-line errors for a missing
 extra, an unreachable scheduler and mismatched workers. The tests marked `cluster` start
 Dask LocalClusters (a few seconds each, three in all)."""
@@ -17,9 +17,9 @@ import cloudpickle
 import pytest
 
 from hexgait.config import default_config, with_overrides
-from hexgait.study import executors
-from hexgait.study.executors import ExecutorError, WorkerMismatch, chunk_key, execute
-from hexgait.study.probe import ProbeChunk, probe_chunks, run_probe_chunk
+from hexgait.study.engine import executors
+from hexgait.study.engine.executors import ExecutorError, WorkerMismatch, chunk_key, execute
+from hexgait.study.experiments.probe import ProbeChunk, probe_chunks, run_probe_chunk
 
 # the toy function and chunk below travel to the workers by value: tests/ is not importable
 # there
@@ -90,7 +90,7 @@ def test_local_runs_in_order_and_reports_progress():
 
 def test_local_executor_imports_no_dask():
     code = ("import sys\n"
-            "from hexgait.study.executors import execute\n"
+            "from hexgait.study.engine.executors import execute\n"
             "print(list(execute([1, 2], abs)))\n"
             "print('DASK', [m for m in ('dask', 'distributed') if m in sys.modules])\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from hexgait.cli import app
 from hexgait.config import load_config, with_overrides
 from hexgait.reading import ConfigError
-from hexgait.study import gridsweep
+from hexgait.study.experiments import grid_sweep as gridsweep
 
 SHORT = {"simulation.recall_steps": 12}
 GRID = ["--grid", "sensors.touch_faults.reversed=0,2", "--grid",
@@ -220,7 +220,7 @@ def test_sweep_sensor_errors_runs_on_dask_with_the_same_files(tmp_path):
 def test_sweep_sensor_errors_takes_its_batches_in_any_order(tmp_path):
     """A cluster finishes batches out of order (the fault-free reference's batch may come
     last): the sweep's files do not depend on the order the batches arrive in."""
-    from hexgait.study.sweep import run_sweep
+    from hexgait.study.experiments.sensor_sweep import run_sweep
 
     config_file = tmp_path / "small.yaml"
     config_file.write_text("simulation: {recall_steps: 12}\n"

@@ -41,9 +41,9 @@ from hexgait.runs import (
     open_run,
     read_manifest,
 )
-from hexgait.study.check import check_run
-from hexgait.study.recall import run_recall
-from hexgait.study.sweep import run_sweep
+from hexgait.study.experiments.recall import run_recall
+from hexgait.study.experiments.sensor_sweep import run_sweep
+from hexgait.study.rundata.check import check_run
 
 REPO = Path(__file__).resolve().parents[1]
 QUIET = {"echo": lambda *_: None}
@@ -359,8 +359,8 @@ def test_hardware_sessions_go_through_open_run():
 
 
 def test_simulate_and_compare_runs_are_sealed_and_verified(tmp_path):
-    from hexgait.study.compare import compare
-    from hexgait.study.episode import simulate
+    from hexgait.study.experiments.compare import compare
+    from hexgait.study.experiments.simulate import simulate
 
     cfg_path = tmp_path / "c.yaml"
     cfg_path.write_text("simulation: {recall_steps: 4}\n")

@@ -12,7 +12,7 @@ import pytest
 from hexgait.config import load_config
 from hexgait.gait.patterns import PatternCodec
 from hexgait.names import COMMAND_COLUMNS, CONTACT_COLUMNS, JOINTS, REVERSED_COLUMNS, TOUCH_SENSORS
-from hexgait.study.episode import simulate
+from hexgait.study.experiments.simulate import simulate
 
 STEPS = 12
 
@@ -104,7 +104,7 @@ def test_every_robot_run_folder_has_the_gait_figures(sim_run):
 
 
 def test_gait_diagram_bars_are_the_stance_intervals():
-    from hexgait.study.plots import gait_diagram_figure
+    from hexgait.study.views.plots import gait_diagram_figure
 
     t = np.arange(6) * 0.5
     contact = np.zeros((6, 6), dtype=bool)
@@ -121,7 +121,7 @@ def test_gait_diagram_bars_are_the_stance_intervals():
 
 
 def test_gait_in_force_is_the_latest_recall():
-    from hexgait.study.plots import gait_at
+    from hexgait.study.views.plots import gait_at
 
     assert gait_at([-0.1, 0.0, 0.29, 0.3, 9.0], [0.0, 0.3], ["forward", "turn_left"]) == [
         "", "forward", "forward", "turn_left", "turn_left"]
@@ -133,7 +133,7 @@ HEXGAIT = [__import__("sys").executable, "-m", "hexgait.cli"]
 
 
 def _gl_works() -> bool:
-    from hexgait.study.video import GL_BACKENDS, _probe
+    from hexgait.study.views.video import GL_BACKENDS, _probe
 
     return any(_probe(b) is None for b in GL_BACKENDS)
 
@@ -151,7 +151,7 @@ def _run(*args, env=None):
 
 
 def test_frame_times_are_real_time():
-    from hexgait.study.video import frame_times, nearest_samples
+    from hexgait.study.views.video import frame_times, nearest_samples
 
     t = np.arange(-0.5, 1.02, 0.02)  # -0.5 .. 1.0 s
     times = frame_times(t, 10)
@@ -284,7 +284,7 @@ def test_compare_runs_tables_and_figures(tmp_path, sim_run):
     deviations = _rows(folder / "deviations.csv")
     assert float(deviations[0]["time_aligned_mean_m"]) == 0.0  # the first against itself
     # the other seed's sensor noise moves it, but not far in 3.6 s
-    from hexgait.study.deviation import time_aligned
+    from hexgait.study.measures.deviation import time_aligned
 
     a = np.loadtxt(first / "path.csv", delimiter=",", skiprows=1)
     b = np.loadtxt(second / "path.csv", delimiter=",", skiprows=1)

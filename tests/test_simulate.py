@@ -14,7 +14,7 @@ from hexgait.config import default_config, load_config
 from hexgait.gait.switching import turning_gaits
 from hexgait.runs import COMPLETED, INCOMPLETE, read_manifest
 from hexgait.sim.replay import replay_gait
-from hexgait.study.episode import run_episode, simulate
+from hexgait.study.experiments.simulate import run_episode, simulate
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -140,7 +140,7 @@ def test_cli_simulate_default_prints_summary(tmp_path):
 
 
 def test_render_makes_snapshots_and_a_video_or_fails_in_one_line(tmp_path):
-    from hexgait.study.video import GL_BACKENDS, _probe
+    from hexgait.study.views.video import GL_BACKENDS, _probe
 
     cfg = tmp_path / "c.yaml"
     cfg.write_text("simulation: {recall_steps: 2}\n")

@@ -1,4 +1,4 @@
-"""hexgait.study.statistics against hand-computed references (the t quantile for n = 10 is
+"""hexgait.study.measures.statistics against hand-computed references (the t quantile for n = 10 is
 2.262, not the 1.96 of a normal interval; Spearman's rho as Pearson's r of average ranks)."""
 
 import math
@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from hexgait.study.statistics import bootstrap_ci, distinct_outcomes, mean_ci, spearman
+from hexgait.study.measures.statistics import bootstrap_ci, distinct_outcomes, mean_ci, spearman
 
 
 def _ranks(v):

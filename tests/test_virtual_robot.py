@@ -29,8 +29,8 @@ from hexgait.hardware.virtual.faults import FaultyChannel, LinkFaults
 from hexgait.hardware.virtual.robot import Lockstep, VirtualRobot, sim_virtual_robot
 from hexgait.hardware.virtual.server import PtyTransport, TcpTransport, serve
 from hexgait.runs import COMPLETED, read_manifest
-from hexgait.study.deviation import path_distance
-from hexgait.study.episode import run_episode
+from hexgait.study.experiments.simulate import run_episode
+from hexgait.study.measures.deviation import path_distance
 
 REPO = Path(__file__).resolve().parents[1]
 HEXGAIT = [sys.executable, "-m", "hexgait.cli"]
@@ -356,7 +356,7 @@ def test_end_to_end_over_a_real_pty(cal, reference, tmp_path):
     np.testing.assert_allclose(motion["qpos"][:, :2], path[:, 1:3], atol=0.05)
     # the gaits of the commanded poses switch to turning once, as the PC's recalls do
     from hexgait.gait.switching import gait_switches, turning_gaits
-    from hexgait.study.rehearsal import commanded_gaits
+    from hexgait.study.experiments.rehearsal import commanded_gaits
 
     config = default_config()
     _, gaits = commanded_gaits(config, motion)
@@ -364,8 +364,8 @@ def test_end_to_end_over_a_real_pty(cal, reference, tmp_path):
     assert (gait_switches(gaits, turning_gaits(config)).count
             == gait_switches([r["gait"] for r in rows], turning_gaits(config)).count)
     # compare-runs puts a simulate run, this virtual robot and its PC's run side by side
-    from hexgait.study.compare_runs import compare_runs
-    from hexgait.study.episode import simulate
+    from hexgait.study.experiments.simulate import simulate
+    from hexgait.study.views.compare_runs import compare_runs
 
     cfg_file = tmp_path / "short.yaml"
     cfg_file.write_text("simulation: {recall_steps: 24}\n")

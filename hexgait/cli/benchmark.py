@@ -1,5 +1,5 @@
 """`hexgait benchmark`: the controllers x terrains x sensor faults suite (docs/benchmark.md).
-Thin: the suite, the grid and the tables live in hexgait.study.benchmark."""
+Thin: the suite, the grid and the tables live in hexgait.study.experiments.benchmark."""
 
 from __future__ import annotations
 
@@ -53,8 +53,8 @@ def benchmark(
 
     from hexgait.reading import ConfigError
     from hexgait.runs import RunFolderError
-    from hexgait.study import benchmark as bench
-    from hexgait.study.executors import ExecutorError, bind
+    from hexgait.study.engine.executors import ExecutorError, bind
+    from hexgait.study.experiments import benchmark as bench
 
     try:
         if resume is not None and suite_file is None and not (quick or seeds or goal):

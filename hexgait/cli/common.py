@@ -70,7 +70,7 @@ def grid_run_errors(data_file: str, run_folder_message: Callable[[Exception], st
     the disk exit 1, Ctrl-C exit 130 with where the finished chunks are."""
     from hexgait.reading import ConfigError
     from hexgait.runs import RunFolderError
-    from hexgait.study.executors import ExecutorError
+    from hexgait.study.engine.executors import ExecutorError
 
     try:
         yield

@@ -39,13 +39,13 @@ def simulate(
     """Walk the robot through the config in MuJoCo (default: the paper's basic motion)."""
     cfg = load_config(config)
     if render:
-        from hexgait.study.video import RenderUnavailable, gl_backend
+        from hexgait.study.views.video import RenderUnavailable, gl_backend
 
         try:
             gl_backend()  # before mujoco is imported, and before a run folder is made
         except RenderUnavailable as exc:
             raise fail(f"--render: {exc}") from None
-    from hexgait.study.episode import simulate as run_simulation
+    from hexgait.study.experiments.simulate import simulate as run_simulation
 
     with _progress(cfg.simulation.recall_steps, quiet, "simulate") as advance:
         try:
@@ -86,7 +86,7 @@ def recall(config: ConfigArg = None, out: OutOpt = Path("results"), threads: Thr
            quiet: QuietOpt = False) -> None:
     """Paper E1 (Fig. 5): closed-loop recall from random initial poses."""
     cfg = load_config(config)
-    from hexgait.study.recall import run_recall, total_recall_steps
+    from hexgait.study.experiments.recall import run_recall, total_recall_steps
 
     with _progress(total_recall_steps(cfg), quiet, "recall") as advance:
         _run_experiment(run_recall, cfg, out, threads=threads or None, progress=advance,
@@ -110,7 +110,7 @@ def sweep_sensor_errors(
         try:
             read_manifest(resume)
             if config is None:
-                from hexgait.study.sweep import sweep_resume_config
+                from hexgait.study.experiments.sensor_sweep import sweep_resume_config
 
                 cfg = sweep_resume_config(resume)
         except RunFolderError as exc:
@@ -118,8 +118,8 @@ def sweep_sensor_errors(
             raise typer.Exit(2) from None
     if resume is None or config is not None:
         cfg = load_config(config)
-    from hexgait.study.executors import ExecutorError, bind
-    from hexgait.study.sweep import run_sweep, total_recall_steps
+    from hexgait.study.engine.executors import ExecutorError, bind
+    from hexgait.study.experiments.sensor_sweep import run_sweep, total_recall_steps
 
     try:  # the batches of conditions run here or on a Dask cluster, same files either way
         run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
@@ -139,7 +139,7 @@ def check(run_dir: Annotated[Path, typer.Argument(help="A run folder.")]) -> Non
     Exit 0 when everything is verified, 1 (one line per failure) when a file or claim fails
     or the run did not complete, 2 (one line) when the folder is not a hexgait run or its
     manifest is malformed."""
-    from hexgait.study.check import check_run
+    from hexgait.study.rundata.check import check_run
 
     code, lines = check_run(run_dir)
     for line in lines:

@@ -1,5 +1,5 @@
 """`hexgait sweep`: any dotted config keys x seeds, here or on a Dask cluster (docs/cluster.md).
-Thin: the grid, the summaries and the figures live in hexgait.study.gridsweep."""
+Thin: the grid, the summaries and the figures live in hexgait.study.experiments.grid_sweep."""
 
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ def sweep(
     """Sweep any config keys: every combination of the --grid values x --seeds episodes, with
     the standard metrics per episode (sweep.csv), per point with 95 % intervals (summary.csv,
     summary.md) and a figure per key."""
-    from hexgait.study import gridsweep
+    from hexgait.study.experiments import grid_sweep as gridsweep
 
     if resume is not None and (grid or config_path is not None):
         raise fail("--resume takes the grid, seeds and config of the run it finishes; give no "

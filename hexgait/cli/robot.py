@@ -146,7 +146,7 @@ def run_robot(
     _sigterm_as_interrupt()
 
     def figures(folder: Path, records: list) -> None:
-        from hexgait.study.plots import write_run_figures
+        from hexgait.study.views.plots import write_run_figures
 
         write_run_figures(cfg, folder, records)
 
@@ -213,7 +213,7 @@ def virtual_robot(
     from hexgait.hardware.virtual.server import PtyTransport, TcpTransport, serve
     from hexgait.runs import open_run
     from hexgait.sim.model import model_file
-    from hexgait.study.rehearsal import write_virtual_run
+    from hexgait.study.experiments.rehearsal import write_virtual_run
 
     try:
         faults = LinkFaults(drop, corrupt, delay, delay_s, fault_seed, silence_after, deaf_after)
@@ -289,10 +289,10 @@ def compare(
 ) -> None:
     """Paper E5 (Fig. 10): a measured trajectory against a simulated run.
 
-    Plots both and reports the deviation measures of hexgait.study.deviation (docs/protocol.md,
-    section 11)."""
-    from hexgait.study.compare import CompareError
-    from hexgait.study.compare import compare as run_compare
+    Plots both and reports the deviation measures of hexgait.study.measures.deviation
+    (docs/protocol.md, section 11)."""
+    from hexgait.study.experiments.compare import CompareError
+    from hexgait.study.experiments.compare import compare as run_compare
 
     try:
         run_compare(run_dir, measured, out, offset_s=offset_s, echo=typer.echo)

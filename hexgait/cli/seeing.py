@@ -41,7 +41,7 @@ def render(
 
     simulate and virtual-robot folders keep their motion; a recall or sweep episode is
     simulated again from the run's config and seed (--episode). Headless: EGL or OSMesa."""
-    from hexgait.study.video import (
+    from hexgait.study.views.video import (
         CAMERAS,
         RenderUnavailable,
         VideoError,
@@ -97,13 +97,13 @@ def replay(
     if os.environ.get("MUJOCO_GL", "glfw") != "glfw":
         raise fail(f"replay opens a window with GLFW; MUJOCO_GL={os.environ['MUJOCO_GL']} is "
                    "for headless rendering: unset it")
-    from hexgait.study.video import run_motion
+    from hexgait.study.views.video import run_motion
 
     try:
         motion = run_motion(run_dir, episode)
     except ValueError as exc:
         raise fail(str(exc), 2) from None
-    from hexgait.study.replay import play
+    from hexgait.study.views.replay import play
 
     try:
         shown = play(motion, speed)
@@ -160,7 +160,7 @@ def compare_runs(
     curves and gait diagrams, in a new run folder."""
     if len(run_dirs) < 2:
         raise fail("compare-runs needs at least two run folders", 2)
-    from hexgait.study.compare_runs import compare_runs as run_compare
+    from hexgait.study.views.compare_runs import compare_runs as run_compare
 
     try:
         with _progress(len(run_dirs), quiet, "compare-runs", "runs") as advance:

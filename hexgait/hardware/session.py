@@ -142,7 +142,7 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
     a run folder: manifest.json, frames.csv (every frame), sensors.csv (every report),
     trajectory.csv (every recall). `transport` replaces opening `port` (tests); `warn`
     (default: `echo`) gets one-line warnings (sensor data older than its bound). `figures`
-    (the CLI's: the gait diagram and similarity of `hexgait.study.plots`) draws the run's
+    (the CLI's: the gait diagram and similarity of `hexgait.study.views.plots`) draws the run's
     figures into the folder from its recalls before the folder is sealed, however the session
     ended.
 

@@ -42,7 +42,7 @@ _INSTABILITY_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
 
 
 #: The most threads the batch physics may use in this process, when set to a positive
-#: integer. Dask workers run with it at 1 (hexgait.study.executors): each worker is already
+#: integer. Dask workers run with it at 1 (hexgait.study.engine.executors): each worker is already
 #: one of many processes, and more threads each would oversubscribe the cores.
 THREADS_ENV = "HEXGAIT_THREADS"
 

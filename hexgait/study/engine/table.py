@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from hexgait.runs import read_regular
-from hexgait.study.experiment_common import one_line
+from hexgait.study.engine.records import one_line
 
 
 class DataError(ValueError):

@@ -19,7 +19,7 @@ from hexgait.gait.paths import after_start
 from hexgait.gait.switching import gait_switches, turning_gaits
 from hexgait.names import LEGS
 from hexgait.runs import atomic_write
-from hexgait.study.statistics import CONFIDENCE
+from hexgait.study.measures.statistics import CONFIDENCE
 
 
 def _subplots(*args: Any, figsize: tuple[float, float], **kwargs: Any) -> tuple[Figure, Any]:

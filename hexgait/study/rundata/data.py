@@ -30,7 +30,7 @@ class RunDataError(ValueError):
 def read_run_config(run_dir: str | Path) -> tuple[dict[str, Any], ExperimentConfig]:
     """The manifest of a run folder and the config it ran with (RunDataError, one line)."""
     from hexgait.runs import RunFolderError, read_manifest
-    from hexgait.study.experiment_common import manifest_config
+    from hexgait.study.engine.records import manifest_config
 
     run_dir = Path(run_dir)
     try:
@@ -71,7 +71,7 @@ class RunData:
     def trajectory_figure(self, title: str = "") -> Figure:
         """The top view coloured by the recalled gait (as trajectory.png)."""
         from hexgait.gait.switching import gait_switches, turning_gaits
-        from hexgait.study.plots import gait_trajectory_figure
+        from hexgait.study.views.plots import gait_trajectory_figure
 
         path = self.path_array()
         turning = turning_gaits(self.config)
@@ -91,7 +91,7 @@ class RunData:
         """The gait diagram (as gait.png); on `ax` when given."""
         from hexgait.gait.switching import turning_gaits
         from hexgait.names import CONTACT_COLUMNS
-        from hexgait.study.plots import gait_diagram_figure
+        from hexgait.study.views.plots import gait_diagram_figure
 
         recall_t, gaits = self.recall_gaits()
         end = None
@@ -122,7 +122,7 @@ class RunData:
             rows = self.tables["trajectory"]
             return rows["t"].astype(float).tolist(), rows["gait"].astype(str).tolist()
         if self.motion is not None:
-            from hexgait.study.rehearsal import commanded_gaits
+            from hexgait.study.experiments.rehearsal import commanded_gaits
 
             return commanded_gaits(self.config, self.motion)
         return [], []
@@ -136,7 +136,7 @@ def load_run(path: str | Path) -> RunData:
         import pandas as pd
     except ImportError:
         raise RunDataError("load_run needs pandas: pip install 'hexgait[notebook]'") from None
-    from hexgait.study.motion import MOTION_FILE, read_motion
+    from hexgait.study.rundata.motion import MOTION_FILE, read_motion
 
     path = Path(path)
     manifest, config = read_run_config(path)

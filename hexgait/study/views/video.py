@@ -119,8 +119,8 @@ def _records(run_dir: Path) -> tuple[list[float], list[str], list[str]]:
 
 def run_motion(run_dir: str | Path, episode: str | None = None) -> RunMotion:
     """The motion of a run folder (and of which episode, for recall and sweep runs)."""
-    from hexgait.study.data import read_run_config
-    from hexgait.study.motion import MOTION_FILE, read_motion
+    from hexgait.study.rundata.data import read_run_config
+    from hexgait.study.rundata.motion import MOTION_FILE, read_motion
 
     run_dir = Path(run_dir)
     manifest, config = read_run_config(run_dir)
@@ -147,7 +147,7 @@ def run_motion(run_dir: str | Path, episode: str | None = None) -> RunMotion:
     except ValueError as exc:
         raise VideoError(str(exc)) from None
     if command == "virtual-robot":
-        from hexgait.study.rehearsal import commanded_gaits
+        from hexgait.study.experiments.rehearsal import commanded_gaits
 
         label_t, gaits = commanded_gaits(config, motion)
         labels = [f"commanded: {g}" for g in gaits]
@@ -177,7 +177,7 @@ def _episode_motion(config: ExperimentConfig, spec, steps: int, memory=None, mod
 
 
 def _recall_episode(config: ExperimentConfig, run_dir: Path, episode: str) -> RunMotion:
-    from hexgait.study.recall import recall_setup
+    from hexgait.study.experiments.recall import recall_setup
 
     run_config, memory, model, specs = recall_setup(config)
     try:
@@ -193,7 +193,7 @@ def _recall_episode(config: ExperimentConfig, run_dir: Path, episode: str) -> Ru
 
 
 def _sweep_episode(config: ExperimentConfig, run_dir: Path, episode: str) -> RunMotion:
-    from hexgait.study import sweep
+    from hexgait.study.experiments import sensor_sweep as sweep
 
     key, _, seed_text = episode.partition("/")
     conditions = {c.key: c for c in sweep.episode_conditions(config)}

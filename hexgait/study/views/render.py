@@ -14,7 +14,7 @@ import numpy as np
 
 from hexgait.config import ExperimentConfig
 from hexgait.runs import atomic_write
-from hexgait.study.video import RenderUnavailable
+from hexgait.study.views.video import RenderUnavailable
 
 
 def snapshot_strip(config: ExperimentConfig, qpos: np.ndarray, patterns: Sequence[str],

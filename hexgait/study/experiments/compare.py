@@ -1,7 +1,8 @@
 """`hexgait compare RUN_DIR --measured CSV` (paper section 5, Fig. 10): a measured torso
 trajectory of the real robot (video tracking, say: columns t, x, y in seconds and metres, in
 the config's world frame) against the torso path of a simulated run, with the deviation
-measures of hexgait.study.deviation. Writes a new run folder with the figure and the numbers."""
+measures of hexgait.study.measures.deviation. Writes a new run folder with the figure and
+the numbers."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-from hexgait.study.deviation import path_distance, time_aligned
+from hexgait.study.measures.deviation import path_distance, time_aligned
 
 
 class CompareError(ValueError):
@@ -60,7 +61,7 @@ def load_run(run_dir: str | Path) -> tuple[ExperimentConfig, np.ndarray, dict[st
     """The config and the torso path (t >= 0: after settling) of a simulate or
     virtual-robot run folder."""
     from hexgait.runs import RunFolderError, read_manifest
-    from hexgait.study.experiment_common import manifest_config
+    from hexgait.study.engine.records import manifest_config
 
     run_dir = Path(run_dir)
     if not (run_dir / "manifest.json").is_file():
@@ -106,7 +107,7 @@ def compare(run_dir: str | Path, measured_csv: str | Path, out_dir: str | Path =
         with atomic_write(run.path / "distances.csv") as handle:
             np.savetxt(handle, np.column_stack([t, distance]), delimiter=",",
                        header="t,distance_m", comments="", fmt="%.6f")
-        from hexgait.study.plots import top_view
+        from hexgait.study.views.plots import top_view
 
         top_view(config, {"simulation": simulated, "measured": measured}, run.path / "compare",
                  title=f"mean deviation {aligned.mean_m * 100:.1f} cm, final "

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-from hexgait.study.video import RunMotion
+from hexgait.study.views.video import RunMotion
 
 
 def play(motion: RunMotion, speed: float = 1.0) -> int:

@@ -1,5 +1,5 @@
 """`hexgait benchmark`: controllers x terrains x sensor faults x seeds on open ground, each
-episode scored by the grid engine's standard metrics (`hexgait.study.grid`), summarised per
+episode scored by the grid engine's standard metrics (`hexgait.study.engine.grid`), summarised per
 cell with confidence intervals (docs/benchmark.md).
 
 The suite is config data (configs/benchmark/default.yaml): each axis a mapping of names to
@@ -24,8 +24,7 @@ import numpy as np
 from hexgait.config import ExperimentConfig, default_config, examples_dir, with_overrides
 from hexgait.reading import ConfigError, read_yaml_mapping
 from hexgait.runs import COMPLETED, MANIFEST, RunFolderError, atomic_write, read_manifest
-from hexgait.study.experiment_common import Progress, number_field, one_line
-from hexgait.study.grid import (
+from hexgait.study.engine.grid import (
     Executor,
     Rows,
     execute_local,
@@ -35,7 +34,8 @@ from hexgait.study.grid import (
     run_chunk,
     run_grid,
 )
-from hexgait.study.statistics import CONFIDENCE, mean_ci, proportion_ci
+from hexgait.study.engine.records import Progress, number_field, one_line
+from hexgait.study.measures.statistics import CONFIDENCE, mean_ci, proportion_ci
 
 COMMAND = "benchmark"
 DATA_FILE = "benchmark.csv"
@@ -391,7 +391,7 @@ def figures(run_dir: Path, suite: Suite, cells: Sequence[dict[str, Any]]) -> Non
     terrain and controller with their 95 % intervals."""
     from matplotlib.figure import Figure
 
-    from hexgait.study.plots import save_figure
+    from hexgait.study.views.plots import save_figure
 
     by = {(c["controller"], c["terrain"], c["fault"]): c for c in cells}
     terrains, controllers = list(suite.terrains), list(suite.controllers)

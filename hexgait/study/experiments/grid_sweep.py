@@ -26,9 +26,9 @@ import yaml
 from hexgait.config import ExperimentConfig, config_from_mapping, parse_override
 from hexgait.reading import ConfigError
 from hexgait.runs import COMPLETED, MANIFEST, RunFolderError, atomic_write, read_manifest
-from hexgait.study.executors import bind
-from hexgait.study.grid import METRIC_FIELDS, Rows, plan_chunks, run_chunk, run_grid
-from hexgait.study.statistics import CONFIDENCE, mean_ci, proportion_ci
+from hexgait.study.engine.executors import bind
+from hexgait.study.engine.grid import METRIC_FIELDS, Rows, plan_chunks, run_chunk, run_grid
+from hexgait.study.measures.statistics import CONFIDENCE, mean_ci, proportion_ci
 
 COMMAND = "sweep"
 DATA_FILE = "sweep.csv"

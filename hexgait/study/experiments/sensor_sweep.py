@@ -43,17 +43,17 @@ from hexgait.runs import (
 )
 from hexgait.sim.runner import BatchRun, run_episodes
 from hexgait.sim.world import EpisodeSpec
-from hexgait.study.deviation import sample_aligned
-from hexgait.study.executors import execute
-from hexgait.study.experiment_common import (
+from hexgait.study.engine.executors import execute
+from hexgait.study.engine.records import (
     Progress,
     claim,
     manifest_config,
     number_field,
     one_line,
 )
-from hexgait.study.statistics import CONFIDENCE, distinct_outcomes, mean_ci, spearman
-from hexgait.study.tables import DataError, csv_rows, same, typed
+from hexgait.study.engine.table import DataError, csv_rows, same, typed
+from hexgait.study.measures.deviation import sample_aligned
+from hexgait.study.measures.statistics import CONFIDENCE, distinct_outcomes, mean_ci, spearman
 
 # ---------------------------------------------------------------------------------------------
 # Conditions
@@ -414,7 +414,7 @@ def run_sweep(config: ExperimentConfig, out_dir: str | Path = "results", *,
     """Run (or finish) the sweep; returns the run folder. `executor`: where the batches run
     (`executors.bind(...)`; default this process, in order). Each finished batch's condition
     files are written at once, so an interrupted sweep resumes from them."""
-    from hexgait.study import plots
+    from hexgait.study.views import plots
 
     context = _open(config, out_dir, resume, echo)
     if context is None:

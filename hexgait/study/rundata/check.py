@@ -9,10 +9,14 @@ from pathlib import Path
 from typing import Any
 
 from hexgait.runs import COMPLETED, MANIFEST, RunFolderError, read_manifest, verify_folder
-from hexgait.study.experiment_common import manifest_config, one_line
-from hexgait.study.recall import recall_claims_from_csv
-from hexgait.study.sweep import SWEEP_DATA, sweep_claims_from_csv, sweep_data_files
-from hexgait.study.tables import DataError, same
+from hexgait.study.engine.records import manifest_config, one_line
+from hexgait.study.engine.table import DataError, same
+from hexgait.study.experiments.recall import recall_claims_from_csv
+from hexgait.study.experiments.sensor_sweep import (
+    SWEEP_DATA,
+    sweep_claims_from_csv,
+    sweep_data_files,
+)
 
 #: The file each command's claims are recomputed from; a command not listed makes no claims.
 CLAIMS_FROM = {"recall": "similarity.csv", "sweep-sensor-errors": SWEEP_DATA}

@@ -1,4 +1,4 @@
-"""A small real workload for the executors (`hexgait.study.executors`): short randomized
+"""A small real workload for the executors (`hexgait.study.engine.executors`): short randomized
 closed-loop episodes of one config, a row of plain floats per seed. tests/test_executors.py
 and benchmarks/bench_cluster.py run it on every executor to show that where a chunk runs
 changes no number. A chunk carries the config as JSON-able data and its seeds, never MuJoCo

@@ -24,8 +24,8 @@ def write_virtual_run(run_path: Path, config: ExperimentConfig, robot: VirtualRo
     the path samples, on the same clock), trajectory.png/.svg (coloured by the gait of the
     commanded pose), gait.png/.svg (the gait diagram of the touch switches); returns the
     summary for the manifest."""
-    from hexgait.study.motion import MOTION_FILE, write_motion
-    from hexgait.study.plots import gait_diagram_figure, gait_trajectory_figure, save_figure
+    from hexgait.study.rundata.motion import MOTION_FILE, write_motion
+    from hexgait.study.views.plots import gait_diagram_figure, gait_trajectory_figure, save_figure
 
     body = robot.body
     sim = getattr(body, "robot", None)

@@ -20,8 +20,8 @@ from hexgait.names import JOINTS
 from hexgait.runs import atomic_write, open_run
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import EpisodeSpec, default_threads
-from hexgait.study.experiment_common import Progress, claim
-from hexgait.study.tables import DataError, csv_rows, typed
+from hexgait.study.engine.records import Progress, claim
+from hexgait.study.engine.table import DataError, csv_rows, typed
 
 
 def first_full_step(similarity: np.ndarray) -> int | None:
@@ -100,7 +100,7 @@ def run_recall(config: ExperimentConfig, out_dir: str | Path = "results", *,
                threads: int | None = None, progress: Progress | None = None,
                echo: Callable[[str], None] = print) -> Path:
     from hexgait.sim.model import model_file
-    from hexgait.study import plots
+    from hexgait.study.views import plots
 
     e = config.experiments.recall
     started = time.perf_counter()

@@ -159,7 +159,7 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> Rows:
     from hexgait.gait.switching import turning_gaits
     from hexgait.sim.runner import run_episodes
     from hexgait.sim.world import EpisodeSpec
-    from hexgait.study.deviation import sample_aligned
+    from hexgait.study.measures.deviation import sample_aligned
 
     config = config_from_mapping(chunk.config, f"chunk {chunk.id}")
     faults = SensorFaults.from_config(config.sensors)
@@ -237,7 +237,7 @@ def execute_local(chunks: Sequence[Chunk], fn: Callable[[Chunk], Rows]
                   ) -> Iterator[tuple[Chunk, Rows]]:
     """Run the chunks here, one after another (each batch uses every thread it is given),
     yielding each with its rows as it finishes: `executors.execute`'s local executor."""
-    from hexgait.study.executors import execute
+    from hexgait.study.engine.executors import execute
 
     return execute(chunks, fn)
 

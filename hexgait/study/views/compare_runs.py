@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from hexgait.study.data import RunData, RunDataError, load_run
-from hexgait.study.deviation import path_distance, time_aligned
+from hexgait.study.measures.deviation import path_distance, time_aligned
+from hexgait.study.rundata.data import RunData, RunDataError, load_run
 
 
 def flatten(value: Any, prefix: str = "") -> dict[str, Any]:
@@ -102,7 +102,7 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
                  progress: Callable[[int], None] | None = None) -> Path:
     """Read the runs, write the compare-runs folder; returns its path."""
     from hexgait.runs import open_run
-    from hexgait.study import plots
+    from hexgait.study.views import plots
 
     runs = []
     for d in run_dirs:

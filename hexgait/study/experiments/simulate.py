@@ -20,7 +20,7 @@ from hexgait.gait.records import RecordFiles
 from hexgait.gait.sensors import SensorFaults
 from hexgait.gait.switching import gait_switches, turning_gaits
 from hexgait.runs import atomic_write, open_run
-from hexgait.study.motion import MOTION_FILE, write_motion
+from hexgait.study.rundata.motion import MOTION_FILE, write_motion
 
 if TYPE_CHECKING:
     from hexgait.sim.robot import SimRobot
@@ -137,7 +137,7 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
     """Run the config and write a new run folder; returns its path. `progress(1)` after each
     recall; with `render`, snapshots.png and video.mp4 (`video`: render_video's options)."""
     from hexgait.sim.model import model_file
-    from hexgait.study import plots
+    from hexgait.study.views import plots
 
     memory = build_controller(config)
     started = time.perf_counter()
@@ -166,8 +166,8 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
         run.update(summary=asdict(result.summary), physics_steps=result.physics_steps,
                    wall_seconds=round(wall, 3), timing_notes=result.timing_notes)
         if render:
-            from hexgait.study.render import snapshot_strip
-            from hexgait.study.video import RunMotion, render_video
+            from hexgait.study.views.render import snapshot_strip
+            from hexgait.study.views.video import RunMotion, render_video
 
             # RenderUnavailable propagates: --render asked for images, so no images is a
             # failure (the CLI checks for a GL backend before the run starts)
