@@ -18,7 +18,7 @@ from hexgait.reading import ConfigError
 from hexgait.runs import COMPLETED, INCOMPLETE, read_manifest
 from hexgait.study.engine.grid import METRIC_FIELDS, plan_chunks, run_chunk
 from hexgait.study.experiments import benchmark as bench
-from hexgait.study.rundata.check import check_run
+from hexgait.study.experiments.registry import check_run
 
 OPEN = {"world.obstacles": [], "simulation.recall_steps": 6}
 FAULTS = {"sensors.touch_faults.reversed": 2, "sensors.touch_faults.model": "periodic",

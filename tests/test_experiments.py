@@ -14,9 +14,9 @@ from hexgait.runs import read_manifest
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import EpisodeSpec
 from hexgait.study.experiments.recall import first_full_step, run_recall
+from hexgait.study.experiments.registry import check_run
 from hexgait.study.experiments.sensor_sweep import run_sweep
 from hexgait.study.measures.deviation import sample_aligned
-from hexgait.study.rundata.check import check_run
 
 REPO = Path(__file__).resolve().parents[1]
 QUIET = {"echo": lambda *_: None}

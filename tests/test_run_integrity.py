@@ -42,8 +42,8 @@ from hexgait.runs import (
     read_manifest,
 )
 from hexgait.study.experiments.recall import run_recall
+from hexgait.study.experiments.registry import check_run
 from hexgait.study.experiments.sensor_sweep import run_sweep
-from hexgait.study.rundata.check import check_run
 
 REPO = Path(__file__).resolve().parents[1]
 QUIET = {"echo": lambda *_: None}

@@ -139,7 +139,7 @@ def check(run_dir: Annotated[Path, typer.Argument(help="A run folder.")]) -> Non
     Exit 0 when everything is verified, 1 (one line per failure) when a file or claim fails
     or the run did not complete, 2 (one line) when the folder is not a hexgait run or its
     manifest is malformed."""
-    from hexgait.study.rundata.check import check_run
+    from hexgait.study.experiments.registry import check_run
 
     code, lines = check_run(run_dir)
     for line in lines:

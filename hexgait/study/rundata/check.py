@@ -5,21 +5,28 @@ hexgait run, or a malformed manifest: one line)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hexgait.config import ExperimentConfig
 from hexgait.runs import COMPLETED, MANIFEST, RunFolderError, read_manifest, verify_folder
 from hexgait.study.engine.records import manifest_config, one_line
 from hexgait.study.engine.table import DataError, same
-from hexgait.study.experiments.recall import recall_claims_from_csv
-from hexgait.study.experiments.sensor_sweep import (
-    SWEEP_DATA,
-    sweep_claims_from_csv,
-    sweep_data_files,
-)
 
-#: The file each command's claims are recomputed from; a command not listed makes no claims.
-CLAIMS_FROM = {"recall": "similarity.csv", "sweep-sensor-errors": SWEEP_DATA}
+
+@dataclass(frozen=True)
+class ClaimCheck:
+    """How `check` recomputes one command's claims: `data_file` names the file the messages
+    cite; `data_files(config, manifest)` every file the claims are recomputed from (all must
+    be as the run wrote them); `recompute(config, run_dir, manifest)` the claims, raising
+    DataError (one line) on data that cannot give them. Each experiment preset supplies its
+    own (`hexgait.study.experiments.registry.CLAIM_CHECKS`): this module imports none."""
+
+    data_file: str
+    data_files: Callable[[ExperimentConfig, dict[str, Any]], set[str]]
+    recompute: Callable[[ExperimentConfig, Path, dict[str, Any]], list[dict[str, Any]]]
 
 
 def _recorded_claims(manifest: dict[str, Any], source: str) -> dict[str, dict[str, Any]]:
@@ -70,14 +77,15 @@ def _compare_claims(recorded: dict[str, dict[str, Any]], recomputed: list[dict[s
     return lines
 
 
-def check_run(run_dir: str | Path) -> tuple[int, list[str]]:
+def check_run(run_dir: str | Path, checks: Mapping[str, ClaimCheck]
+              ) -> tuple[int, list[str]]:
     """(exit code, lines): 0 everything verified (every file as recorded, every claim of the
     command recomputed from its data file, agreeing with the manifest, and holding); 1 a claim
     or a file fails, or the run did not complete (then one line); 2 not a hexgait run or a
     malformed manifest (one line). Never raises."""
     run_dir = Path(run_dir)
     try:
-        return _check(run_dir)
+        return _check(run_dir, checks)
     except RunFolderError as exc:
         return 2, [one_line(str(exc), 400)]
     except Exception as exc:  # pragma: no cover - a last line of defence: never a traceback
@@ -85,7 +93,7 @@ def check_run(run_dir: str | Path) -> tuple[int, list[str]]:
                    f"{one_line(str(exc), 120)})"]
 
 
-def _check(run_dir: Path) -> tuple[int, list[str]]:
+def _check(run_dir: Path, checks: Mapping[str, ClaimCheck]) -> tuple[int, list[str]]:
     manifest = read_manifest(run_dir)
     source = str(run_dir / MANIFEST)
     if manifest["status"] != COMPLETED:
@@ -94,16 +102,16 @@ def _check(run_dir: Path) -> tuple[int, list[str]]:
     command = manifest["command"]
     file_lines, bad = verify_folder(run_dir, manifest)
     lines: list[str] = []
-    data_file = CLAIMS_FROM.get(command)
-    if data_file is None:
+    spec = checks.get(command)
+    if spec is None:
         if manifest.get("claims") not in (None, []):
             lines.append(f"FAIL: {source}: lists claims, but {one_line(command, 40)} makes none "
                          "that check can recompute")
         return (1 if lines + file_lines else 0), lines + file_lines
     config = manifest_config(manifest, source)
     recorded = _recorded_claims(manifest, source)
-    needs = {data_file} | (sweep_data_files(config) if command == "sweep-sensor-errors"
-                           else set())
+    data_file = spec.data_file
+    needs = {data_file} | spec.data_files(config, manifest)
     broken = sorted(needs & bad)
     if broken:
         lines.append(f"FAIL: claims not recomputed: {', '.join(broken[:3])} "
@@ -111,8 +119,7 @@ def _check(run_dir: Path) -> tuple[int, list[str]]:
                      f"{'it' if len(broken) == 1 else 'them'}")
     else:
         try:
-            recomputed = (recall_claims_from_csv if command == "recall"
-                          else sweep_claims_from_csv)(config, run_dir)
+            recomputed = spec.recompute(config, run_dir, manifest)
         except DataError as exc:
             lines.append(f"FAIL: claims not recomputed: {exc}")
         else:
