@@ -42,7 +42,8 @@ lag = np.degrees(run.joints["L1_lift_cmd"].shift(1) - run.joints["L1_lift"]).abs
 print(f"largest gap between a commanded and the next sensed L1 lift angle: {lag:.1f} deg")
 
 # -- 3. figures ---------------------------------------------------------------------------------
-figures = {"gait": run.gait_diagram(), "trajectory": run.trajectory_figure(),
+figures = {"gait": hexgait.plots.run_gait_diagram(run),
+           "trajectory": hexgait.plots.run_trajectory_figure(run),
            "similarity": hexgait.plots.similarity_figure(result.records)}
 for name, figure in figures.items():  # in a notebook, a Figure as a cell's value shows itself
     figure.savefig(out / f"tour_{name}.png", dpi=100)

@@ -290,6 +290,8 @@ class RecallExperimentConfig(FrozenModel):
     #: The paper's section 4.1 has no obstacle (it is set in 4.2); with one, the walk meets
     #: the obstacle and the switch's "incomplete" recalls (docs/patterns.md) enter the curve.
     with_obstacles: Flag = False
+    #: Poses per lockstep batch (a chunk of the run; a pose's numbers do not depend on it).
+    batch_poses: Annotated[Int, Field(ge=1, le=100000)] = 100
 
 
 class SweepExperimentConfig(FrozenModel):

@@ -1,4 +1,4 @@
-"""The grid engine (hexgait.study.engine.grid) and `hexgait benchmark`: rows that do not depend on
+"""The grid engine (hexgait.study.engine) and `hexgait benchmark`: rows that do not depend on
 the chunking, the cost of transport, resuming an interrupted run, the quick suite end to end
 through the CLI, and one-line errors for bad suites."""
 
@@ -16,8 +16,9 @@ from hexgait.cli import app
 from hexgait.config import default_config
 from hexgait.reading import ConfigError
 from hexgait.runs import COMPLETED, INCOMPLETE, read_manifest
-from hexgait.study.engine.grid import METRIC_FIELDS, plan_chunks, run_chunk
+from hexgait.study.engine.plan import plan_chunks
 from hexgait.study.experiments import benchmark as bench
+from hexgait.study.experiments.metrics import METRIC_FIELDS, run_chunk
 from hexgait.study.experiments.registry import check_run
 
 OPEN = {"world.obstacles": [], "simulation.recall_steps": 6}
@@ -32,7 +33,8 @@ def chunked():
     base = default_config()
     single = plan_chunks(base, POINTS, 3, 1)
     whole = plan_chunks(base, POINTS, 3, 3)
-    return ([r for c in single for r in run_chunk(c)], [r for c in whole for r in run_chunk(c)],
+    return ([r for c in single for r in run_chunk(c).rows],
+            [r for c in whole for r in run_chunk(c).rows],
             single, whole)
 
 
@@ -108,7 +110,7 @@ def test_an_interrupted_benchmark_resumes_from_its_finished_chunks(tmp_path):
     (run_dir,) = (tmp_path / "cut").iterdir()
     manifest = read_manifest(run_dir)
     assert manifest["status"] == INCOMPLETE
-    assert manifest["grid"]["chunks_done"] == [0, 1]
+    assert sorted(c["id"] for c in manifest["engine"]["chunks"]) == [0, 1]
     assert len(_csv(run_dir / bench.DATA_FILE)) == 2
     # interrupted between the two writes: a row of chunk 2 on disk, the chunk never recorded
     # as finished; then a torn line
@@ -126,7 +128,8 @@ def test_an_interrupted_benchmark_resumes_from_its_finished_chunks(tmp_path):
     notes: list[str] = []
     bench.run_benchmark(suite, resume=run_dir, executor=counting, echo=notes.append)
     assert ran == [2, 3, 4, 5]  # the finished chunks are not run again
-    assert any("1 row(s) of unfinished chunks dropped" in n for n in notes), notes
+    assert any("after the last finished chunk (an unfinished chunk) dropped" in n
+               for n in notes), notes
     assert read_manifest(run_dir)["status"] == COMPLETED
     key = lambda r: (r["point"], r["seed"])  # noqa: E731
     assert sorted(_csv(run_dir / bench.DATA_FILE), key=key) == sorted(

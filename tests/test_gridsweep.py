@@ -131,7 +131,7 @@ def test_interrupted_sweep_resumes_to_the_same_numbers(tmp_path):
                             echo=lambda _: None)
     cut = _run_dir(tmp_path / "cut")
     manifest = json.loads((cut / "manifest.json").read_text())
-    assert manifest["status"] == "INCOMPLETE" and len(manifest["grid"]["chunks_done"]) == 2
+    assert manifest["status"] == "INCOMPLETE" and len(manifest["engine"]["chunks"]) == 2
     resumed = gridsweep.resume_plan(cut)
     assert resumed.grid == spec and resumed.seeds == 3
     gridsweep.run_sweep(resumed, resume=cut, echo=lambda _: None)

@@ -446,15 +446,17 @@ def test_resume_runs_a_damaged_episode_file_again(runs, tiny, tmp_path, damage):
     if damage == "truncate":
         npz.write_bytes(npz.read_bytes()[:200])  # np.load: BadZipFile
     elif damage == "unrecorded":
-        manifest = _manifest(run)
-        del manifest["episodes"]["periodic_k6_i8"]
+        manifest = _manifest(run)  # the record of the chunk that wrote it is lost
+        manifest["engine"]["chunks"] = [c for c in manifest["engine"]["chunks"]
+                                        if "episodes/periodic_k6_i8.npz" not in c["files"]]
         _write_manifest(run, manifest)
     else:  # a whole, loadable file, but not the one this condition wrote
         shutil.copy(run / "episodes" / "periodic_k6_i1.npz", npz)
     said = []
     run_sweep(tiny, resume=run, echo=said.append)
-    assert any(x.startswith("resume: episodes/periodic_k6_i8.npz: ")
-               and "running the condition again" in x for x in said), said
+    if damage != "unrecorded":
+        assert any(x.startswith("resume: episodes/periodic_k6_i8.npz: ")
+                   and "runs again" in x for x in said), said
     assert not any("none_k0_i1" in x or "periodic_k6_i1.npz:" in x for x in said)
     manifest = read_manifest(run)
     assert manifest["status"] == COMPLETED

@@ -251,8 +251,10 @@ def test_load_run_gives_named_leg_columns(sim_run):
     assert run.summary["recall_steps"] == STEPS
     from matplotlib.figure import Figure
 
-    assert isinstance(run.gait_diagram(), Figure)
-    assert isinstance(run.trajectory_figure(), Figure)
+    from hexgait.study.views import plots
+
+    assert isinstance(plots.run_gait_diagram(run), Figure)
+    assert isinstance(plots.run_trajectory_figure(run), Figure)
     with pytest.raises(AttributeError, match=r"no sweep\.csv"):
         _ = run.sweep
 

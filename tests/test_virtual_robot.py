@@ -356,7 +356,7 @@ def test_end_to_end_over_a_real_pty(cal, reference, tmp_path):
     np.testing.assert_allclose(motion["qpos"][:, :2], path[:, 1:3], atol=0.05)
     # the gaits of the commanded poses switch to turning once, as the PC's recalls do
     from hexgait.gait.switching import gait_switches, turning_gaits
-    from hexgait.study.experiments.rehearsal import commanded_gaits
+    from hexgait.study.rundata.motion import commanded_gaits
 
     config = default_config()
     _, gaits = commanded_gaits(config, motion)

@@ -18,6 +18,7 @@ from hexgait.cli.common import (
     TimeoutOpt,
     WorkersOpt,
     fail,
+    grid_run_errors,
     load_config,
     new_app,
 )
@@ -69,66 +70,70 @@ def _one_line(exc: BaseException) -> str:
     return lines[0] if lines else type(exc).__name__
 
 
-def _run_experiment(fn, *args, **kwargs) -> None:
-    try:
-        fn(*args, **kwargs)
-    except KeyboardInterrupt:
-        typer.echo("interrupted: finished work is on disk; the manifest says INCOMPLETE",
-                   err=True)
-        raise typer.Exit(130) from None
-    except (ValueError, OSError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2 if isinstance(exc, ValueError) else 1) from None
+ResumeOpt = Annotated[Path | None, typer.Option(
+    "--resume", help="Finish an interrupted run in this run folder (its config, unless a "
+                     "CONFIG is given: then it must be the same).")]
+
+
+def _config_or_resumed(config: Path | None, resume: Path | None):
+    """The CONFIG, or without one the config of the run folder given to --resume."""
+    if resume is not None and config is None:
+        from hexgait.runs import MANIFEST, RunFolderError, read_manifest
+        from hexgait.study.engine.records import manifest_config
+
+        try:
+            return manifest_config(read_manifest(resume), str(resume / MANIFEST))
+        except RunFolderError as exc:
+            raise fail(f"--resume {resume}: {exc}", 2) from None
+    return load_config(config)
+
+
+def _resume_message(resume: Path | None):
+    def message(exc: Exception) -> str:
+        text = str(exc)
+        return text if resume is None or text.startswith("--resume") else \
+            f"--resume {resume}: {text}"
+
+    return message
 
 
 @app.command()
 def recall(config: ConfigArg = None, out: OutOpt = Path("results"), threads: ThreadsOpt = 0,
-           quiet: QuietOpt = False) -> None:
+           quiet: QuietOpt = False, executor: ExecutorOpt = "local",
+           scheduler: SchedulerOpt = None, workers: WorkersOpt = None,
+           timeout: TimeoutOpt = None, resume: ResumeOpt = None) -> None:
     """Paper E1 (Fig. 5): closed-loop recall from random initial poses."""
-    cfg = load_config(config)
-    from hexgait.study.experiments.recall import run_recall, total_recall_steps
+    cfg = _config_or_resumed(config, resume)
+    from hexgait.study.engine.executors import bind
+    from hexgait.study.experiments.recall import run_recall, total_episodes
 
-    with _progress(total_recall_steps(cfg), quiet, "recall") as advance:
-        _run_experiment(run_recall, cfg, out, threads=threads or None, progress=advance,
-                        echo=typer.echo)
+    with grid_run_errors("similarity.csv", _resume_message(resume)):
+        run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
+                      echo=None if quiet else typer.echo)
+        with _progress(total_episodes(cfg), quiet, "recall", unit="poses") as advance:
+            run_recall(cfg, out, threads=threads or None, progress=advance, echo=typer.echo,
+                       resume=resume, executor=run_on)
 
 
 @app.command("sweep-sensor-errors")
 def sweep_sensor_errors(
     config: ConfigArg = None, out: OutOpt = Path("results"), threads: ThreadsOpt = 0,
     quiet: QuietOpt = False, executor: ExecutorOpt = "local", scheduler: SchedulerOpt = None,
-    workers: WorkersOpt = None, timeout: TimeoutOpt = None,
-    resume: Annotated[Path | None, typer.Option("--resume", help="Finish an interrupted "
-                                                                 "sweep in this run folder.")
-                      ] = None,
+    workers: WorkersOpt = None, timeout: TimeoutOpt = None, resume: ResumeOpt = None,
 ) -> None:
     """Paper E3 and E4 (Figs. 7, 8): touch-sensor faults by count and by interval, under
     each fault model (periodic, random, burst, stuck)."""
-    if resume is not None:
-        from hexgait.runs import RunFolderError, read_manifest
+    cfg = _config_or_resumed(config, resume)
+    from hexgait.study.engine.executors import bind
+    from hexgait.study.experiments.sensor_sweep import run_sweep, total_episodes
 
-        try:
-            read_manifest(resume)
-            if config is None:
-                from hexgait.study.experiments.sensor_sweep import sweep_resume_config
-
-                cfg = sweep_resume_config(resume)
-        except RunFolderError as exc:
-            typer.echo(f"error: --resume {resume}: {exc}", err=True)
-            raise typer.Exit(2) from None
-    if resume is None or config is not None:
-        cfg = load_config(config)
-    from hexgait.study.engine.executors import ExecutorError, bind
-    from hexgait.study.experiments.sensor_sweep import run_sweep, total_recall_steps
-
-    try:  # the batches of conditions run here or on a Dask cluster, same files either way
+    # the batches of conditions run here or on a Dask cluster, same files either way
+    with grid_run_errors("episodes/", _resume_message(resume)):
         run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
                       echo=None if quiet else typer.echo)
-        with _progress(total_recall_steps(cfg), quiet, "sweep") as advance:
-            _run_experiment(run_sweep, cfg, out, resume=resume, threads=threads or None,
-                            progress=advance, echo=typer.echo, executor=run_on)
-    except ExecutorError as exc:
-        raise fail(str(exc), 2) from None
+        with _progress(total_episodes(cfg), quiet, "sweep", unit="episodes") as advance:
+            run_sweep(cfg, out, resume=resume, threads=threads or None, progress=advance,
+                      echo=typer.echo, executor=run_on)
 
 
 @app.command()

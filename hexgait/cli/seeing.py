@@ -41,6 +41,7 @@ def render(
 
     simulate and virtual-robot folders keep their motion; a recall or sweep episode is
     simulated again from the run's config and seed (--episode). Headless: EGL or OSMesa."""
+    from hexgait.study.experiments.episodes import run_motion
     from hexgait.study.views.video import (
         CAMERAS,
         RenderUnavailable,
@@ -50,7 +51,6 @@ def render(
         gl_backend,
         parse_size,
         render_video,
-        run_motion,
     )
 
     try:
@@ -97,7 +97,7 @@ def replay(
     if os.environ.get("MUJOCO_GL", "glfw") != "glfw":
         raise fail(f"replay opens a window with GLFW; MUJOCO_GL={os.environ['MUJOCO_GL']} is "
                    "for headless rendering: unset it")
-    from hexgait.study.views.video import run_motion
+    from hexgait.study.experiments.episodes import run_motion
 
     try:
         motion = run_motion(run_dir, episode)

@@ -140,6 +140,7 @@ experiments:
     within_steps: 10          # the claim: every pose reaches 100 % similarity by this step
     drop_m: 0.05              # m, dropped onto the floor from this much above standing
     with_obstacles: false     # section 4.1 has no obstacle; true: the config's world
+    batch_poses: 100          # poses per lockstep batch (each a chunk; resumable, any executor)
   sweep:                      # `hexgait sweep-sensor-errors`: paper E3 (Fig. 7), E4 (Fig. 8)
     fault_models: [periodic, random, burst, stuck]  # each swept, side by side
     counts: [0, 1, 2, 3, 4, 5, 6]    # (a) E3: k sensors faulty ...

@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import math
 import re
-import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from functools import partial
@@ -23,18 +22,11 @@ import numpy as np
 
 from hexgait.config import ExperimentConfig, default_config, examples_dir, with_overrides
 from hexgait.reading import ConfigError, read_yaml_mapping
-from hexgait.runs import COMPLETED, MANIFEST, RunFolderError, atomic_write, read_manifest
-from hexgait.study.engine.grid import (
-    Executor,
-    Rows,
-    execute_local,
-    first_problem,
-    plan_chunks,
-    recall_field,
-    run_chunk,
-    run_grid,
-)
-from hexgait.study.engine.records import Progress, number_field, one_line
+from hexgait.runs import MANIFEST, Run, RunFolderError, atomic_write, read_manifest
+from hexgait.study.engine.plan import first_problem, plan_chunks
+from hexgait.study.engine.records import Progress, one_line
+from hexgait.study.engine.runner import EngineResult, Executor, Experiment, Rows, run_experiment
+from hexgait.study.experiments.metrics import chunk_runner, grid_prefix, grid_table, recall_field
 from hexgait.study.measures.statistics import CONFIDENCE, mean_ci, proportion_ci
 
 COMMAND = "benchmark"
@@ -455,62 +447,38 @@ def total_episodes(suite: Suite) -> int:
     return len(suite.controllers) * len(suite.terrains) * len(suite.faults) * suite.seeds
 
 
-def run_benchmark(suite: Suite, out_dir: str | Path = "results", *,
-                  resume: Path | None = None, threads: int | None = None,
-                  progress: Progress | None = None, echo: Callable[[str], None] = print,
-                  executor: Executor = execute_local) -> Path:
-    """Run (or finish) the suite; returns the run folder."""
-    from hexgait.runs import open_run, resume_run
-    from hexgait.sim.model import model_file
-
+def benchmark_experiment(suite: Suite, *, threads: int | None = None) -> Experiment:
+    """The suite as an engine experiment: a chunk per cell and `chunk_size` seeds, the
+    standard metrics a row (benchmark.csv), the cells, levels, report and figures derived."""
     plan = plan_suite(suite)
     chunks = plan_chunks(plan.base, plan.points, suite.seeds, suite.chunk_size,
                          source=suite.source, labels=[" x ".join(lab.values())
                                                       for lab in plan.labels])
-    if resume is None:
-        context = open_run(out_dir, COMMAND, plan.base, model_path=model_file(),
-                           extra={"suite": suite.as_json(),
-                                  "episodes_total": total_episodes(suite)})
-    else:
-        manifest = read_manifest(resume)
-        source = str(Path(resume) / MANIFEST)
-        if manifest.get("command") != COMMAND:
-            raise RunFolderError(f"--resume {resume}: not a benchmark run (command "
-                                 f"{one_line(repr(manifest.get('command')), 60)})")
-        if manifest.get("suite") != suite.as_json():
-            raise RunFolderError(f"--resume {resume}: the suite differs from the one that "
-                                 "run started with; resume with the same suite and options")
-        if manifest.get("status") == COMPLETED:
-            echo(f"{resume}: already complete")
-            return Path(resume)
-        number_field(manifest, "wall_seconds", source)
-        context = resume_run(resume)
-    started = time.perf_counter()
-    fn = partial(run_chunk, nthread=threads) if threads else run_chunk
-    with context as run:
-        prior = run.manifest.get("wall_seconds", 0)
 
-        def on_chunk(chunk, rows: Rows) -> None:
-            if progress is not None:
-                progress(len(chunk.seeds))
-            if rows:  # an interrupted run keeps the time it took
-                run.update(wall_seconds=round(prior + time.perf_counter() - started, 3))
-
-        result = run_grid(run, chunks, data_file=DATA_FILE, labels=plan.labels,
-                          resume=resume is not None, executor=executor, fn=fn, echo=echo,
-                          on_chunk=on_chunk)
-        wall = round(time.perf_counter() - started + prior, 3)
+    def finish(run: Run, result: EngineResult) -> list[str]:
         cells = cell_rows(result.rows, suite)
         levels = level_rows(cells, suite)
         gaits = gait_rows(result.rows, plan, suite)
         _write_csv(run.path / CELLS_FILE, CELL_FIELDS, cells)
-        text = markdown(suite, cells, levels, gaits, plan, wall)
+        text = markdown(suite, cells, levels, gaits, plan, result.wall_s)
         with atomic_write(run.path / REPORT_FILE) as handle:
             handle.write(text)
         figures(run.path, suite, cells)
-        run.update(wall_seconds=wall, confidence=CONFIDENCE, episodes=len(result.rows),
-                   levels=levels, chunks_run=result.ran)
-    echo(text)
-    echo(f"benchmark: {len(result.rows)} episodes in {wall:.0f} s")
-    echo(f"run folder: {run.path}")
-    return run.path
+        run.update(confidence=CONFIDENCE, episodes=len(result.rows), levels=levels,
+                   chunks_run=result.ran)
+        return [text, f"benchmark: {len(result.rows)} episodes in {result.wall_s:.0f} s"]
+
+    return Experiment(COMMAND, plan.base, chunks, chunk_runner(threads), finish,
+                      table=grid_table(DATA_FILE, chunks, LABELS),
+                      row_prefix=grid_prefix(plan.labels), record={"suite": suite.as_json()},
+                      mismatch="the suite differs from the one that run started with; resume "
+                               "with the same suite and options")
+
+
+def run_benchmark(suite: Suite, out_dir: str | Path = "results", *,
+                  resume: Path | None = None, threads: int | None = None,
+                  progress: Progress | None = None, echo: Callable[[str], None] = print,
+                  executor: Executor | None = None) -> Path:
+    """Run (or finish) the suite; returns the run folder."""
+    return run_experiment(benchmark_experiment(suite, threads=threads), out_dir, resume=resume,
+                          executor=executor, progress=progress, echo=echo)

@@ -13,10 +13,8 @@ from __future__ import annotations
 import csv
 import itertools
 import json
-import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -25,9 +23,11 @@ import yaml
 
 from hexgait.config import ExperimentConfig, config_from_mapping, parse_override
 from hexgait.reading import ConfigError
-from hexgait.runs import COMPLETED, MANIFEST, RunFolderError, atomic_write, read_manifest
+from hexgait.runs import MANIFEST, Run, RunFolderError, atomic_write, read_manifest
 from hexgait.study.engine.executors import bind
-from hexgait.study.engine.grid import METRIC_FIELDS, Rows, plan_chunks, run_chunk, run_grid
+from hexgait.study.engine.plan import plan_chunks
+from hexgait.study.engine.runner import EngineResult, Experiment, Rows, run_experiment
+from hexgait.study.experiments.metrics import METRIC_FIELDS, chunk_runner, grid_prefix, grid_table
 from hexgait.study.measures.statistics import CONFIDENCE, mean_ci, proportion_ci
 
 COMMAND = "sweep"
@@ -276,56 +276,41 @@ def resume_plan(run_dir: str | Path) -> SweepPlan:
         raise RunFolderError(f"{source}: the sweep record is unreadable ({exc})") from None
 
 
+def sweep_experiment(plan: SweepPlan, *, threads: int | None = None,
+                     where: str = "local") -> Experiment:
+    """The sweep as an engine experiment: a chunk per point and `chunk_size` seeds, the
+    standard metrics a row (sweep.csv), the summary, report and figures derived."""
+    labels = plan.grid.labels()
+    chunks = plan_chunks(plan.base, plan.grid.points(), plan.seeds, plan.chunk_size,
+                         source="--grid", labels=[" ".join(f"{k}={v}" for k, v in lab.items())
+                                                  for lab in labels])
+
+    def finish(run: Run, result: EngineResult) -> list[str]:
+        summary = summary_rows(result.rows, plan.grid)
+        _write_csv(run.path / SUMMARY_FILE, summary_fields(plan.grid, result.rows), summary)
+        text = markdown(plan.grid, summary, plan.metrics, plan.seeds, result.wall_s, where)
+        with atomic_write(run.path / REPORT_FILE) as handle:
+            handle.write(text)
+        notes = figures(run.path, plan.grid, summary, plan.metrics)
+        run.update(confidence=CONFIDENCE, episodes=len(result.rows), chunks_run=result.ran,
+                   executor=where)
+        return [*notes, text, f"sweep: {len(result.rows)} episodes in {result.wall_s:.0f} s"]
+
+    return Experiment(COMMAND, plan.base, chunks, chunk_runner(threads), finish,
+                      table=grid_table(DATA_FILE, chunks, plan.grid.keys),
+                      row_prefix=grid_prefix(labels), record={SPEC_KEY: plan.as_json()},
+                      mismatch="the grid differs from the one this run started with; resume "
+                               "with the same suite and options")
+
+
 def run_sweep(plan: SweepPlan, out_dir: str | Path = "results", *,
               resume: Path | None = None, threads: int | None = None,
               executor: str = "local", scheduler: str | None = None,
               workers: int | None = None, timeout_s: float | None = None,
               progress: Progress | None = None, echo: Callable[[str], None] = print) -> Path:
     """Run (or finish) the sweep; returns the run folder."""
-    from hexgait.runs import open_run, resume_run
-    from hexgait.sim.model import model_file
-
-    labels = plan.grid.labels()
-    chunks = plan_chunks(plan.base, plan.grid.points(), plan.seeds, plan.chunk_size,
-                         source="--grid", labels=[" ".join(f"{k}={v}" for k, v in lab.items())
-                                                  for lab in labels])
-    run_executor = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout_s,
-                        echo=echo)
-    if resume is None:
-        context = open_run(out_dir, COMMAND, plan.base, model_path=model_file(),
-                           extra={SPEC_KEY: plan.as_json(),
-                                  "episodes_total": len(labels) * plan.seeds})
-    else:
-        manifest = read_manifest(resume)
-        if manifest.get("status") == COMPLETED:
-            echo(f"{resume}: already complete")
-            return Path(resume)
-        context = resume_run(resume)
-    started = time.perf_counter()
-    fn = partial(run_chunk, nthread=threads) if threads else run_chunk
-    with context as run:
-        prior = float(run.manifest.get("wall_seconds", 0) or 0)
-
-        def on_chunk(chunk, rows: Rows) -> None:
-            if progress is not None:
-                progress(len(chunk.seeds))
-            if rows:
-                run.update(wall_seconds=round(prior + time.perf_counter() - started, 3))
-
-        result = run_grid(run, chunks, data_file=DATA_FILE, labels=labels,
-                          resume=resume is not None, executor=run_executor, fn=fn,
-                          echo=echo, on_chunk=on_chunk)
-        wall = round(time.perf_counter() - started + prior, 3)
-        summary = summary_rows(result.rows, plan.grid)
-        _write_csv(run.path / SUMMARY_FILE, summary_fields(plan.grid, result.rows), summary)
-        text = markdown(plan.grid, summary, plan.metrics, plan.seeds, wall, executor)
-        with atomic_write(run.path / REPORT_FILE) as handle:
-            handle.write(text)
-        for note in figures(run.path, plan.grid, summary, plan.metrics):
-            echo(note)
-        run.update(wall_seconds=wall, confidence=CONFIDENCE, episodes=len(result.rows),
-                   chunks_run=result.ran, executor=executor)
-    echo(text)
-    echo(f"sweep: {len(result.rows)} episodes in {wall:.0f} s")
-    echo(f"run folder: {run.path}")
-    return run.path
+    experiment = sweep_experiment(plan, threads=threads, where=executor)
+    run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout_s,
+                  echo=echo)
+    return run_experiment(experiment, out_dir, resume=resume, executor=run_on,
+                          progress=progress, echo=echo)

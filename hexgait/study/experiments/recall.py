@@ -8,20 +8,30 @@ import csv
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig
+from hexgait.config import ExperimentConfig, config_from_mapping
 from hexgait.gait.baselines import build_controller
 from hexgait.names import JOINTS
-from hexgait.runs import atomic_write, open_run
+from hexgait.runs import Run, atomic_write
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import EpisodeSpec, default_threads
+from hexgait.study.engine.plan import Chunk
 from hexgait.study.engine.records import Progress, claim
-from hexgait.study.engine.table import DataError, csv_rows, typed
+from hexgait.study.engine.runner import (
+    ChunkOutput,
+    EngineResult,
+    Executor,
+    Experiment,
+    run_experiment,
+)
+from hexgait.study.engine.table import DataError, TableSpec, csv_rows, typed
+
+COMMAND = "recall"
 
 
 def first_full_step(similarity: np.ndarray) -> int | None:
@@ -44,42 +54,23 @@ def random_pose_specs(config: ExperimentConfig, joint_range: np.ndarray) -> list
             for p in range(e.poses)]
 
 
-@dataclass(frozen=True)
-class RecallExperimentResult:
-    similarity: np.ndarray  # (poses, steps)
-    patterns: np.ndarray  # (poses, steps) indices
-    first_full: list[int | None]
-    fell: np.ndarray
-    unstable: np.ndarray
-    physics_steps: int
-    names: tuple[str, ...]
+def run_config(config: ExperimentConfig) -> ExperimentConfig:
+    """The config as the experiment runs it: without obstacles unless `with_obstacles`."""
+    if config.experiments.recall.with_obstacles:
+        return config
+    return config.model_copy(update={"world": config.world.model_copy(
+        update={"obstacles": ()})})
 
 
 def recall_setup(config: ExperimentConfig):
     """(config as run, memory, model, episode specs) of the recall experiment."""
     from hexgait.sim.model import build_model
 
-    if not config.experiments.recall.with_obstacles:
-        config = config.model_copy(update={"world": config.world.model_copy(
-            update={"obstacles": ()})})
+    config = run_config(config)
     memory = build_controller(config)
     model = build_model(config)
     joint_range = np.array([model.joint(j).range for j in JOINTS])
     return config, memory, model, random_pose_specs(config, joint_range)
-
-
-def recall_experiment(config: ExperimentConfig, *, threads: int | None = None,
-                      progress: Progress | None = None) -> RecallExperimentResult:
-    config, memory, model, specs = recall_setup(config)
-    steps = config.experiments.recall.steps
-    run = run_episodes(config, specs, memory, steps=steps,
-                       nthread=threads or config.experiments.threads or None,
-                       on_step=(lambda _s: progress(1)) if progress else None, model=model)
-    sim = np.array([s.similarity for s in run.steps]).T
-    pat = np.array([s.patterns for s in run.steps]).T
-    return RecallExperimentResult(sim, pat, [first_full_step(row) for row in sim],
-                                  run.world.fell.copy(), run.world.unstable.copy(),
-                                  run.world.physics_steps, memory.patterns.names)
 
 
 def recall_claims(config: ExperimentConfig, first_full: list[int | None]
@@ -96,49 +87,98 @@ def recall_claims(config: ExperimentConfig, first_full: list[int | None]
         never_reached=len(first_full) - len(reached))]
 
 
-def run_recall(config: ExperimentConfig, out_dir: str | Path = "results", *,
-               threads: int | None = None, progress: Progress | None = None,
-               echo: Callable[[str], None] = print) -> Path:
-    from hexgait.sim.model import model_file
-    from hexgait.study.views import plots
+SIMILARITY = TableSpec("similarity.csv", ("pose", "step", "similarity", "pattern"),
+                       text=("similarity", "pattern"), order=("pose", "step"))
 
+
+def recall_chunks(config: ExperimentConfig) -> list[Chunk]:
+    """The experiment's plan: its poses in batches of `batch_poses`, each a chunk of the
+    config as run (`recall_setup`: without obstacles unless `with_obstacles`)."""
     e = config.experiments.recall
+    dump = run_config(config).model_dump(mode="json")
+    return [Chunk(i, 0, dump, tuple(range(start, min(start + e.batch_poses, e.poses))))
+            for i, start in enumerate(range(0, e.poses, e.batch_poses))]
+
+
+def run_recall_chunk(chunk: Chunk, nthread: int | None = None) -> ChunkOutput:
+    """The chunk's poses as one lockstep batch: a row per pose and step (similarity to 6
+    decimals, the nearest pattern), and per pose its first full step, final pattern, fall
+    and instability (the record). A pose's numbers do not depend on its batch."""
+    config = config_from_mapping(chunk.config, f"recall chunk {chunk.id}")
+    _, memory, model, specs = recall_setup(config)
     started = time.perf_counter()
-    with open_run(out_dir, "recall", config, model_path=model_file()) as run:
-        result = recall_experiment(config, threads=threads, progress=progress)
-        experiment_s = time.perf_counter() - started
-        with atomic_write(run.path / "similarity.csv", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["pose", "step", "similarity", "pattern"])
-            for p in range(result.similarity.shape[0]):
-                for k in range(result.similarity.shape[1]):
-                    w.writerow([p, k, f"{result.similarity[p, k]:.6f}",
-                                result.names[result.patterns[p, k]]])
+    run = run_episodes(config, [specs[p] for p in chunk.seeds], memory,
+                       steps=config.experiments.recall.steps,
+                       nthread=nthread or config.experiments.threads or None, model=model)
+    seconds = time.perf_counter() - started
+    sim = np.array([s.similarity for s in run.steps]).T
+    pat = np.array([s.patterns for s in run.steps]).T
+    names = memory.patterns.names
+    rows = [{"pose": p, "step": k, "similarity": f"{sim[j, k]:.6f}",
+             "pattern": names[pat[j, k]]}
+            for j, p in enumerate(chunk.seeds) for k in range(sim.shape[1])]
+    first = [first_full_step(row) for row in sim]
+    return ChunkOutput(rows, record={
+        "first_full": first, "final_pattern": [names[pat[j, -1]] for j in range(len(first))],
+        "fell": [int(v) for v in run.world.fell], "unstable": [int(v) for v in run.world.unstable],
+        "physics_steps": int(run.world.physics_steps), "seconds": round(seconds, 6)})
+
+
+def recall_experiment_preset(config: ExperimentConfig, *, threads: int | None = None
+                             ) -> Experiment:
+    """E1 as an engine experiment: chunks of poses, similarity.csv streamed; poses.csv, the
+    figure and the claim derived."""
+    e = config.experiments.recall
+    chunks = recall_chunks(config)
+
+    def finish(run: Run, result: EngineResult) -> list[str]:
+        from hexgait.study.views import plots
+
+        per_pose: dict[int, tuple] = {}
+        for chunk in chunks:
+            rec = result.records[chunk.id]
+            for j, p in enumerate(chunk.seeds):
+                per_pose[p] = (rec["first_full"][j], rec["final_pattern"][j], rec["fell"][j],
+                               rec["unstable"][j])
+        first_full = [per_pose[p][0] for p in range(e.poses)]
         with atomic_write(run.path / "poses.csv", newline="") as f:
             w = csv.writer(f)
             w.writerow(["pose", "first_full_step", "final_pattern", "fell", "unstable"])
-            for p, first in enumerate(result.first_full):
-                w.writerow([p, "" if first is None else first,
-                            result.names[result.patterns[p, -1]], int(result.fell[p]),
-                            int(result.unstable[p])])
-        plots.recall_plot(result, run.path / "similarity", e.within_steps)
-        claims = recall_claims(config, result.first_full)
-        wall = time.perf_counter() - started
-        run.update(claims=claims, physics_steps=result.physics_steps, wall_seconds=round(wall, 3),
-                   experiment_seconds=round(experiment_s, 6),
+            for p in range(e.poses):
+                first, final, fell, unstable = per_pose[p]
+                w.writerow([p, "" if first is None else first, final, fell, unstable])
+        sim = np.full((e.poses, e.steps), np.nan)
+        for r in result.rows:
+            sim[r["pose"], r["step"]] = float(r["similarity"])
+        plots.recall_plot(sim, run.path / "similarity", e.within_steps)
+        claims = recall_claims(config, first_full)
+        physics = max((r["physics_steps"] for r in result.records.values()), default=0)
+        seconds = sum(r["seconds"] for r in result.records.values())
+        run.update(claims=claims, physics_steps=physics, experiment_seconds=round(seconds, 6),
                    # the batched loop alone, without writing files and figures
-                   physics_steps_per_second=round(result.physics_steps
-                                                  * result.similarity.shape[0] / experiment_s),
+                   physics_steps_per_second=round(physics * e.poses / seconds) if seconds
+                   else None,
                    threads=threads or config.experiments.threads or default_threads(),
-                   falls=int(result.fell.sum()), unstable=int(result.unstable.sum()))
-    reached = [f for f in result.first_full if f is not None]
-    within = sum(1 for f in reached if f <= e.within_steps)
-    median = np.median([f for f in reached]) if reached else float("nan")
-    echo(f"recall: {within} of {len(result.first_full)} poses at 100 % by step {e.within_steps}"
-         f" (median first step {median:g}; {len(result.first_full) - len(reached)} never); "
-         f"claim {'PASS' if claims[0]['pass'] else 'FAIL'}")
-    echo(f"run folder: {run.path}")
-    return run.path
+                   falls=sum(v[2] for v in per_pose.values()),
+                   unstable=sum(v[3] for v in per_pose.values()))
+        reached = [f for f in first_full if f is not None]
+        within = sum(1 for f in reached if f <= e.within_steps)
+        median = np.median(reached) if reached else float("nan")
+        return [f"recall: {within} of {e.poses} poses at 100 % by step {e.within_steps}"
+                f" (median first step {median:g}; {e.poses - len(reached)} never); "
+                f"claim {'PASS' if claims[0]['pass'] else 'FAIL'}"]
+
+    runner = partial(run_recall_chunk, nthread=threads) if threads else run_recall_chunk
+    return Experiment(COMMAND, config, chunks, runner, finish, table=SIMILARITY)
+
+
+def run_recall(config: ExperimentConfig, out_dir: str | Path = "results", *,
+               threads: int | None = None, progress: Progress | None = None,
+               echo: Callable[[str], None] = print, resume: Path | None = None,
+               executor: Executor | None = None) -> Path:
+    """Run (or finish) E1; returns the run folder."""
+    return run_experiment(recall_experiment_preset(config, threads=threads), out_dir,
+                          resume=resume, executor=executor, progress=progress, echo=echo)
 
 
 def recall_claims_from_csv(config: ExperimentConfig, run_dir: Path) -> list[dict[str, Any]]:
@@ -164,6 +204,6 @@ def recall_claims_from_csv(config: ExperimentConfig, run_dir: Path) -> list[dict
 
 
 
-def total_recall_steps(config: ExperimentConfig) -> int:
-    """Recall steps the experiment will run (for progress bars): one batch of all poses."""
-    return config.experiments.recall.steps
+def total_episodes(config: ExperimentConfig) -> int:
+    """Episodes (poses) the experiment runs (for progress bars)."""
+    return config.experiments.recall.poses

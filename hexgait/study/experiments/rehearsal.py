@@ -12,10 +12,10 @@ import numpy as np
 
 from hexgait.config import ExperimentConfig
 from hexgait.gait.paths import path_summary
-from hexgait.gait.patterns import PatternCodec, build_patterns
 from hexgait.gait.switching import turning_gaits
 from hexgait.hardware.virtual.robot import VirtualRobot
 from hexgait.runs import atomic_write
+from hexgait.study.rundata.motion import commanded_gaits
 
 
 def write_virtual_run(run_path: Path, config: ExperimentConfig, robot: VirtualRobot
@@ -63,25 +63,3 @@ def write_virtual_run(run_path: Path, config: ExperimentConfig, robot: VirtualRo
                                                 t_end=float(motion["t"][-1]), title=title),
                             run_path / "gait")
     return summary | robot.stats()
-
-
-def commanded_gaits(config: ExperimentConfig, motion: dict[str, np.ndarray],
-                    tolerance_deg: float = 1.0) -> tuple[list[float], list[str]]:
-    """The virtual robot knows no recalls, only the poses it is sent: (times, gaits) where the
-    servo targets reached a stored pattern's next pose (within `tolerance_deg` on every
-    joint), with that pattern's gait. A pose two gaits share keeps the gait before it. The
-    PC's run-robot folder has the recalls themselves."""
-    codec = PatternCodec.from_layout(config.layout)
-    patterns = build_patterns(config, codec)
-    poses = np.array([codec.pose_angles(p) for p in patterns.next_poses])  # (P, 12)
-    distance = np.abs(motion["target"][:, None, :] - poses[None]).max(axis=2)  # (n, P)
-    hits = distance < np.radians(tolerance_deg)
-    times: list[float] = []
-    gaits: list[str] = []
-    for i in np.flatnonzero(hits.any(axis=1)):
-        found = {patterns.gait_of[k] for k in np.flatnonzero(hits[i])}
-        now = gaits[-1] if gaits and gaits[-1] in found else min(found)
-        if not gaits or now != gaits[-1]:
-            times.append(float(motion["t"][i]))
-            gaits.append(now)
-    return times, gaits

@@ -16,8 +16,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -28,32 +27,23 @@ import numpy as np
 from hexgait.config import ExperimentConfig
 from hexgait.gait.baselines import build_controller
 from hexgait.gait.sensors import DistanceFaults, SensorFaults, TouchFaults
-from hexgait.runs import (
-    COMPLETED,
-    MANIFEST,
-    Run,
-    RunFolderError,
-    atomic_write,
-    file_record,
-    open_run,
-    read_manifest,
-    read_regular,
-    resume_run,
-    run_subdir,
-)
+from hexgait.runs import Run, atomic_write, read_regular
 from hexgait.sim.runner import BatchRun, run_episodes
 from hexgait.sim.world import EpisodeSpec
-from hexgait.study.engine.executors import execute
-from hexgait.study.engine.records import (
-    Progress,
-    claim,
-    manifest_config,
-    number_field,
-    one_line,
+from hexgait.study.engine.plan import Chunk
+from hexgait.study.engine.records import Progress, claim, one_line
+from hexgait.study.engine.runner import (
+    ChunkOutput,
+    EngineResult,
+    Executor,
+    Experiment,
+    run_experiment,
 )
 from hexgait.study.engine.table import DataError, csv_rows, same, typed
 from hexgait.study.measures.deviation import sample_aligned
 from hexgait.study.measures.statistics import CONFIDENCE, distinct_outcomes, mean_ci, spearman
+
+COMMAND = "sweep-sensor-errors"
 
 # ---------------------------------------------------------------------------------------------
 # Conditions
@@ -156,45 +146,40 @@ def condition_arrays(run: BatchRun, ids: list[int]) -> dict[str, np.ndarray]:
             "unstable": world.unstable[ids], "min_clearance": world.min_clearance[ids]}
 
 
-def _save_condition(run_dir: Path, c: Condition, arrays: dict[str, np.ndarray]
-                    ) -> dict[str, Any]:
-    """Write the condition's episodes whole (or not at all); returns the file's record."""
-    run_subdir(run_dir, EPISODES)
-    target = _episode_file(run_dir, c)
-    with atomic_write(target, "wb") as handle:
-        np.savez(handle, **{k: arrays[k] for k in _EPISODE_ARRAYS})
-    return file_record(target)
+def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    out = io.BytesIO()
+    np.savez(out, **{k: arrays[k] for k in _EPISODE_ARRAYS})
+    return out.getvalue()
 
 
-@dataclass(frozen=True)
-class SweepChunk:
-    """A batch of the sweep's conditions as plain data (the config as JSON, the conditions):
-    what an executor ships to a worker (study.executors)."""
-
-    id: int
-    config: dict[str, Any]
-    conditions: tuple[Condition, ...]
-
-
-@dataclass(frozen=True)
-class SweepChunkResult:
-    arrays: tuple[dict[str, np.ndarray], ...]  # one per condition, in the chunk's order
-    physics_steps: int
+def sweep_chunks(config: ExperimentConfig) -> list[Chunk]:
+    """The sweep's plan: its conditions (`episode_conditions`, the points) in batches of
+    `batch_episodes // seeds` conditions, each batch every seed of its conditions."""
+    s = config.experiments.sweep
+    count = len(episode_conditions(config))
+    per_batch = max(1, s.batch_episodes // s.seeds)
+    dump = config.model_dump(mode="json")
+    return [Chunk(i, start, dump, tuple(range(s.seeds)),
+                  points=tuple(range(start, min(start + per_batch, count))))
+            for i, start in enumerate(range(0, count, per_batch))]
 
 
-def run_sweep_chunk(chunk: SweepChunk, nthread: int | None = None) -> SweepChunkResult:
-    """Run the chunk's conditions as one lockstep batch; the arrays of each condition's
-    episode file. An episode's numbers do not depend on its batch (tests/test_batch.py)."""
+def run_sweep_chunk(chunk: Chunk, nthread: int | None = None) -> ChunkOutput:
+    """Run the chunk's conditions as one lockstep batch: each condition's episode file, and
+    the physics steps. An episode's numbers do not depend on its batch (tests/test_batch.py)."""
     from hexgait.config import config_from_mapping
 
     config = config_from_mapping(chunk.config, f"sweep chunk {chunk.id}")
     seeds = config.experiments.sweep.seeds
-    specs = [spec for c in chunk.conditions for spec in episode_specs(config, c)]
+    every = episode_conditions(config)
+    conditions = [every[i] for i in chunk.covers]
+    specs = [spec for c in conditions for spec in episode_specs(config, c)]
     batch = run_episodes(config, specs, build_controller(config),
                          nthread=nthread or config.experiments.threads or None)
-    arrays = tuple(condition_arrays(batch, list(range(j * seeds, (j + 1) * seeds)))
-                   for j in range(len(chunk.conditions)))
-    return SweepChunkResult(arrays, int(batch.world.physics_steps * len(specs)))
+    files = {episode_rel(c): _npz_bytes(condition_arrays(
+        batch, list(range(j * seeds, (j + 1) * seeds)))) for j, c in enumerate(conditions)}
+    return ChunkOutput(files=files,
+                       record={"physics_steps": int(batch.world.physics_steps * len(specs))})
 
 
 def _load_condition(run_dir: Path, c: Condition, seeds: int | None = None
@@ -348,141 +333,60 @@ def _write_tables(run_dir: Path, rows: list[dict[str, Any]]) -> list[dict[str, A
 # Running it
 
 
-def sweep_resume_config(run_dir: str | Path) -> ExperimentConfig:
-    """The config of the sweep run in `run_dir` (for `--resume` without a config)."""
-    return manifest_config(read_manifest(run_dir), str(Path(run_dir) / MANIFEST))
+def sweep_experiment(config: ExperimentConfig, *, threads: int | None = None) -> Experiment:
+    """The sweep as an engine experiment: batches of conditions, each condition's episodes a
+    file (episodes/<condition>.npz); episodes.csv, sweep.csv, figures and claims derived."""
+    s = config.experiments.sweep
+    conditions = episode_conditions(config)
 
+    def finish(run: Run, result: EngineResult) -> list[str]:
+        from hexgait.study.views import plots
 
-def _verify_episodes(run: Run, conditions: list[Condition], seeds: int) -> list[str]:
-    """On resume: keep an episode file only when its SHA-256 is the one the manifest recorded
-    when the condition finished and it loads as a whole condition; remove the others (they
-    are run again). Returns one line per removed file."""
-    recorded = run.manifest.get("episodes")
-    recorded = recorded if isinstance(recorded, dict) else {}
-    notes = []
-    for c in conditions:
-        path = _episode_file(run.path, c)
-        if not path.exists():
-            continue
-        reason = None
-        if recorded.get(c.key) is None:
-            reason = "no SHA-256 recorded for it in the manifest"
-        else:
-            try:
-                if file_record(path) != recorded[c.key]:
-                    reason = "its SHA-256 differs from the one recorded when it was written"
-                else:
-                    _load_condition(run.path, c, seeds)
-            except (OSError, ValueError) as exc:
-                reason = one_line(str(exc))
-        if reason is not None:
-            path.unlink()
-            recorded.pop(c.key, None)
-            notes.append(f"{episode_rel(c)}: {reason}; running the condition again")
-    run.update(episodes=recorded)
-    return notes
+        loaded: dict[str, dict[str, Any]] = {}  # every condition file, read once
+        rows = episode_rows(config, run.path, loaded)
+        table = _write_tables(run.path, rows)
+        claims = sweep_claims(config, rows)
+        plots.sweep_plots(config, run.path, rows, table, claims,
+                          {c.key: loaded[c.key] for c in conditions},
+                          sweep_conditions(config), REFERENCE)
+        run.update(claims=claims, confidence=CONFIDENCE, conditions_total=len(conditions),
+                   conditions_done=len(conditions),
+                   physics_steps=sum(int(r.get("physics_steps", 0))
+                                     for r in result.records.values()),
+                   distinct_outcomes_min=min(
+                       (r["distinct_outcomes"] for r in table if r["k"] > 0), default=None))
+        # each episode once (the reference and random at n = 1 stand in several rows)
+        outcomes = {k: sum(int(loaded[c.key][k].sum()) for c in conditions)
+                    for k in ("collided", "fell", "unstable")}
+        lines = [f"claim: {c['name']}: rho = {c['value']:+.3f} (p = {c['p']:.2g}; over "
+                 f"condition means {c['rho_condition_means']:+.3f}), threshold "
+                 f"{c['threshold']:+.2f} {'PASS' if c['pass'] else 'FAIL'}" for c in claims]
+        lines.append(f"sweep: {len(conditions)} conditions x {s.seeds} seeds = "
+                     f"{len(conditions) * s.seeds} episodes in {result.wall_s:.0f} s; "
+                     f"{outcomes['collided']} collided, {outcomes['fell']} fell, "
+                     f"{outcomes['unstable']} unstable")
+        return lines
 
-
-def _open(config: ExperimentConfig, out_dir: str | Path, resume: Path | None,
-          echo: Callable[[str], None]):
-    from hexgait.sim.model import model_file
-
-    if resume is None:
-        return open_run(out_dir, "sweep-sensor-errors", config, model_path=model_file())
-    source = str(Path(resume) / MANIFEST)
-    manifest = read_manifest(resume)
-    if manifest.get("command") != "sweep-sensor-errors":
-        raise RunFolderError(f"--resume {resume}: not a sweep-sensor-errors run "
-                             f"(command {one_line(repr(manifest.get('command')), 60)})")
-    if manifest.get("config") != config.model_dump(mode="json"):
-        manifest_config(manifest, source)  # an invalid recorded config says so first
-        raise RunFolderError(f"--resume {resume}: the config differs from the one that run "
-                             "started with; resume with the same config")
-    if manifest.get("status") == COMPLETED:
-        echo(f"{resume}: already complete")
-        return None
-    for key in ("physics_steps", "wall_seconds"):
-        number_field(manifest, key, source)
-    return resume_run(resume)
+    runner = partial(run_sweep_chunk, nthread=threads) if threads else run_sweep_chunk
+    return Experiment(COMMAND, config, sweep_chunks(config), runner, finish,
+                      mismatch="the config differs from the one that run started with; "
+                               "resume with the same config")
 
 
 def run_sweep(config: ExperimentConfig, out_dir: str | Path = "results", *,
               resume: Path | None = None, threads: int | None = None,
               progress: Progress | None = None, echo: Callable[[str], None] = print,
-              executor: Callable[..., Iterable[tuple[SweepChunk, SweepChunkResult]]]
-              | None = None) -> Path:
+              executor: Executor | None = None) -> Path:
     """Run (or finish) the sweep; returns the run folder. `executor`: where the batches run
     (`executors.bind(...)`; default this process, in order). Each finished batch's condition
     files are written at once, so an interrupted sweep resumes from them."""
-    from hexgait.study.views import plots
-
-    context = _open(config, out_dir, resume, echo)
-    if context is None:
-        return Path(resume)  # type: ignore[arg-type]
-    s = config.experiments.sweep
-    started = time.perf_counter()
-    conditions = episode_conditions(config)
-    with context as run:
-        run_dir = run.path
-        if resume is not None:
-            for note in _verify_episodes(run, conditions, s.seeds):
-                echo(f"resume: {note}")
-        recorded: dict[str, Any] = dict(run.manifest.get("episodes") or {})
-        pending = [c for c in conditions if not _episode_file(run_dir, c).exists()]
-        run.update(conditions_total=len(conditions),
-                   conditions_done=len(conditions) - len(pending),
-                   episodes_total=len(conditions) * s.seeds)
-        per_batch = max(1, s.batch_episodes // s.seeds)
-        physics_steps = run.manifest.get("physics_steps", 0)
-        loaded: dict[str, dict[str, Any]] = {}  # every condition file, read once
-        rows: list[dict[str, Any]] | None = None
-        dump = config.model_dump(mode="json")
-        chunks = [SweepChunk(i, dump, tuple(pending[start:start + per_batch]))
-                  for i, start in enumerate(range(0, len(pending), per_batch))]
-        fn = partial(run_sweep_chunk, nthread=threads) if threads else run_sweep_chunk
-        done = len(conditions) - len(pending)
-        for chunk, result in (executor or execute)(chunks, fn):
-            for c, arrays in zip(chunk.conditions, result.arrays, strict=True):
-                recorded[c.key] = _save_condition(run_dir, c, arrays)
-            physics_steps += result.physics_steps
-            done += len(chunk.conditions)
-            # the tables need the fault-free reference; a cluster may finish its batch later
-            if _episode_file(run_dir, REFERENCE).exists():
-                rows = episode_rows(config, run_dir, loaded)
-                table = _write_tables(run_dir, rows)
-            run.update(conditions_done=done, physics_steps=physics_steps, episodes=recorded)
-            if progress is not None:
-                progress(config.simulation.recall_steps)  # a batch is recall_steps steps
-        if rows is None:  # a resume with nothing left to run
-            rows = episode_rows(config, run_dir, loaded)
-            table = _write_tables(run_dir, rows)
-        claims = sweep_claims(config, rows)
-        plots.sweep_plots(config, run_dir, rows, table, claims,
-                          {c.key: loaded[c.key] for c in conditions},
-                          sweep_conditions(config), REFERENCE)
-        wall = round(time.perf_counter() - started + run.manifest.get("wall_seconds", 0), 3)
-        run.update(claims=claims, wall_seconds=wall, confidence=CONFIDENCE,
-                   distinct_outcomes_min=min(
-                       (r["distinct_outcomes"] for r in table if r["k"] > 0), default=None))
-    # each episode once (the reference and random at n = 1 stand in several rows)
-    outcomes = {k: sum(int(loaded[c.key][k].sum()) for c in conditions)
-                for k in ("collided", "fell", "unstable")}
-    for c in claims:
-        echo(f"claim: {c['name']}: rho = {c['value']:+.3f} (p = {c['p']:.2g}; over condition "
-             f"means {c['rho_condition_means']:+.3f}), threshold {c['threshold']:+.2f} "
-             f"{'PASS' if c['pass'] else 'FAIL'}")
-    echo(f"sweep: {len(conditions)} conditions x {s.seeds} seeds = {len(conditions) * s.seeds} "
-         f"episodes in {wall:.0f} s; {outcomes['collided']} collided, {outcomes['fell']} fell, "
-         f"{outcomes['unstable']} unstable")
-    echo(f"run folder: {run_dir}")
-    return run_dir
+    return run_experiment(sweep_experiment(config, threads=threads), out_dir, resume=resume,
+                          executor=executor, progress=progress, echo=echo)
 
 
-def total_recall_steps(config: ExperimentConfig) -> int:
-    """Recall steps the sweep will run (for progress bars)."""
-    s = config.experiments.sweep
-    batches = math.ceil(len(episode_conditions(config)) / max(1, s.batch_episodes // s.seeds))
-    return batches * config.simulation.recall_steps
+def total_episodes(config: ExperimentConfig) -> int:
+    """Episodes the sweep runs (for progress bars)."""
+    return len(episode_conditions(config)) * config.experiments.sweep.seeds
 
 
 # ---------------------------------------------------------------------------------------------

@@ -14,7 +14,6 @@ from hexgait.config import ExperimentConfig
 
 if TYPE_CHECKING:
     import pandas as pd
-    from matplotlib.figure import Figure
 
 #: Tables a run folder may hold, by the name load_run gives them.
 TABLES = {"trajectory": "trajectory.csv", "path": "path.csv", "joints": "joints.csv",
@@ -68,46 +67,23 @@ class RunData:
     def summary(self) -> dict[str, Any]:
         return dict(self.manifest.get("summary") or {})
 
-    def trajectory_figure(self, title: str = "") -> Figure:
-        """The top view coloured by the recalled gait (as trajectory.png)."""
-        from hexgait.gait.switching import gait_switches, turning_gaits
-        from hexgait.study.views.plots import gait_trajectory_figure
-
-        path = self.path_array()
-        turning = turning_gaits(self.config)
-        t, gaits = self.recall_gaits()
-        marks = []
-        if "trajectory" in self.tables:
-            rows = self.tables["trajectory"]
-            marks = [(float(rows["x"].iloc[k]), float(rows["y"].iloc[k]))
-                     for k in gait_switches(gaits, turning).steps]
-        return gait_trajectory_figure(self.config, path[path[:, 0] >= 0], t, gaits, turning,
-                                      title=title or self.folder.name, marks=marks)
-
     def has_gait_data(self) -> bool:
         return self.motion is not None or "joints" in self.tables
 
-    def gait_diagram(self, title: str = "", ax=None) -> Figure:
-        """The gait diagram (as gait.png); on `ax` when given."""
-        from hexgait.gait.switching import turning_gaits
+    def contact_series(self) -> tuple[np.ndarray, np.ndarray, float | None]:
+        """(t, contact (n, 6), end time) of the feet: motion.npz's samples, else joints.csv's
+        per-recall rows; RunDataError when the folder has neither."""
         from hexgait.names import CONTACT_COLUMNS
-        from hexgait.study.views.plots import gait_diagram_figure
 
-        recall_t, gaits = self.recall_gaits()
-        end = None
         if self.motion is not None:
             keep = self.motion["t"] >= 0
             t, contact = self.motion["t"][keep], self.motion["contact"][keep]
-            end = float(t[-1]) if len(t) else None
-        elif "joints" in self.tables:
+            return t, contact, float(t[-1]) if len(t) else None
+        if "joints" in self.tables:
             joints = self.tables["joints"]
             t, contact = joints["t"].to_numpy(), joints[list(CONTACT_COLUMNS)].to_numpy()
-            end = float(t[-1]) + self.config.simulation.phase_s if len(t) else None
-        else:
-            raise RunDataError(f"{self.folder}: has neither motion.npz nor joints.csv")
-        return gait_diagram_figure(t, contact, recall_t=recall_t, gaits=gaits,
-                                   turning=turning_gaits(self.config), t_end=end,
-                                   title=title or self.folder.name, ax=ax)
+            return t, contact, float(t[-1]) + self.config.simulation.phase_s if len(t) else None
+        raise RunDataError(f"{self.folder}: has neither motion.npz nor joints.csv")
 
     def path_array(self) -> np.ndarray:
         """path.csv as an (n, 4) array of t, x, y, yaw."""
@@ -117,12 +93,12 @@ class RunData:
 
     def recall_gaits(self) -> tuple[list[float], list[str]]:
         """(times, gaits) of the recalls (trajectory.csv), or for a virtual-robot folder of
-        the commanded poses (`rehearsal.commanded_gaits`)."""
+        the commanded poses (`rundata.motion.commanded_gaits`)."""
         if "trajectory" in self.tables:
             rows = self.tables["trajectory"]
             return rows["t"].astype(float).tolist(), rows["gait"].astype(str).tolist()
         if self.motion is not None:
-            from hexgait.study.experiments.rehearsal import commanded_gaits
+            from hexgait.study.rundata.motion import commanded_gaits
 
             return commanded_gaits(self.config, self.motion)
         return [], []

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hexgait.config import ExperimentConfig
+from hexgait.gait.patterns import PatternCodec, build_patterns
 from hexgait.names import JOINTS, LEGS
 from hexgait.runs import atomic_write
 
@@ -42,3 +44,25 @@ def read_motion(path: str | Path) -> dict[str, np.ndarray]:
     if any(len(out[k]) != n for k in MOTION_KEYS) or out["qpos"].ndim != 2:
         raise ValueError(f"{path}: its arrays do not have one row per sample")
     return out
+
+
+def commanded_gaits(config: ExperimentConfig, motion: dict[str, np.ndarray],
+                    tolerance_deg: float = 1.0) -> tuple[list[float], list[str]]:
+    """The virtual robot knows no recalls, only the poses it is sent: (times, gaits) where the
+    servo targets reached a stored pattern's next pose (within `tolerance_deg` on every
+    joint), with that pattern's gait. A pose two gaits share keeps the gait before it. The
+    PC's run-robot folder has the recalls themselves."""
+    codec = PatternCodec.from_layout(config.layout)
+    patterns = build_patterns(config, codec)
+    poses = np.array([codec.pose_angles(p) for p in patterns.next_poses])  # (P, 12)
+    distance = np.abs(motion["target"][:, None, :] - poses[None]).max(axis=2)  # (n, P)
+    hits = distance < np.radians(tolerance_deg)
+    times: list[float] = []
+    gaits: list[str] = []
+    for i in np.flatnonzero(hits.any(axis=1)):
+        found = {patterns.gait_of[k] for k in np.flatnonzero(hits[i])}
+        now = gaits[-1] if gaits and gaits[-1] in found else min(found)
+        if not gaits or now != gaits[-1]:
+            times.append(float(motion["t"][i]))
+            gaits.append(now)
+    return times, gaits

@@ -141,7 +141,7 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
             fig, axes = plots._subplots(len(with_gait), 1, squeeze=False, sharex=True,
                                         figsize=(8, 2.6 * len(with_gait)))
             for r, ax in zip(with_gait, axes[:, 0], strict=True):
-                r.gait_diagram(title=_label(r), ax=ax)
+                plots.run_gait_diagram(r, title=_label(r), ax=ax)
             plots.save_figure(fig, run.path / "gait")
         run.update(summary={"runs": table, "deviations": deviations,
                             "config_differences": len(diffs)})

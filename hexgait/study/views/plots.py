@@ -264,9 +264,10 @@ def similarity_plot(records: Sequence[StepRecord], stem: Path,
     save_figure(similarity_figure(records, turning), stem)
 
 
-def recall_plot(result, stem: Path, within_steps: int) -> None:
-    """Like the paper's Fig. 5: one thin line per pose, the median and the 10-90 % band."""
-    sim = 100 * result.similarity
+def recall_plot(similarity: np.ndarray, stem: Path, within_steps: int) -> None:
+    """Like the paper's Fig. 5 from (poses, steps) similarities: one thin line per pose, the
+    median and the 10-90 % band."""
+    sim = 100 * np.asarray(similarity, dtype=float)
     steps = np.arange(sim.shape[1])
     fig, ax = _subplots(figsize=(7, 4))
     for row in sim:
@@ -450,3 +451,35 @@ def write_run_figures(config: ExperimentConfig, folder: Path, records: Sequence[
         save_figure(similarity_figure(records, turning), folder / "similarity")
         written.append("similarity")
     return written
+
+
+# ---------------------------------------------------------------------------------------------
+# A run folder's figures (`hexgait.load_run`)
+
+
+def run_trajectory_figure(run, title: str = "") -> Figure:
+    """The top view of a loaded run (`hexgait.load_run`) coloured by the recalled gait (as
+    trajectory.png)."""
+    from hexgait.gait.switching import gait_switches, turning_gaits
+
+    path = run.path_array()
+    turning = turning_gaits(run.config)
+    t, gaits = run.recall_gaits()
+    marks = []
+    if "trajectory" in run.tables:
+        rows = run.tables["trajectory"]
+        marks = [(float(rows["x"].iloc[k]), float(rows["y"].iloc[k]))
+                 for k in gait_switches(gaits, turning).steps]
+    return gait_trajectory_figure(run.config, path[path[:, 0] >= 0], t, gaits, turning,
+                                  title=title or run.folder.name, marks=marks)
+
+
+def run_gait_diagram(run, title: str = "", ax=None) -> Figure:
+    """The gait diagram of a loaded run (as gait.png); on `ax` when given."""
+    from hexgait.gait.switching import turning_gaits
+
+    recall_t, gaits = run.recall_gaits()
+    t, contact, end = run.contact_series()
+    return gait_diagram_figure(t, contact, recall_t=recall_t, gaits=gaits,
+                               turning=turning_gaits(run.config), t_end=end,
+                               title=title or run.folder.name, ax=ax)

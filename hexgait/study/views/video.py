@@ -2,11 +2,9 @@
 on EGL or OSMesa) and written with imageio's ffmpeg, with the time, the recall, the recalled
 pattern and the gait drawn on each frame.
 
-Where the motion comes from: a `simulate` or `virtual-robot` folder keeps it (motion.npz:
-the full state at the path samples); a `recall` or `sweep` episode (chosen with --episode) is
-simulated again from the run's config and the episode's seed, which gives the same numbers
-(a batch of one is any batch's episode: tests/test_batch.py; a sweep episode's path is
-checked against the one stored). A `run-robot` folder has no simulated state to show.
+The motion to show (`RunMotion`) comes from `hexgait.study.experiments.episodes.run_motion`:
+a `simulate` or `virtual-robot` folder keeps it (motion.npz), a `recall` or `sweep` episode is
+simulated again. This module only draws it.
 
 MuJoCo picks its GL backend once per process, when it is imported: `gl_backend` tries
 MUJOCO_GL if set, else egl then osmesa, each in a short child process, so the command can
@@ -14,7 +12,6 @@ say in one line that none works instead of failing inside the renderer."""
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 import subprocess
@@ -101,119 +98,6 @@ class RunMotion:
     gaits: list[str] = field(default_factory=list)  # the gait in force from label_t on
     title: str = ""
     note: str = ""  # for the user (a re-simulated episode that differs, say)
-
-
-def _records(run_dir: Path) -> tuple[list[float], list[str], list[str]]:
-    path = run_dir / "trajectory.csv"
-    if not path.is_file():
-        return [], [], []
-    with path.open(newline="", encoding="utf-8") as handle:
-        rows = list(csv.DictReader(handle))
-    try:
-        return ([float(r["t"]) for r in rows],
-                [f"recall {int(r['step'])}: {r['pattern']}" for r in rows],
-                [r["gait"] for r in rows])
-    except (KeyError, ValueError) as exc:
-        raise VideoError(f"{path}: not a trajectory.csv of recalls ({exc})") from None
-
-
-def run_motion(run_dir: str | Path, episode: str | None = None) -> RunMotion:
-    """The motion of a run folder (and of which episode, for recall and sweep runs)."""
-    from hexgait.study.rundata.data import read_run_config
-    from hexgait.study.rundata.motion import MOTION_FILE, read_motion
-
-    run_dir = Path(run_dir)
-    manifest, config = read_run_config(run_dir)
-    command = manifest["command"]
-    if command in ("recall", "sweep-sensor-errors"):
-        if episode is None:
-            raise VideoError(f"{run_dir}: a {command} run holds many episodes; choose one "
-                             "with --episode " + ("POSE (0, 1, ...)" if command == "recall"
-                                                  else "CONDITION/SEED (e.g. none_k0_i1/0)"))
-        return (_recall_episode if command == "recall" else _sweep_episode)(config, run_dir,
-                                                                          episode)
-    if episode is not None:
-        raise VideoError(f"--episode: a {command} run has one episode; leave --episode out")
-    if command == "run-robot":
-        raise VideoError(f"{run_dir}: a run-robot folder holds no simulated state (the real "
-                         "robot's joints are in joints.csv); render the virtual robot's "
-                         "folder instead")
-    if not (run_dir / MOTION_FILE).is_file():
-        raise VideoError(f"{run_dir}: has no {MOTION_FILE} (the robot's state over time); "
-                         "it was made by an older hexgait or is not a simulate or "
-                         "virtual-robot run")
-    try:
-        motion = read_motion(run_dir / MOTION_FILE)
-    except ValueError as exc:
-        raise VideoError(str(exc)) from None
-    if command == "virtual-robot":
-        from hexgait.study.experiments.rehearsal import commanded_gaits
-
-        label_t, gaits = commanded_gaits(config, motion)
-        labels = [f"commanded: {g}" for g in gaits]
-    else:
-        label_t, labels, gaits = _records(run_dir)
-    return RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits,
-                     title=f"{command} {run_dir.name}")
-
-
-def _episode_motion(config: ExperimentConfig, spec, steps: int, memory=None, model=None
-                    ) -> tuple[RunMotion, np.ndarray]:
-    from hexgait.gait.memory import GaitMemory
-    from hexgait.sim.runner import run_episodes
-
-    memory = memory or GaitMemory.from_config(config)
-    run = run_episodes(config, [spec], memory, steps=steps, nthread=1, model=model,
-                       keep_motion=True)
-    motion = run.world.motion_arrays(0)
-    assert motion is not None
-    active = [s for s in run.steps if s.active[0]]
-    label_t = [s.t for s in active]
-    names = [memory.pattern_name(int(s.patterns[0])) for s in active]
-    gaits = [memory.gait_name(int(s.patterns[0])) for s in active]
-    labels = [f"recall {s.step}: {n}" for s, n in zip(active, names, strict=True)]
-    return (RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits),
-            run.world.path(0))
-
-
-def _recall_episode(config: ExperimentConfig, run_dir: Path, episode: str) -> RunMotion:
-    from hexgait.study.experiments.recall import recall_setup
-
-    run_config, memory, model, specs = recall_setup(config)
-    try:
-        pose = int(episode)
-    except ValueError:
-        pose = -1
-    if not 0 <= pose < len(specs):
-        raise VideoError(f"--episode {episode}: a recall run has poses 0 to {len(specs) - 1}")
-    rm, _ = _episode_motion(run_config, specs[pose], run_config.experiments.recall.steps,
-                            memory, model)
-    rm.title = f"recall {run_dir.name}, pose {pose}"
-    return rm
-
-
-def _sweep_episode(config: ExperimentConfig, run_dir: Path, episode: str) -> RunMotion:
-    from hexgait.study.experiments import sensor_sweep as sweep
-
-    key, _, seed_text = episode.partition("/")
-    conditions = {c.key: c for c in sweep.episode_conditions(config)}
-    seeds = config.experiments.sweep.seeds
-    if key not in conditions or not seed_text.isdigit() or not int(seed_text) < seeds:
-        raise VideoError(f"--episode {episode}: expected CONDITION/SEED with CONDITION one of "
-                         f"{', '.join(conditions)} and SEED 0 to {seeds - 1}")
-    condition, seed = conditions[key], int(seed_text)
-    rm, path = _episode_motion(config, sweep.episode_specs(config, condition)[seed],
-                               config.simulation.recall_steps)
-    rm.title = f"sweep {run_dir.name}, {key} seed {seed}"
-    try:
-        stored = sweep._load_condition(run_dir, condition)["paths"][seed]
-    except (ValueError, IndexError) as exc:
-        rm.note = f"the stored episode cannot be read to check against ({exc})"
-    else:
-        if stored.shape != path.shape or not np.allclose(stored, path, atol=1e-9):
-            rm.note = ("the episode simulated again differs from the path the sweep stored "
-                       "(another hexgait, MuJoCo or numba version?)")
-    return rm
 
 
 # ---------------------------------------------------------------------------------------------

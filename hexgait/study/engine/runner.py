@@ -1,0 +1,368 @@
+"""The one experiment engine: an `Experiment` (a plan of chunks, the function that runs a
+chunk, the table its rows go to, and what is derived from them) run in a run folder, new or
+resumed, on any executor. Every command that runs batches of episodes (`recall`,
+`sweep-sensor-errors`, `sweep`, `benchmark`) is an `Experiment` preset in
+`hexgait.study.experiments`; this module knows none of them.
+
+What the engine does, once for all of them:
+
+- opens the run folder (`runs.open_run`: a manifest with config, seed, versions, commit,
+  model hash, status) or reopens one to resume (same command, same plan digest, not
+  COMPLETED);
+- runs the pending chunks on the executor (`executors.bind(...)`, default this process) and,
+  as each finishes, writes its files whole (`ChunkOutput.files`), appends its rows to the
+  run's table (flushed and fsynced) and then records the chunk in the manifest with the
+  byte length and SHA-256 of those rows and of each file. So a run interrupted anywhere is
+  readable up to its last finished chunk, and marked INCOMPLETE;
+- on resume, keeps a finished chunk only when its rows and files are still exactly as
+  recorded; anything else (a torn last line, an edited number, a missing file) is dropped
+  and its chunk runs again;
+- writes the finished table in plan order (`TableSpec.order`), so the same plan gives the
+  same file whichever executor ran it, in whatever order the chunks came back;
+- hands the rows and each chunk's record to the experiment's `finish` (summary tables,
+  figures, claims), then seals the folder."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+from hexgait.config import ExperimentConfig
+from hexgait.runs import (
+    COMPLETED,
+    MANIFEST,
+    Run,
+    RunFolderError,
+    atomic_write,
+    create_exclusive,
+    file_sha256,
+    open_run,
+    read_manifest,
+    read_regular,
+    resume_run,
+    run_subdir,
+)
+from hexgait.study.engine.plan import Chunk, plan_sha256
+from hexgait.study.engine.records import Progress, number_field, one_line
+from hexgait.study.engine.table import (
+    TableSpec,
+    encode_header,
+    encode_rows,
+    parse_records,
+    plan_order,
+    typed_rows,
+)
+
+Rows = list[dict[str, Any]]
+Executor = Callable[[Sequence[Chunk], Callable[[Chunk], "ChunkOutput"]],
+                    Iterable[tuple[Chunk, "ChunkOutput"]]]
+#: The manifest's record of the plan and of every finished chunk.
+ENGINE_KEY = "engine"
+
+
+@dataclass(frozen=True)
+class ChunkOutput:
+    """What running a chunk gives: rows for the run's table, whole files (a path relative to
+    the run folder -> its bytes), and a small JSON-able record kept in the manifest."""
+
+    rows: Rows = field(default_factory=list)
+    files: dict[str, bytes] = field(default_factory=dict)
+    record: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class EngineResult:
+    """A finished plan: every row (typed, in plan order), each chunk's record by chunk id,
+    how many chunks this call ran, and the run's wall time so far (resumptions included)."""
+
+    rows: Rows
+    records: dict[int, dict[str, Any]]
+    ran: int
+    wall_s: float
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """An experiment preset: what its plan is, what a row holds, what is derived.
+
+    `run_chunk` must be picklable (a module function or a `functools.partial` of one) to run
+    on a Dask worker. `row_prefix(chunk)`: columns the client puts before each row (labels).
+    `finish(run, result)` writes what the experiment derives from the rows (summary tables,
+    figures, claims in the manifest) and returns the lines to print. `record`: extra
+    manifest fields of a new run. `mismatch`: what a resume with another plan is told."""
+
+    command: str
+    config: ExperimentConfig
+    chunks: Sequence[Chunk]
+    run_chunk: Callable[[Chunk], ChunkOutput]
+    finish: Callable[[Run, EngineResult], list[str]]
+    table: TableSpec | None = None
+    row_prefix: Callable[[Chunk], dict[str, Any]] | None = None
+    record: Mapping[str, Any] = field(default_factory=dict)
+    mismatch: str = "the plan differs from the one that run started with; resume with the " \
+                    "same config and options"
+
+    @property
+    def episodes(self) -> int:
+        return sum(c.episodes for c in self.chunks)
+
+
+def local_executor(chunks: Sequence[Chunk], fn: Callable[[Chunk], ChunkOutput]
+                   ) -> Iterator[tuple[Chunk, ChunkOutput]]:
+    """The chunks run here, one after another (each batch on every thread it is given)."""
+    from hexgait.study.engine.executors import execute
+
+    return execute(chunks, fn)
+
+
+def run_experiment(experiment: Experiment, out_dir: str | Path = "results", *,
+                   resume: str | Path | None = None, executor: Executor | None = None,
+                   progress: Progress | None = None,
+                   echo: Callable[[str], None] = print) -> Path:
+    """Run (or, with `resume`, finish) the experiment in a run folder; returns the folder.
+    `progress` is told the episodes of each chunk as it finishes (and, on resume, those
+    finished before)."""
+    from hexgait.sim.model import model_file
+
+    if resume is None:
+        context = open_run(out_dir, experiment.command, experiment.config,
+                           model_path=model_file(),
+                           extra={**experiment.record, "episodes_total": experiment.episodes})
+    else:
+        resume = Path(resume)
+        manifest = read_manifest(resume)
+        source = str(resume / MANIFEST)
+        if manifest.get("command") != experiment.command:
+            raise RunFolderError(f"--resume {resume}: not a {experiment.command} run (command "
+                                 f"{one_line(repr(manifest.get('command')), 60)})")
+        record = manifest.get(ENGINE_KEY)
+        if (not isinstance(record, dict)
+                or record.get("plan_sha256") != plan_sha256(experiment.chunks)):
+            raise RunFolderError(f"--resume {resume}: {experiment.mismatch}")
+        if manifest.get("status") == COMPLETED:
+            echo(f"{resume}: already complete")
+            return resume
+        number_field(manifest, "wall_seconds", source)
+        context = resume_run(resume)
+    with context as run:
+        result = run_plan(run, experiment, resume=resume is not None,
+                          executor=executor or local_executor, progress=progress, echo=echo)
+        lines = experiment.finish(run, result)
+    for line in lines:
+        echo(line)
+    echo(f"run folder: {run.path}")
+    return run.path
+
+
+def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
+             executor: Executor = local_executor, progress: Progress | None = None,
+             echo: Callable[[str], None] = print) -> EngineResult:
+    """Run the chunks of the plan that are not finished in the open run folder (see the
+    module's description); the rows and records of the whole plan."""
+    chunks = list(experiment.chunks)
+    table = experiment.table
+    started = time.perf_counter()
+    prior_wall = float(run.manifest.get("wall_seconds", 0) or 0)
+    finished: list[dict[str, Any]] = []
+    if resume:
+        finished = _verified(run, experiment, echo)
+    elif table is not None:
+        with create_exclusive(run.path / table.file) as handle:
+            handle.write(encode_header(table.fields))
+            handle.flush()
+            os.fsync(handle.fileno())
+    state = {"plan_sha256": plan_sha256(chunks), "chunks_total": len(chunks),
+             "table": table.file if table else None, "chunks": finished}
+    run.update(**{ENGINE_KEY: state})
+    done = {int(r["id"]) for r in finished}
+    by_id = {c.id: c for c in chunks}
+    if progress is not None:
+        for i in sorted(done):
+            progress(by_id[i].episodes)
+    pending = [c for c in chunks if c.id not in done]
+    ran = 0
+    with _appender(run, table) as append:
+        for chunk, output in executor(pending, experiment.run_chunk):
+            files = {rel: _write_file(run.path, rel, data) for rel, data in output.files.items()}
+            prefix = experiment.row_prefix(chunk) if experiment.row_prefix else {}
+            text = ""
+            if table is not None:
+                text = encode_rows(table.fields, ({**prefix, **r} for r in output.rows))
+            elif output.rows:
+                raise ValueError(f"chunk {chunk.id}: rows, but the experiment has no table")
+            data = text.encode("utf-8")
+            append(data)  # on disk (fsynced) before the chunk counts as finished
+            finished.append({"id": chunk.id, "bytes": len(data),
+                             "sha256": hashlib.sha256(data).hexdigest(), "files": files,
+                             "record": output.record})
+            ran += 1
+            run.update(**{ENGINE_KEY: {**state, "chunks": finished}},
+                       wall_seconds=round(prior_wall + time.perf_counter() - started, 3))
+            if progress is not None:
+                progress(chunk.episodes)
+    rows: Rows = []
+    if table is not None:
+        records = _table_records(run.path / table.file, table)
+        if len(finished) == len(chunks):
+            # chunks arrive in any order (a cluster, a resume): the finished file is written
+            # in plan order, so the same plan gives the same file whichever executor ran it
+            records = plan_order(table, records)
+            with atomic_write(run.path / table.file, newline="") as handle:
+                handle.write(encode_header(table.fields))
+                handle.write(_encode_records(records))
+        rows = typed_rows(table, records)
+    wall = round(prior_wall + time.perf_counter() - started, 3)
+    run.update(wall_seconds=wall)
+    return EngineResult(rows, {int(r["id"]): r.get("record") or {} for r in finished}, ran,
+                        wall)
+
+
+# ---------------------------------------------------------------------------------------------
+# Writing
+
+
+class _Appender:
+    def __init__(self, path: Path | None):
+        self.handle = None
+        if path is not None:
+            fd = os.open(path, os.O_WRONLY | os.O_APPEND | getattr(os, "O_NOFOLLOW", 0))
+            self.handle = os.fdopen(fd, "ab")
+
+    def __call__(self, data: bytes) -> None:
+        if self.handle is None or not data:
+            return
+        self.handle.write(data)
+        self.handle.flush()
+        os.fsync(self.handle.fileno())
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.handle is not None:
+            self.handle.close()
+
+
+def _appender(run: Run, table: TableSpec | None) -> _Appender:
+    return _Appender(run.path / table.file if table is not None else None)
+
+
+def _safe_rel(rel: str) -> PurePosixPath:
+    path = PurePosixPath(rel)
+    if path.is_absolute() or not path.parts or any(p in ("", ".", "..") for p in path.parts):
+        raise ValueError(f"a chunk's file {rel!r}: not a plain path inside the run folder")
+    return path
+
+
+def _write_file(run_dir: Path, rel: str, data: bytes) -> str:
+    """The chunk's file written whole (or not at all); its SHA-256."""
+    path = _safe_rel(rel)
+    parent = run_dir
+    for part in path.parts[:-1]:
+        parent = run_subdir(parent, part)
+    with atomic_write(parent / path.name, "wb") as handle:
+        handle.write(data)
+    return hashlib.sha256(data).hexdigest()
+
+
+def _encode_records(records: Iterable[Sequence[str]]) -> str:
+    import csv
+    import io
+
+    out = io.StringIO(newline="")
+    csv.writer(out).writerows(records)
+    return out.getvalue()
+
+
+def _table_records(path: Path, table: TableSpec) -> list[list[str]]:
+    content = read_regular(path).decode("utf-8")
+    records = parse_records(content, table.file)
+    if not records or records[0] != list(table.fields):
+        raise RunFolderError(f"{path}: its columns are not the experiment's")
+    return records[1:]
+
+
+# ---------------------------------------------------------------------------------------------
+# Resuming
+
+
+def _verified(run: Run, experiment: Experiment, echo: Callable[[str], None]
+              ) -> list[dict[str, Any]]:
+    """The finished chunks whose rows and files are exactly as recorded; the table rewritten
+    to hold only their rows. Everything else is dropped (said on `echo`) and runs again."""
+    state = run.manifest.get(ENGINE_KEY) or {}
+    recorded = state.get("chunks")
+    ids = {c.id for c in experiment.chunks}
+    if not isinstance(recorded, list):
+        recorded = []
+    table = experiment.table
+    content = b""
+    if table is not None:
+        path = run.path / table.file
+        try:
+            content = read_regular(path) if path.exists() else b""
+        except OSError as exc:
+            raise RunFolderError(f"{path}: cannot be read ({type(exc).__name__})") from None
+        header = encode_header(table.fields).encode()
+        if content and not content.startswith(header):
+            echo(f"resume: {table.file}: its header is not the experiment's; every chunk runs "
+                 "again")
+            content = b""
+            recorded = []
+        offset = len(header)
+    kept: list[dict[str, Any]] = []
+    segments: list[bytes] = []
+    seen: set[int] = set()
+    for rec in recorded:
+        ok = (isinstance(rec, dict) and rec.get("id") in ids and rec.get("id") not in seen
+              and isinstance(rec.get("bytes"), int) and rec["bytes"] >= 0
+              and isinstance(rec.get("sha256"), str) and isinstance(rec.get("files", {}), dict))
+        if not ok:
+            echo(f"resume: {ENGINE_KEY}.chunks: an unreadable or repeated record dropped; its "
+                 "chunk runs again")
+            continue
+        segment = b""
+        if table is not None:
+            segment = content[offset:offset + rec["bytes"]]
+            offset += rec["bytes"]
+            if hashlib.sha256(segment).hexdigest() != rec["sha256"]:
+                echo(f"resume: {table.file}: the rows of chunk {rec['id']} are not as recorded "
+                     "(edited or torn); the chunk runs again")
+                continue
+        bad = next(((rel, why) for rel, digest in rec.get("files", {}).items()
+                    if (why := _file_problem(run.path, rel, digest))), None)
+        if bad is not None:
+            echo(f"resume: {bad[0]}: {bad[1]}; its chunk ({rec['id']}) runs again")
+            continue
+        seen.add(rec["id"])
+        kept.append(rec)
+        segments.append(segment)
+    if table is not None:
+        tail = len(content) - offset if content else 0
+        if tail > 0:
+            echo(f"resume: {table.file}: {tail} byte(s) after the last finished chunk (an "
+                 "unfinished chunk) dropped; it runs again")
+        with atomic_write(run.path / table.file, "wb") as handle:
+            handle.write(encode_header(table.fields).encode() + b"".join(segments))
+    return kept
+
+
+def _file_problem(run_dir: Path, rel: str, digest: Any) -> str | None:
+    """Why a chunk's file is not as recorded, or None when it is."""
+    try:
+        path = run_dir / _safe_rel(rel)
+    except ValueError as exc:
+        return str(exc)
+    if path.is_symlink() or not path.is_file():
+        return "missing"
+    try:
+        if not isinstance(digest, str) or file_sha256(path) != digest:
+            return "its SHA-256 differs from the one recorded when it was written"
+    except OSError as exc:
+        return f"cannot be read ({type(exc).__name__})"
+    return None

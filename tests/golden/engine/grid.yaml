@@ -1,0 +1,2 @@
+# tests/test_engine_golden.py: the base config of the golden `hexgait sweep`
+simulation: {recall_steps: 8}
