@@ -25,7 +25,7 @@ def _lint(cwd: Path, pythonpath: Path) -> subprocess.CompletedProcess:
 def test_import_contracts_hold():
     out = _lint(REPO, REPO)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "4 kept, 0 broken" in out.stdout
+    assert "6 kept, 0 broken" in out.stdout
 
 
 @pytest.mark.parametrize(("module", "upward"), [
@@ -33,6 +33,12 @@ def test_import_contracts_hold():
     ("sim/world.py", "from hexgait.hardware import protocol"),  # sibling rooms
     ("hardware/robot.py", "import hexgait.sim.world"),  # only the virtual body may
     ("names.py", "import hexgait.gait.associatron"),  # the foundation imports nothing above
+    # inside study: the engine knows no experiment, the views none either
+    ("study/engine/runner.py", "from hexgait.study.experiments import recall"),
+    ("study/engine/plan.py", "from hexgait.study.views import plots"),
+    ("study/views/video.py", "from hexgait.study.experiments import sensor_sweep"),
+    ("study/rundata/check.py", "from hexgait.study.experiments import registry"),
+    ("study/measures/statistics.py", "from hexgait.study.engine import table"),
 ])
 def test_an_upward_import_breaks_the_contract(tmp_path, module, upward):
     shutil.copytree(REPO / "hexgait", tmp_path / "hexgait",
@@ -114,6 +120,17 @@ def test_each_room_is_a_folder():
     assert rooms == {"gait", "sim", "hardware", "study", "cli"}
     flat = {p.stem for p in (REPO / "hexgait").glob("*.py")} - {"__init__"}
     assert flat == {"names", "config", "reading", "runs"}
+
+
+def test_study_is_in_rooms_of_modules_under_500_lines():
+    study = REPO / "hexgait" / "study"
+    rooms = {p.name for p in study.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    assert rooms == {"engine", "experiments", "views", "rundata", "measures"}
+    assert [p.name for p in study.glob("*.py")] == ["__init__.py"]
+    sizes = {p.relative_to(study).as_posix(): len(p.read_text().splitlines())
+             for p in study.rglob("*.py")}
+    assert len(sizes) > 25
+    assert {name: n for name, n in sizes.items() if n > 500} == {}
 
 
 def test_gait_memory_is_a_gait_controller(memory):
