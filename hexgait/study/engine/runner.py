@@ -48,7 +48,7 @@ from hexgait.runs import (
     run_subdir,
 )
 from hexgait.study.engine.plan import Chunk, plan_sha256
-from hexgait.study.engine.records import Progress, number_field, one_line
+from hexgait.study.engine.records import Progress, manifest_config, number_field, one_line
 from hexgait.study.engine.table import (
     TableSpec,
     encode_header,
@@ -144,10 +144,14 @@ def run_experiment(experiment: Experiment, out_dir: str | Path = "results", *,
         if (not isinstance(record, dict)
                 or record.get("plan_sha256") != plan_sha256(experiment.chunks)):
             raise RunFolderError(f"--resume {resume}: {experiment.mismatch}")
+        if manifest.get("config") != experiment.config.model_dump(mode="json"):
+            manifest_config(manifest, source)  # an invalid recorded config says so first
+            raise RunFolderError(f"--resume {resume}: {experiment.mismatch}")
         if manifest.get("status") == COMPLETED:
             echo(f"{resume}: already complete")
             return resume
-        number_field(manifest, "wall_seconds", source)
+        for key in ("physics_steps", "wall_seconds"):
+            number_field(manifest, key, source)
         context = resume_run(resume)
     with context as run:
         result = run_plan(run, experiment, resume=resume is not None,
