@@ -442,3 +442,20 @@ def _format_error(root: type[BaseModel], source: str, err: Mapping[str, Any]) ->
         return _one_line(f"{source}: {key}: required key is missing")
     message = _cut(str(err.get("msg", "invalid value")), 160)
     return _one_line(f"{source}: {key}: {message} (got {_shown(value)})")
+
+
+#: The environment variable that caps hexgait's batch-physics threads.
+THREADS_ENV = "HEXGAIT_THREADS"
+MAX_THREADS = 1024
+
+
+def thread_limit() -> int | None:
+    """The process's cap on batch-physics threads (HEXGAIT_THREADS), or None: no cap.
+    ConfigError (one line naming the variable, its value and what is allowed) otherwise."""
+    raw = os.environ.get(THREADS_ENV, "").strip()
+    if not raw:
+        return None
+    if not raw.isdigit() or not 1 <= int(raw) <= MAX_THREADS:
+        raise ConfigError([f"{THREADS_ENV}={_cut(raw, 40)!r}: expected an integer 1..{MAX_THREADS}"
+                           " (or unset: every core)"])
+    return int(raw)

@@ -57,9 +57,56 @@ class RunFolderError(ValueError):
     """A run folder or manifest that cannot be used; the message is one line naming the file."""
 
 
+class RunInterrupted(Exception):
+    """Raised from inside a run to stop it as an interruption (status INCOMPLETE, sealed, and
+    resumable), as Ctrl-C does: a cluster that went away mid-run, say."""
+
+
+class RunLocked(RunFolderError):
+    """Another live process is writing the run folder."""
+
+
+def _lock(path: Path) -> int:
+    """An exclusive OS lock on the run folder itself (flock on the directory), held while a
+    process writes it and released by the kernel when that process dies, so a crashed run
+    can be resumed and a live one cannot be written twice. Returns the descriptor."""
+    import fcntl
+
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | _NOFOLLOW)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise RunLocked(f"{path}: another hexgait process is writing this run folder (it is "
+                        "locked); wait for it to end or stop it, then resume") from None
+    except OSError:
+        os.close(fd)
+        raise
+    return fd
+
+
+def _inside_run(path: Path) -> Path | None:
+    """The run folder that `path` is (or lies inside), if any."""
+    for folder in [path, *path.parents]:
+        if (folder / MANIFEST).is_file():
+            return folder
+    return None
+
+
+def refuse_inside_run(path: str | Path, what: str) -> None:
+    """RunFolderError when `path` would write into an existing run folder: a run folder is
+    its own command's, and a file added after it is sealed would fail `hexgait check`."""
+    found = _inside_run(Path(os.path.abspath(path)))
+    if found is not None:
+        raise RunFolderError(f"{what} {path}: inside the run folder {found}; a run folder is "
+                             "written only by its own command (choose a path outside it)")
+
+
 def new_run_dir(parent: str | Path, command: str) -> Path:
-    """Create and return a fresh folder `parent/<command>-<UTC timestamp>[-n]`."""
+    """Create and return a fresh folder `parent/<command>-<UTC timestamp>[-n]`; a parent that
+    is (or lies inside) a run folder is refused (RunFolderError)."""
     parent = Path(parent)
+    refuse_inside_run(parent, "--out")
     parent.mkdir(parents=True, exist_ok=True)
     stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%dT%H%M%SZ")
     for n in range(1000):
@@ -323,6 +370,7 @@ def open_run(parent: str | Path, command: str, config: ExperimentConfig, *,
     FAILED (an exception) or INCOMPLETE (KeyboardInterrupt / SystemExit), sealed (`Run.end`).
     A status the body set itself (FAILED, INCOMPLETE) is kept."""
     path = new_run_dir(parent, command)
+    lock = _lock(path)
     run = Run(path)
     run.update(
         command=command,
@@ -337,8 +385,11 @@ def open_run(parent: str | Path, command: str, config: ExperimentConfig, *,
         model_sha256=file_sha256(model_path) if model_path else None,
         **(extra or {}),
     )
-    with _tracked(run):
-        yield run
+    try:
+        with _tracked(run):
+            yield run
+    finally:
+        os.close(lock)
 
 
 def clean_for_resume(run_dir: str | Path) -> list[str]:
@@ -363,7 +414,21 @@ def resume_run(path: str | Path) -> Iterator[Run]:
     """Reopen an earlier run folder to finish it; the manifest records each resumption and
     what was removed from the folder before (links, temporary files: `clean_for_resume`)."""
     path = Path(path)
-    run = Run(path, read_manifest(path))
+    read_manifest(path)
+    lock = _lock(path)
+    try:
+        with _resumed(path) as run:
+            yield run
+    finally:
+        os.close(lock)
+
+
+@contextmanager
+def _resumed(path: Path) -> Iterator[Run]:
+    run = Run(path, read_manifest(path))  # read again under the lock
+    if run.manifest.get("status") == COMPLETED:
+        raise RunFolderError(f"{path}: already complete (it finished while this resume "
+                             "waited); nothing to resume")
     resumed = run.manifest.get("resumed", [])
     if not isinstance(resumed, list):
         raise RunFolderError(f"{path / MANIFEST}: 'resumed' is not a list")
@@ -387,7 +452,7 @@ def _now() -> str:
 def _tracked(run: Run) -> Iterator[Run]:
     try:
         yield run
-    except (KeyboardInterrupt, SystemExit):
+    except (KeyboardInterrupt, SystemExit, RunInterrupted):
         # a run that already knows it failed (a robot whose disarm was not confirmed) stays
         # FAILED when it is interrupted too
         failed = run.manifest.get("status") == FAILED

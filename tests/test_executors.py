@@ -161,6 +161,7 @@ def test_unreachable_scheduler_is_one_line_within_the_timeout(monkeypatch, via_e
 
 
 def test_thread_cap(monkeypatch, short_config):
+    from hexgait.reading import ConfigError
     from hexgait.sim.world import THREADS_ENV, BatchWorld, EpisodeSpec, default_threads
 
     monkeypatch.setenv(THREADS_ENV, "1")
@@ -168,7 +169,7 @@ def test_thread_cap(monkeypatch, short_config):
     # an explicit thread count (a config's experiments.threads) is capped too
     assert BatchWorld(short_config, [EpisodeSpec(seed=1)] * 2, nthread=2).nthread == 1
     monkeypatch.setenv(THREADS_ENV, "zero")
-    with pytest.raises(ValueError, match=THREADS_ENV):
+    with pytest.raises(ConfigError, match=THREADS_ENV):
         default_threads()
 
 

@@ -48,10 +48,34 @@ app.add_typer(grid.app)  # sweep (any config keys; local or Dask)
 DEBUG_VARIABLE = "HEXGAIT_DEBUG"
 
 
+def _terminate_as_interrupt() -> None:
+    """SIGTERM (what `timeout`, SLURM and container stops send) ends a run as Ctrl-C does:
+    the run folder is marked INCOMPLETE and sealed, and can be resumed."""
+    import signal
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    signal.signal(signal.SIGTERM, interrupt)
+
+
+def _check_environment() -> None:
+    """The environment variables hexgait reads, checked before any command runs."""
+    from hexgait.reading import ConfigError, thread_limit
+
+    try:
+        thread_limit()
+    except ConfigError as exc:
+        typer.echo(f"error: {exc.problems[0]}", err=True)
+        sys.exit(2)
+
+
 def main() -> None:
     """The `hexgait` program. Bad input is each command's one-line error (exit 2); an
     exception no command expected is a bug: one line naming it and the file that keeps its
     traceback, exit 3 (or the traceback itself with HEXGAIT_DEBUG=1)."""
+    _terminate_as_interrupt()
+    _check_environment()
     try:
         app()
     except Exception as exc:

@@ -58,6 +58,9 @@ def render(
             raise VideoError(f"--camera {camera}: one of {', '.join(CAMERAS)}")
         width_height = parse_size(size)
         target = out or default_out(run_dir, episode)
+        from hexgait.runs import refuse_inside_run
+
+        refuse_inside_run(target, "--out")  # a sealed run folder is its own command's
         if target.exists() or target.is_symlink():
             raise VideoError(f"{target}: exists; refusing to overwrite it (choose --out)")
         gl_backend()  # before mujoco is imported
@@ -132,8 +135,12 @@ def export_world(
     if out is None:
         sys.stdout.write(text)
         return
-    from hexgait.runs import create_exclusive
+    from hexgait.runs import RunFolderError, create_exclusive, refuse_inside_run
 
+    try:
+        refuse_inside_run(out, "--out")
+    except RunFolderError as exc:
+        raise fail(str(exc), 2) from None
     try:
         with create_exclusive(out, newline=None) as handle:
             handle.write(text)

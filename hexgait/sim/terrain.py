@@ -24,6 +24,7 @@ TERRAIN_STREAM = 101
 MAX_SAMPLES = 4_000_000
 MAX_BOXES = 5_000
 MAX_FILE_SIDE = 4096
+MAX_FILE_BYTES = 256 << 20  # a 4096 x 4096 array of float64 is 128 MiB
 #: Where steps and gaps begin ahead of the start when start_m is null: past the front feet
 #: (0.14 m ahead of the torso centre) with room for the settle.
 DEFAULT_START_M = 0.3
@@ -208,18 +209,25 @@ def _relief(t: TerrainConfig, p: dict, rng: np.random.Generator) -> HeightGrid:
 
 def _from_file(t: TerrainConfig, elevation: float) -> HeightGrid:
     """A .npy array (row 0 at -y, MuJoCo's order) or a grayscale .png (seen as a map from
-    above: its top row at +y), scaled to [0, elevation_m]."""
+    above: its top row at +y), scaled to [0, elevation_m]. The file's size, and the array's or
+    image's shape and type from its header, are checked before anything is decoded."""
     assert t.path is not None
     path = Path(t.path)
     key = "world.terrain.path"
     try:
+        size = path.stat().st_size
+        if not path.is_file():
+            raise ConfigError([f"{key}: {str(path)!r} is not a regular file"])
+        if size > MAX_FILE_BYTES:
+            raise ConfigError([f"{key}: {str(path)!r} is {size:,} bytes; at most "
+                               f"{MAX_FILE_BYTES:,} are allowed"])
         if path.suffix.lower() == ".npy":
-            data = np.load(path, allow_pickle=False)
+            data = _read_npy(path, key)
         else:
-            data = np.flipud(_read_png(path))
+            data = np.flipud(_read_png(path, key))
     except ConfigError:
         raise
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, EOFError, SyntaxError) as exc:
         raise ConfigError([f"{key}: cannot read {str(path)!r}: {str(exc)[:160]}"]) from None
     if data.ndim != 2 or min(data.shape) < 2 or max(data.shape) > MAX_FILE_SIDE \
             or data.dtype.kind not in "iuf":
@@ -233,19 +241,49 @@ def _from_file(t: TerrainConfig, elevation: float) -> HeightGrid:
     return HeightGrid(heights, tuple(t.center), (t.size_m[0] / 2, t.size_m[1] / 2))
 
 
-def _read_png(path: Path) -> np.ndarray:
-    try:
-        import imageio.v3 as iio
-        image = np.asarray(iio.imread(path))
-    except ImportError:
+def _shape_problem(path: Path, key: str, shape: tuple[int, ...], kind: str) -> None:
+    if len(shape) != 2 or min(shape) < 2 or max(shape) > MAX_FILE_SIDE or kind not in "iuf":
+        raise ConfigError([f"{key}: {str(path)!r} must hold a 2-d array of numbers, each side "
+                           f"2..{MAX_FILE_SIDE}; its header says shape {shape} of kind "
+                           f"{kind!r}"])
+
+
+def _read_npy(path: Path, key: str) -> np.ndarray:
+    """The array, after its header's shape and dtype are checked (a header may claim any
+    size; nothing is allocated before the check)."""
+    from numpy.lib import format as npy
+
+    with path.open("rb") as handle:
+        version = npy.read_magic(handle)
+        read_header = {(1, 0): npy.read_array_header_1_0,
+                       (2, 0): npy.read_array_header_2_0}.get(version)
+        if read_header is None:
+            raise ConfigError([f"{key}: {str(path)!r}: .npy format version {version} is not "
+                               "supported"])
+        shape, _fortran, dtype = read_header(handle)
+        _shape_problem(path, key, tuple(shape), dtype.kind)
+    return np.load(path, allow_pickle=False)
+
+
+def _read_png(path: Path, key: str) -> np.ndarray:
+    """The image's pixels, after its header's size is checked (Pillow reads the header
+    first, decoding only on demand)."""
+    import warnings
+
+    from PIL import Image
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # sized below
         try:
-            from PIL import Image
-        except ImportError:
-            raise ConfigError(["world.terrain.path: reading a .png needs imageio or Pillow, "
-                               "neither is installed (pip install imageio), or save the heights "
-                               "with numpy.save as .npy"]) from None
-        with Image.open(path) as img:
-            image = np.asarray(img)
+            img = Image.open(path)
+        except Image.DecompressionBombError:
+            raise ConfigError([f"{key}: {str(path)!r}: its header claims an image of over "
+                               f"{2 * Image.MAX_IMAGE_PIXELS:,} pixels; each side must be "
+                               f"2..{MAX_FILE_SIDE}"]) from None
+    with img:
+        width, height = img.size
+        _shape_problem(path, key, (height, width), "u")
+        image = np.asarray(img)
     if image.ndim == 3:
         if image.shape[2] == 4:
             image = image[..., :3]

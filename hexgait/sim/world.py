@@ -30,6 +30,7 @@ from hexgait.gait.sensors import (
     episode_rng,
 )
 from hexgait.names import DISTANCE_SENSOR, JOINTS, LEGS, ORIENTATION_SENSOR
+from hexgait.reading import THREADS_ENV, thread_limit  # noqa: F401 (THREADS_ENV: re-exported)
 from hexgait.sim.model import OBSTACLE_PREFIX, TERRAIN_GROUP, build_model
 from hexgait.sim.randomization import EpisodeVariation
 
@@ -44,19 +45,6 @@ _INSTABILITY_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
 #: The most threads the batch physics may use in this process, when set to a positive
 #: integer. Dask workers run with it at 1 (hexgait.study.engine.executors): each worker is already
 #: one of many processes, and more threads each would oversubscribe the cores.
-THREADS_ENV = "HEXGAIT_THREADS"
-
-
-def thread_limit() -> int | None:
-    """The process's cap on batch-physics threads (HEXGAIT_THREADS), or None: no cap."""
-    raw = os.environ.get(THREADS_ENV, "").strip()
-    if not raw:
-        return None
-    if not raw.isdigit() or int(raw) < 1:
-        raise ValueError(f"{THREADS_ENV}={raw!r}: expected a positive integer")
-    return int(raw)
-
-
 def default_threads() -> int:
     """This machine's cores (the process's CPU affinity), at most HEXGAIT_THREADS."""
     cores = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")

@@ -38,9 +38,12 @@ import json
 import logging
 import os
 from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import CancelledError
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
+
+from hexgait.runs import RunInterrupted
 
 EXECUTORS = ("local", "dask")
 MISSING_EXTRA = ("--executor dask needs `pip install 'hexgait[cluster]'` "
@@ -56,6 +59,11 @@ DEFAULT_DASHBOARD = ":8787"
 
 class ExecutorError(RuntimeError):
     """A problem with where the chunks run, in one line for the CLI."""
+
+
+class ExecutorLost(ExecutorError, RunInterrupted):
+    """The cluster went away mid-run (the scheduler died or stopped answering, a chunk was
+    cancelled): the run stops as an interruption (INCOMPLETE) and can be resumed."""
 
 
 class WorkerMismatch(ExecutorError):
@@ -224,17 +232,21 @@ def _run_dask(distributed, chunks: list[Any], keys: list[str], fn: Callable[[Any
                 silence_logs=logging.ERROR, **local_dashboard(dashboard_address))
             client = distributed.Client(cluster, timeout=timeout_s)
         else:
-            client = _connect(distributed, address, timeout_s)
+            client = _within(timeout_s, f"the Dask scheduler at {address}: no answer to the "
+                             "handshake", _connect, distributed, address, timeout_s)
             try:
-                client.wait_for_workers(1, timeout=timeout_s)
+                _within(timeout_s, f"the Dask scheduler at {address}: no worker",
+                        client.wait_for_workers, 1, timeout=timeout_s)
             except (TimeoutError, OSError):
                 raise ExecutorError(f"the Dask scheduler at {address} has no worker after "
                                     f"{timeout_s:g} s") from None
         expected = code_fingerprint()
-        check_workers(client, expected)
+        where = address or "the LocalCluster"
+        _within(timeout_s, f"{where}: the workers did not answer", check_workers, client,
+                expected)
         # a LocalCluster asked for none still serves /health on some port: no dashboard
-        info = _info(client, local_cluster=cluster is not None,
-                     dashboard=cluster is None or dashboard_address is not None)
+        info = _within(timeout_s, f"{where}: the workers did not answer", _info, client,
+                       cluster is not None, cluster is None or dashboard_address is not None)
         if on_progress is not None:
             on_progress(ExecutorEvent("ready", info, 0, len(chunks)))
         for chunk, key in zip(chunks, keys, strict=True):
@@ -244,7 +256,7 @@ def _run_dask(distributed, chunks: list[Any], keys: list[str], fn: Callable[[Any
         done = 0
         # this client's loop: as_completed would take the default client's, another one
         # when the process has several clients
-        for future in distributed.as_completed(list(pending), loop=client.loop):
+        for future in _as_completed(distributed, client, list(pending), timeout_s, where):
             chunk = pending.pop(future)
             try:
                 result = future.result()
@@ -252,6 +264,10 @@ def _run_dask(distributed, chunks: list[Any], keys: list[str], fn: Callable[[Any
                 raise ExecutorError(f"chunk {getattr(chunk, 'chunk_id', future.key)}: its "
                                     f"workers died each time they ran it ({exc}); see the "
                                     "worker logs") from None
+            except CancelledError:
+                raise ExecutorLost(f"{where}: chunk {getattr(chunk, 'id', future.key)} was "
+                                   "cancelled (the scheduler went away?); the finished chunks "
+                                   "are recorded: resume with --resume RUN_DIR") from None
             future.release()  # the worker may drop the result now: memory stays flat
             done += 1
             if on_progress is not None:
@@ -264,6 +280,55 @@ def _run_dask(distributed, chunks: list[Any], keys: list[str], fn: Callable[[Any
             client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _within(seconds: float, what: str, fn: Callable[..., Any], *args: Any, **kwargs: Any
+            ) -> Any:
+    """fn(*args, **kwargs), or ExecutorError when it has not returned within `seconds`: a
+    peer that accepts a connection and never answers must not hang the run. (The call goes
+    on in a daemon thread; it cannot be cancelled, only left behind.)"""
+    import threading
+
+    out: dict[str, Any] = {}
+
+    def call() -> None:
+        try:
+            out["value"] = fn(*args, **kwargs)
+        except BaseException as exc:  # handed to the caller's thread below
+            out["error"] = exc
+
+    thread = threading.Thread(target=call, name="hexgait-deadline", daemon=True)
+    thread.start()
+    thread.join(seconds + 1.0)  # the call's own timeout first, when it has one
+    if thread.is_alive():
+        raise ExecutorError(f"{what} within {seconds:g} s (--timeout)")
+    if "error" in out:
+        raise out["error"]
+    return out.get("value")
+
+
+def _as_completed(distributed, client, futures: list[Any], timeout_s: float, where: str
+                  ) -> Iterator[Any]:
+    """The futures as they finish; ExecutorLost when the client has been cut off from the
+    scheduler for longer than `timeout_s` (a chunk may run for hours; a silent scheduler
+    may not stop the run for longer than the timeout)."""
+    import time
+
+    done = distributed.as_completed(futures, loop=client.loop)
+    cut_since = None
+    while not done.is_empty():
+        if done.has_ready():
+            yield next(done)
+            continue
+        if client.status == "running":
+            cut_since = None
+        else:
+            cut_since = cut_since if cut_since is not None else time.monotonic()
+            if time.monotonic() - cut_since > timeout_s:
+                raise ExecutorLost(f"{where}: cut off from the scheduler for over {timeout_s:g}"
+                                   " s (--timeout); the finished chunks are recorded: resume "
+                                   "with --resume RUN_DIR")
+        time.sleep(0.05)
 
 
 def local_dashboard(address: str | None) -> dict[str, Any]:
@@ -326,7 +391,7 @@ def _compare(address: str, found: dict[str, str], expected: dict[str, str]) -> N
 
 
 def _limit_threads() -> None:
-    from hexgait.sim.world import THREADS_ENV
+    from hexgait.reading import THREADS_ENV
 
     os.environ.setdefault(THREADS_ENV, "1")
 

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from hexgait.config import MAX_PHYSICS_STEPS, ExperimentConfig, episode_seconds, with_overrides
 from hexgait.reading import ConfigError
 
+MAX_SEEDS = 10_000
 #: A grid point: dotted config keys and their values.
 Point = Mapping[str, Any]
 
@@ -88,11 +89,16 @@ def physics_steps(config: ExperimentConfig, episodes: int) -> float:
 
 def plan_chunks(base: ExperimentConfig, points: Sequence[Point], seeds: int | Sequence[int],
                 chunk_size: int, *, source: str = "grid",
-                labels: Sequence[str] | None = None) -> list[Chunk]:
+                labels: Sequence[str] | None = None,
+                check: Callable[[ExperimentConfig], None] | None = None) -> list[Chunk]:
     """Every point validated, then cut into chunks of at most `chunk_size` seeds (`seeds`: a
     count, 0..n-1, or the seeds themselves). ConfigError (one line) for a bad point or a grid
     whose physics work, summed over its episodes, passes config.MAX_PHYSICS_STEPS.
-    `labels`: a name per point for the messages (default "point i")."""
+    `labels`: a name per point for the messages (default "point i"); `check(config)`: what
+    else every point must pass before anything runs (its terrain builds, say), raising
+    ConfigError."""
+    if isinstance(seeds, int) and not 1 <= seeds <= MAX_SEEDS:
+        raise ConfigError([f"{source}: seeds: {seeds}; expected 1..{MAX_SEEDS}"])
     seed_list = list(range(seeds)) if isinstance(seeds, int) else [int(s) for s in seeds]
     if not seed_list or len(set(seed_list)) != len(seed_list):
         raise ConfigError([f"{source}: seeds: need at least one, all different; got "
@@ -101,6 +107,12 @@ def plan_chunks(base: ExperimentConfig, points: Sequence[Point], seeds: int | Se
         raise ConfigError([f"{source}: chunk_size: must be at least 1, got {chunk_size}"])
     names = list(labels) if labels is not None else [f"point {i}" for i in range(len(points))]
     configs = [point_config(base, p, f"{source}: {names[i]}") for i, p in enumerate(points)]
+    if check is not None:
+        for name, config in zip(names, configs, strict=True):
+            try:
+                check(config)
+            except ConfigError as exc:
+                raise ConfigError([f"{source}: {name}: {first_problem(exc)}"]) from None
     steps = sum(physics_steps(c, len(seed_list) * episodes_per_seed(c)) for c in configs)
     if steps > MAX_PHYSICS_STEPS:
         raise ConfigError([f"{source}: the grid would take {steps:.3g} physics steps "

@@ -177,6 +177,7 @@ def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
             handle.flush()
             os.fsync(handle.fileno())
     state = {"plan_sha256": plan_sha256(chunks), "chunks_total": len(chunks),
+             "episodes_total": experiment.episodes,
              "table": table.file if table else None, "chunks": finished}
     run.update(**{ENGINE_KEY: state})
     done = {int(r["id"]) for r in finished}
@@ -197,7 +198,8 @@ def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
                 raise ValueError(f"chunk {chunk.id}: rows, but the experiment has no table")
             data = text.encode("utf-8")
             append(data)  # on disk (fsynced) before the chunk counts as finished
-            finished.append({"id": chunk.id, "bytes": len(data),
+            finished.append({"id": chunk.id, "episodes": chunk.episodes,
+                             "rows": len(output.rows), "bytes": len(data),
                              "sha256": hashlib.sha256(data).hexdigest(), "files": files,
                              "record": output.record})
             ran += 1
@@ -366,3 +368,41 @@ def _file_problem(run_dir: Path, rel: str, digest: Any) -> str | None:
     except OSError as exc:
         return f"cannot be read ({type(exc).__name__})"
     return None
+
+
+def completeness_problems(run_dir: Path, manifest: Mapping[str, Any]) -> list[str]:
+    """What a finished run folder lacks against its own plan (for `hexgait check`): chunks
+    of the plan not recorded as finished, episodes short of the plan's total, a table whose
+    rows or bytes are not the recorded chunks'. One line each; [] for a whole run or a run
+    the engine did not make."""
+    state = manifest.get(ENGINE_KEY)
+    if state is None:
+        return []
+    if not isinstance(state, dict) or not isinstance(state.get("chunks"), list):
+        return [f"FAIL: {MANIFEST}: '{ENGINE_KEY}' is not the engine's record of the plan"]
+    chunks = [c for c in state["chunks"] if isinstance(c, dict)]
+    total, episodes = state.get("chunks_total"), state.get("episodes_total")
+    ids = [c.get("id") for c in chunks]
+    lines = []
+    if not isinstance(total, int) or sorted(i for i in ids if isinstance(i, int)) != list(
+            range(total)) or len(chunks) != len(state["chunks"]):
+        lines.append(f"FAIL: {len(set(ids))} of the plan's {total} chunks are recorded as "
+                     "finished (each once)")
+    found = sum(c.get("episodes", 0) for c in chunks if isinstance(c.get("episodes"), int))
+    if found != episodes or manifest.get("episodes_total") != episodes:
+        lines.append(f"FAIL: {found} episodes finished, the plan has "
+                     f"{manifest.get('episodes_total')}")
+    table = state.get("table")
+    if isinstance(table, str):
+        try:
+            content = read_regular(Path(run_dir) / table)
+            records = parse_records(content.decode("utf-8"), table)
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            return [*lines, f"FAIL: {table}: cannot be read ({one_line(str(exc), 80)})"]
+        rows = sum(c.get("rows", 0) for c in chunks if isinstance(c.get("rows"), int))
+        size = len(encode_header(records[0]).encode()) if records else 0
+        size += sum(c.get("bytes", 0) for c in chunks if isinstance(c.get("bytes"), int))
+        if len(records) - 1 != rows or len(content) != size:
+            lines.append(f"FAIL: {table}: {max(len(records) - 1, 0)} rows in {len(content)} "
+                         f"bytes, the finished chunks wrote {rows} rows in {size} bytes")
+    return lines

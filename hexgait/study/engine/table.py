@@ -7,10 +7,13 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from hexgait.runs import read_regular
 from hexgait.study.engine.records import one_line
@@ -127,3 +130,83 @@ def plan_order(spec: TableSpec, records: list[list[str]]) -> list[list[str]]:
     """The records sorted by the spec's `order` columns (as integers)."""
     index = [spec.fields.index(k) for k in spec.order]
     return sorted(records, key=lambda r: tuple(int(r[i]) for i in index))
+
+
+# ---------------------------------------------------------------------------------------------
+# Bounded reading of files that come from a user or a run folder
+
+#: The largest table hexgait reads (a run's CSV, a measured track): checked before reading.
+MAX_TABLE_BYTES = 64 << 20
+#: The most rows a measured track may have, and the longest field of any CSV read here.
+MAX_TABLE_ROWS = 1_000_000
+MAX_FIELD_CHARS = 4096
+#: Times and coordinates of a measured track (s, m): finite and at most this large.
+MAX_MAGNITUDE = 1e6
+
+
+def read_limited(path: Path, source: str, max_bytes: int | None = None) -> str:
+    """A regular text file's content, its size checked before it is read (DataError, one
+    line naming `source`); a UTF-8 byte-order mark is dropped."""
+    try:
+        size = os.lstat(path).st_size
+    except OSError as exc:
+        raise DataError(f"{source}: cannot be read ({one_line(exc.strerror or str(exc), 60)})"
+                        ) from None
+    max_bytes = MAX_TABLE_BYTES if max_bytes is None else max_bytes
+    if size > max_bytes:
+        raise DataError(f"{source}: {size:,} bytes; at most {max_bytes:,} are read")
+    try:
+        return read_regular(path).decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{source}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise DataError(f"{source}: cannot be read ({one_line(exc.strerror or str(exc), 60)})"
+                        ) from None
+
+
+def numeric_columns(path: Path, columns: Sequence[str], source: str, *,
+                    max_rows: int | None = None, magnitude: float = MAX_MAGNITUDE
+                    ) -> np.ndarray:
+    """The named columns of a CSV with a header as an (n, len(columns)) float array, read
+    within limits (file size, rows, field length) and checked: each column named once,
+    every value a finite number of at most `magnitude`. DataError (one line) otherwise."""
+    max_rows = MAX_TABLE_ROWS if max_rows is None else max_rows
+    text = read_limited(path, source)
+    reader = csv.reader(io.StringIO(text, newline=""), strict=True)
+    try:
+        header = [h.strip() for h in next(reader, [])]
+        if any(len(h) > MAX_FIELD_CHARS for h in header):
+            raise DataError(f"{source}: a header field is over {MAX_FIELD_CHARS} characters")
+        missing = [c for c in columns if c not in header]
+        if missing:
+            raise DataError(f"{source}: missing column(s) {', '.join(missing)}; the header must "
+                            f"name {', '.join(columns)} (found: "
+                            f"{one_line(', '.join(header), 120) or 'none'})")
+        twice = [c for c in columns if header.count(c) > 1]
+        if twice:
+            raise DataError(f"{source}: column {twice[0]} appears {header.count(twice[0])} "
+                            "times; name each column once")
+        index = [header.index(c) for c in columns]
+        rows = []
+        for line, record in enumerate(reader, start=2):
+            if len(rows) >= max_rows:
+                raise DataError(f"{source}: more than {max_rows:,} rows")
+            if any(len(v) > MAX_FIELD_CHARS for v in record):
+                raise DataError(f"{source}: line {line}: a field is over {MAX_FIELD_CHARS} "
+                                "characters")
+            if len(record) != len(header):
+                raise DataError(f"{source}: line {line}: {len(record)} fields, the header has "
+                                f"{len(header)}")
+            try:
+                values = [float(record[i]) for i in index]
+            except ValueError:
+                raise DataError(f"{source}: line {line}: {', '.join(columns)} must be numbers, "
+                                f"got {one_line(repr([record[i] for i in index]), 80)}"
+                                ) from None
+            if not all(math.isfinite(v) and abs(v) <= magnitude for v in values):
+                raise DataError(f"{source}: line {line}: a value is not finite or beyond "
+                                f"±{magnitude:g}")
+            rows.append(values)
+    except csv.Error as exc:
+        raise DataError(f"{source}: not CSV ({one_line(str(exc), 80)})") from None
+    return np.array(rows, dtype=float).reshape(len(rows), len(columns))

@@ -26,7 +26,13 @@ from hexgait.runs import MANIFEST, Run, RunFolderError, atomic_write, read_manif
 from hexgait.study.engine.plan import first_problem, plan_chunks
 from hexgait.study.engine.records import Progress, one_line
 from hexgait.study.engine.runner import EngineResult, Executor, Experiment, Rows, run_experiment
-from hexgait.study.experiments.metrics import chunk_runner, grid_prefix, grid_table, recall_field
+from hexgait.study.experiments.metrics import (
+    check_world,
+    chunk_runner,
+    grid_prefix,
+    grid_table,
+    recall_field,
+)
 from hexgait.study.measures.statistics import CONFIDENCE, mean_ci, proportion_ci
 
 COMMAND = "benchmark"
@@ -453,7 +459,8 @@ def benchmark_experiment(suite: Suite, *, threads: int | None = None) -> Experim
     plan = plan_suite(suite)
     chunks = plan_chunks(plan.base, plan.points, suite.seeds, suite.chunk_size,
                          source=suite.source, labels=[" x ".join(lab.values())
-                                                      for lab in plan.labels])
+                                                      for lab in plan.labels],
+                         check=check_world)
 
     def finish(run: Run, result: EngineResult) -> list[str]:
         cells = cell_rows(result.rows, suite)

@@ -6,8 +6,6 @@ the numbers."""
 
 from __future__ import annotations
 
-import csv
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -23,35 +21,21 @@ class CompareError(ValueError):
 
 
 def load_measured(path: str | Path) -> np.ndarray:
-    """Rows of t, x, y from a CSV with a header naming at least `t`, `x` and `y` (other
-    columns are ignored); rows sorted by t."""
+    """Rows of t, x, y from a CSV with a header naming `t`, `x` and `y` once each (other
+    columns are ignored), read within limits (engine.table.numeric_columns); rows sorted by
+    t. CompareError (one line) for anything else."""
+    from hexgait.study.engine.table import DataError, numeric_columns
+
     path = Path(path)
     if not path.is_file():
         raise CompareError(f"{path}: no such file")
     try:
-        with path.open(newline="", encoding="utf-8") as handle:
-            reader = csv.DictReader(handle)
-            header = [h.strip() for h in (reader.fieldnames or [])]
-            missing = [c for c in ("t", "x", "y") if c not in header]
-            if missing:
-                raise CompareError(f"{path}: missing column(s) {', '.join(missing)}; the header "
-                                   f"must name t, x, y (found: {', '.join(header) or 'none'})")
-            rows = []
-            for line, row in enumerate(reader, start=2):
-                row = {k.strip(): v for k, v in row.items() if k is not None}
-                try:
-                    values = tuple(float(row[c]) for c in ("t", "x", "y"))
-                except (TypeError, ValueError):
-                    raise CompareError(f"{path}: line {line}: t, x, y must be numbers, got "
-                                       f"{[row.get(c) for c in ('t', 'x', 'y')]}") from None
-                if not all(math.isfinite(v) for v in values):
-                    raise CompareError(f"{path}: line {line}: non-finite value")
-                rows.append(values)
-    except UnicodeDecodeError:
-        raise CompareError(f"{path}: not a UTF-8 text file") from None
+        rows = numeric_columns(path, ("t", "x", "y"), str(path))
+    except DataError as exc:
+        raise CompareError(str(exc)) from None
     if len(rows) < 2:
         raise CompareError(f"{path}: needs at least 2 rows of t, x, y, got {len(rows)}")
-    track = np.array(sorted(rows))
+    track = rows[np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))]
     if np.any(np.diff(track[:, 0]) <= 0):
         raise CompareError(f"{path}: two rows have the same time t")
     return track
@@ -74,7 +58,13 @@ def load_run(run_dir: str | Path) -> tuple[ExperimentConfig, np.ndarray, dict[st
         config = manifest_config(manifest, str(run_dir / "manifest.json"))
     except RunFolderError as exc:
         raise CompareError(str(exc)) from None
-    path = np.loadtxt(run_dir / "path.csv", delimiter=",", skiprows=1, ndmin=2)
+    from hexgait.study.engine.table import DataError, numeric_columns
+
+    try:
+        path = numeric_columns(run_dir / "path.csv", ("t", "x", "y", "yaw"),
+                               f"{run_dir}/path.csv")
+    except DataError as exc:
+        raise CompareError(str(exc)) from None
     path = path[path[:, 0] >= 0]
     if len(path) < 2:
         raise CompareError(f"{run_dir}/path.csv: fewer than 2 samples after the start")

@@ -8,6 +8,7 @@ episode: tests/test_batch.py; a sweep episode's path is checked against the one 
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 
 import numpy as np
@@ -20,8 +21,12 @@ def _records(run_dir: Path) -> tuple[list[float], list[str], list[str]]:
     path = run_dir / "trajectory.csv"
     if not path.is_file():
         return [], [], []
-    with path.open(newline="", encoding="utf-8") as handle:
-        rows = list(csv.DictReader(handle))
+    from hexgait.study.engine.table import DataError, read_limited
+
+    try:
+        rows = list(csv.DictReader(io.StringIO(read_limited(path, str(path)), newline="")))
+    except (DataError, csv.Error) as exc:
+        raise VideoError(str(exc)) from None
     try:
         return ([float(r["t"]) for r in rows],
                 [f"recall {int(r['step'])}: {r['pattern']}" for r in rows],

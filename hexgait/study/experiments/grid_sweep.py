@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,8 +27,15 @@ from hexgait.reading import ConfigError
 from hexgait.runs import MANIFEST, Run, RunFolderError, atomic_write, read_manifest
 from hexgait.study.engine.executors import bind
 from hexgait.study.engine.plan import plan_chunks
+from hexgait.study.engine.records import one_line
 from hexgait.study.engine.runner import EngineResult, Experiment, Rows, run_experiment
-from hexgait.study.experiments.metrics import METRIC_FIELDS, chunk_runner, grid_prefix, grid_table
+from hexgait.study.experiments.metrics import (
+    METRIC_FIELDS,
+    check_world,
+    chunk_runner,
+    grid_prefix,
+    grid_table,
+)
 from hexgait.study.measures.statistics import CONFIDENCE, mean_ci, proportion_ci
 
 COMMAND = "sweep"
@@ -42,6 +50,9 @@ MEAN_METRICS = tuple(m for m in METRIC_FIELDS
 RATE_METRICS = ("success", "fell", "collided", "unstable")
 DEFAULT_METRICS = ("progress_m",)
 MAX_POINTS = 10_000
+MAX_SEEDS = 10_000
+#: Columns of sweep.csv and summary.csv that a grid key's column must not repeat.
+RESERVED = frozenset({*METRIC_FIELDS, "chunk", "n"})
 MAX_SERIES = 12  # lines in one figure; more combinations are left out of the figure (said)
 
 Progress = Callable[[int], None]
@@ -58,8 +69,16 @@ class GridSpec:
         return [dict(zip(self.keys, combo, strict=True))
                 for combo in itertools.product(*self.values)]
 
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """The table column of each key: the key, or `grid.<key>` for a key that is also a
+        column of the rows (`seed`, say), so that no column is written twice."""
+        return tuple(f"grid.{k}" if k in RESERVED or k.startswith("recalls_") else k
+                     for k in self.keys)
+
     def labels(self) -> list[dict[str, str]]:
-        return [{k: value_text(v) for k, v in p.items()} for p in self.points()]
+        return [{c: value_text(v) for c, v in zip(self.columns, p.values(), strict=True)}
+                for p in self.points()]
 
     def as_json(self) -> dict[str, Any]:
         return {"keys": list(self.keys), "values": [list(v) for v in self.values]}
@@ -105,13 +124,26 @@ def parse_grid(texts: Sequence[str], source: str = "--grid") -> GridSpec:
 
 
 def grid_from_json(data: Any, source: str) -> GridSpec:
+    """The grid a manifest recorded, checked as a new --grid is: valid dotted keys, each
+    once, at least one value each, at most MAX_POINTS points (RunFolderError, one line)."""
     try:
-        keys = tuple(str(k) for k in data["keys"])
+        keys = tuple(data["keys"])
         values = tuple(tuple(v) for v in data["values"])
     except (KeyError, TypeError) as exc:
-        raise RunFolderError(f"{source}: the sweep's grid record is unreadable ({exc})") from None
-    if len(keys) != len(values) or not keys:
-        raise RunFolderError(f"{source}: the sweep's grid record is unreadable")
+        raise RunFolderError(f"{source}: sweep.grid: unreadable ({exc})") from None
+    if (len(keys) != len(values) or not keys or not all(isinstance(k, str) for k in keys)
+            or len(set(keys)) != len(keys) or not all(values)):
+        raise RunFolderError(f"{source}: sweep.grid: not a grid of distinct keys, each with "
+                             "values")
+    try:
+        for key in keys:
+            parse_override(key + "=", f"{source}: sweep.grid")
+    except ConfigError as exc:
+        raise RunFolderError(exc.problems[0]) from None
+    total = math.prod(len(v) for v in values)
+    if total > MAX_POINTS:
+        raise RunFolderError(f"{source}: sweep.grid: {total} points; at most {MAX_POINTS} are "
+                             "allowed")
     return GridSpec(keys, values)
 
 
@@ -150,7 +182,7 @@ def summary_rows(rows: Rows, grid: GridSpec) -> list[dict[str, Any]]:
 
 
 def summary_fields(grid: GridSpec, rows: Rows) -> list[str]:
-    fields = [*grid.keys, "n"]
+    fields = [*grid.columns, "n"]
     for m in mean_metrics(rows):
         fields += [f"{m}_mean", f"{m}_ci_low", f"{m}_ci_high", f"{m}_n"]
     for m in RATE_METRICS:
@@ -176,7 +208,7 @@ def markdown(grid: GridSpec, summary: Sequence[Mapping[str, Any]], metrics: Sequ
              "| " + " | ".join([*grid.keys, "n", *shown]) + " |",
              "|" + "---|" * (len(grid.keys) + 1 + len(shown))]
     for row in summary:
-        cells = [str(row[k]) for k in grid.keys] + [str(row["n"])]
+        cells = [str(row[k]) for k in grid.columns] + [str(row["n"])]
         cells += [_fmt(row, m) for m in shown]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -189,11 +221,11 @@ def figures(run_dir: Path, grid: GridSpec, summary: Sequence[Mapping[str, Any]],
     from matplotlib.figure import Figure
 
     notes = []
-    for k_index, key in enumerate(grid.keys):
-        others = [k for k in grid.keys if k != key]
+    for k_index, (name, key) in enumerate(zip(grid.keys, grid.columns, strict=True)):
+        others = [k for k in grid.columns if k != key]
         combos = sorted({tuple(r[o] for o in others) for r in summary})
         if len(combos) > MAX_SERIES:
-            notes.append(f"sweep_{_file_part(key)}.png: the first {MAX_SERIES} of "
+            notes.append(f"sweep_{_file_part(name)}.png: the first {MAX_SERIES} of "
                          f"{len(combos)} combinations of the other keys")
             combos = combos[:MAX_SERIES]
         fig = Figure(figsize=(4.2 * len(metrics), 3.4), layout="constrained")
@@ -214,12 +246,12 @@ def figures(run_dir: Path, grid: GridSpec, summary: Sequence[Mapping[str, Any]],
                 ax.errorbar(range(len(xs)), y, yerr=err, marker="o", capsize=3,
                             label=label or None)
             ax.set_xticks(range(len(xs)), xs)
-            ax.set_xlabel(key)
+            ax.set_xlabel(name)
             ax.set_ylabel(metric + (" (rate)" if rate else " (mean)"))
             ax.grid(alpha=0.3)
             if others:
                 ax.legend(fontsize=6)
-        fig.savefig(run_dir / f"sweep_{_file_part(key)}.png", dpi=110)
+        fig.savefig(run_dir / f"sweep_{_file_part(name)}.png", dpi=110)
     return notes
 
 
@@ -270,10 +302,24 @@ def resume_plan(run_dir: str | Path) -> SweepPlan:
         raise RunFolderError(f"--resume {run_dir}: not a sweep run")
     try:
         base = config_from_mapping(manifest["config"], f"{source}: config")
-        return SweepPlan(base, grid_from_json(spec.get("grid"), source), int(spec["seeds"]),
-                         int(spec["chunk_size"]), tuple(spec.get("metrics") or DEFAULT_METRICS))
-    except (KeyError, TypeError, ValueError) as exc:
-        raise RunFolderError(f"{source}: the sweep record is unreadable ({exc})") from None
+    except (KeyError, TypeError) as exc:
+        raise RunFolderError(f"{source}: config: unreadable ({exc})") from None
+    except ConfigError as exc:
+        raise RunFolderError(exc.problems[0]) from None
+    grid = grid_from_json(spec.get("grid"), source)
+    for key, high in (("seeds", MAX_SEEDS), ("chunk_size", MAX_SEEDS)):
+        value = spec.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= high:
+            raise RunFolderError(f"{source}: sweep.{key}: {one_line(repr(value), 40)}; expected "
+                                 f"an integer 1..{high}")
+    metrics = spec.get("metrics") or []
+    if not isinstance(metrics, list) or not all(isinstance(m, str) for m in metrics):
+        raise RunFolderError(f"{source}: sweep.metrics: expected a list of metric names")
+    try:
+        return SweepPlan(base, grid, spec["seeds"], spec["chunk_size"],
+                         check_metrics(metrics, base))
+    except ConfigError as exc:
+        raise RunFolderError(f"{source}: sweep.metrics: {exc.problems[0]}") from None
 
 
 def sweep_experiment(plan: SweepPlan, *, threads: int | None = None,
@@ -283,7 +329,8 @@ def sweep_experiment(plan: SweepPlan, *, threads: int | None = None,
     labels = plan.grid.labels()
     chunks = plan_chunks(plan.base, plan.grid.points(), plan.seeds, plan.chunk_size,
                          source="--grid", labels=[" ".join(f"{k}={v}" for k, v in lab.items())
-                                                  for lab in labels])
+                                                  for lab in labels],
+                         check=check_world)
 
     def finish(run: Run, result: EngineResult) -> list[str]:
         summary = summary_rows(result.rows, plan.grid)
@@ -297,7 +344,7 @@ def sweep_experiment(plan: SweepPlan, *, threads: int | None = None,
         return [*notes, text, f"sweep: {len(result.rows)} episodes in {result.wall_s:.0f} s"]
 
     return Experiment(COMMAND, plan.base, chunks, chunk_runner(threads), finish,
-                      table=grid_table(DATA_FILE, chunks, plan.grid.keys),
+                      table=grid_table(DATA_FILE, chunks, plan.grid.columns),
                       row_prefix=grid_prefix(labels), record={SPEC_KEY: plan.as_json()},
                       mismatch="the grid differs from the one this run started with; resume "
                                "with the same suite and options")

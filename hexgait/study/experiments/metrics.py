@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from hexgait.config import config_from_mapping
+from hexgait.config import ExperimentConfig, config_from_mapping
 from hexgait.study.engine.plan import Chunk, has_touch_faults
 from hexgait.study.engine.runner import ChunkOutput
 from hexgait.study.engine.table import TableSpec
@@ -138,3 +138,14 @@ def grid_prefix(labels: Sequence[Mapping[str, str]]) -> Callable[[Chunk], dict[s
 def chunk_runner(threads: int | None) -> Callable[[Chunk], ChunkOutput]:
     """`run_chunk` with the thread count (picklable, for a Dask worker)."""
     return partial(run_chunk, nthread=threads) if threads else run_chunk
+
+
+def check_world(config: ExperimentConfig) -> None:
+    """What only building a point's world shows (an unreadable or hostile height map, too
+    many samples or boxes), as a ConfigError: every grid point passes it before a run."""
+    if config.world.terrain.kind == "flat":
+        return
+    from hexgait.sim.model import robot_scale
+    from hexgait.sim.terrain import generate
+
+    generate(config, robot_scale())

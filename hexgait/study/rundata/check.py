@@ -13,6 +13,7 @@ from typing import Any
 from hexgait.config import ExperimentConfig
 from hexgait.runs import COMPLETED, MANIFEST, RunFolderError, read_manifest, verify_folder
 from hexgait.study.engine.records import manifest_config, one_line
+from hexgait.study.engine.runner import completeness_problems
 from hexgait.study.engine.table import DataError, same
 
 
@@ -101,13 +102,14 @@ def _check(run_dir: Path, checks: Mapping[str, ClaimCheck]) -> tuple[int, list[s
                    f"{COMPLETED}"]
     command = manifest["command"]
     file_lines, bad = verify_folder(run_dir, manifest)
-    lines: list[str] = []
+    lines: list[str] = completeness_problems(run_dir, manifest)
     spec = checks.get(command)
     if spec is None:
         if manifest.get("claims") not in (None, []):
             lines.append(f"FAIL: {source}: lists claims, but {one_line(command, 40)} makes none "
                          "that check can recompute")
-        return (1 if lines + file_lines else 0), lines + file_lines
+        lines += file_lines
+        return (1 if lines else 0), lines
     config = manifest_config(manifest, source)
     recorded = _recorded_claims(manifest, source)
     data_file = spec.data_file

@@ -117,8 +117,14 @@ def load_run(path: str | Path) -> RunData:
     path = Path(path)
     manifest, config = read_run_config(path)
     tables = {}
+    from hexgait.study.engine.table import MAX_TABLE_BYTES
+
     for name, file in TABLES.items():
         if (path / file).is_file():
+            size = (path / file).stat().st_size
+            if size > MAX_TABLE_BYTES:
+                raise RunDataError(f"{path / file}: {size:,} bytes; at most "
+                                   f"{MAX_TABLE_BYTES:,} are read")
             try:
                 # strings stay strings (a pattern name is not a number)
                 tables[name] = pd.read_csv(path / file, dtype={"pattern": str, "gait": str,

@@ -29,13 +29,28 @@ def write_motion(path: str | Path, motion: dict[str, np.ndarray]) -> Path:
     return path
 
 
+#: The largest motion.npz read, packed or unpacked (a long simulate run is a few MB).
+MAX_MOTION_BYTES = 512 << 20
+
+
 def read_motion(path: str | Path) -> dict[str, np.ndarray]:
     """The arrays of a motion.npz; ValueError (one line) when it is not one."""
+    import zipfile
+
     path = Path(path)
+    try:
+        size = path.stat().st_size
+        with zipfile.ZipFile(path) as archive:
+            unpacked = sum(info.file_size for info in archive.infolist())
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"{path}: not a readable motion.npz ({exc})") from None
+    if size > MAX_MOTION_BYTES or unpacked > MAX_MOTION_BYTES:
+        raise ValueError(f"{path}: {max(size, unpacked):,} bytes (unpacked); at most "
+                         f"{MAX_MOTION_BYTES:,} are read")
     try:
         with np.load(path, allow_pickle=False) as data:
             out = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, EOFError) as exc:
         raise ValueError(f"{path}: not a readable motion.npz ({exc})") from None
     missing = [k for k in MOTION_KEYS if k not in out]
     if missing:
