@@ -123,6 +123,10 @@ class RecordingMemory:
     def codec(self):
         return self.memory.codec
 
+    @property
+    def turning(self) -> frozenset[str]:
+        return self.memory.turning
+
     def complete(self, state: RobotState):
         return self.memory.complete(state)
 

@@ -17,6 +17,7 @@ recalls.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import random
 import sys
@@ -86,8 +87,9 @@ def main() -> int:
             continue
         kept += 1
         rows = analysis.noise_table(memory, 2, samples=10**6)
-        ideal = GaitMemory.from_config(memory.config.model_copy(update={
-            "memory": memory.config.memory.model_copy(update={"recall": "nearest"})}))
+        # the learned matrix does not depend on the recall rule
+        ideal = dataclasses.replace(memory, settings=memory.settings.model_copy(
+            update={"recall": "nearest"}))
         ideal_rows = analysis.noise_table(ideal, 2, samples=10**6)
         ideal_meets += ideal_rows[1].next_exact >= 0.95 and ideal_rows[2].next_exact >= 0.80
         score = (rows[1].next_exact, rows[2].next_exact, over)

@@ -51,7 +51,7 @@ def joint_limits(config: ExperimentConfig) -> np.ndarray:
 def consistent_touch(memory: GaitMemory, angles: np.ndarray) -> np.ndarray:
     """(B, 6) touch states the joint angles imply: a foot touches when its lift joint is below
     the midpoint of the lift gait angles."""
-    a = memory.config.layout.angles
+    a = memory.codec.layout.angles
     mid = np.radians((a.lift_up_deg + a.lift_down_deg) / 2)
     lifts = [joint_index(leg, "lift") for leg in LEGS]
     return angles[:, lifts] < mid
@@ -67,7 +67,7 @@ def random_cues(memory: GaitMemory, n: int, rng: np.random.Generator, *, whole: 
 
 def far_distance(memory: GaitMemory) -> float:
     """The forward (non-turning) gait's stored distance: no obstacle."""
-    return max(g.distance_m for g in memory.config.gaits)
+    return max(g.distance_m for g in memory.gaits)
 
 
 def summarize(memory: GaitMemory, done: Completions) -> dict:

@@ -44,7 +44,6 @@ from hexgait.gait import analysis
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.patterns import start_joint_angles
 from hexgait.gait.sensors import TouchFaults
-from hexgait.gait.switching import turning_gaits
 from hexgait.names import LEGS
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import EpisodeSpec
@@ -79,7 +78,7 @@ def run_condition(config: ExperimentConfig, memory: GaitMemory, faults: list[Tou
     """One batch: every fault setting of `faults` for seeds 0..seeds-1, randomized."""
     specs = [EpisodeSpec(seed=(config.seed, s), faults=f, randomize=True)
              for f in faults for s in range(seeds)]
-    turning = turning_gaits(config)
+    turning = memory.turning
     is_turn = np.array([g in turning for g in memory.patterns.gait_of])
     turn_count = np.zeros(len(specs))
     recalls = np.zeros(len(specs))
@@ -214,7 +213,7 @@ def start_targets(config: ExperimentConfig, memory: GaitMemory, seeds: int) -> d
     starts = {}
     for pose in poses:
         cfg = with_overrides(config, {"start.pose": pose})
-        start_joint_angles(cfg)  # validates the pose
+        start_joint_angles(cfg.start.pose, cfg.gaits, memory.codec)  # validates the pose
         o = run_condition(cfg, memory, [TouchFaults()], seeds)[0]
         starts[pose] = {"turned": int(o.turned.sum()), "collided": int(o.collided.sum()),
                         "fell": int(o.fell.sum())}

@@ -56,6 +56,7 @@ class _Logged:
         self.cues: list[tuple[np.ndarray, np.ndarray]] = []
 
     codec = property(lambda self: self.memory.codec)
+    turning = property(lambda self: self.memory.turning)
 
     def reset(self, batch: int) -> None:
         """Each batch of run_grouped resets; the log keeps them all, in run order."""

@@ -24,7 +24,7 @@ import numpy as np
 from hexgait.config import ExperimentConfig, load_config
 from hexgait.gait.analysis import pose_state
 from hexgait.gait.memory import GaitMemory
-from hexgait.gait.switching import gait_switches, turning_gaits
+from hexgait.gait.switching import gait_switches
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import run_report
@@ -87,7 +87,7 @@ def episode_window(config: ExperimentConfig, memory: GaitMemory, seed: int, befo
     done = memory.recall_batch(cues)
     if not np.allclose(done.similarity, [r.similarity for r in records]):
         raise RuntimeError("recomputed recalls differ from the episode's records")
-    switches = gait_switches([r.gait for r in records], turning_gaits(cfg))
+    switches = gait_switches([r.gait for r in records], memory.turning)
     first = switches.first
     rows = []
     lo, hi = (0, 0) if first is None else (max(0, first - before), min(len(records),

@@ -111,7 +111,7 @@ def test_noise_table_is_exact_without_noise_and_degrades(memory):
 def test_stored_poses_encode_to_their_codes(memory):
     codec = memory.codec
     for i in range(8):
-        state = analysis.pose_state(memory, i, memory.config.gaits[i // 4].distance_m)
+        state = analysis.pose_state(memory, i, memory.gaits[i // 4].distance_m)
         np.testing.assert_array_equal(codec.encode_state(state)[: codec.cue_size],
                                       memory.patterns.matrix[i, : codec.cue_size])
         # decode -> encode is the identity on a stored code
@@ -133,7 +133,7 @@ def test_unknown_code_elements_decode_to_nan(memory):
 
 
 def test_angles_in_the_dead_band_read_unknown(memory):
-    a = memory.config.layout.angles
+    a = memory.codec.layout.angles
     mid_lift = np.radians((a.lift_up_deg + a.lift_down_deg) / 2)
     angles = np.zeros(len(JOINTS))
     angles[1::2] = mid_lift  # all lift joints at the midpoint

@@ -3,6 +3,7 @@ memory-alone properties, and the touch `groups` coding it uses. Memory only: fas
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import sys
@@ -155,9 +156,8 @@ def test_robustness_table_end_to_end_on_the_default(tmp_path):
 
 
 def _with_recall(memory: GaitMemory, **settings) -> GaitMemory:
-    config = memory.config
-    return GaitMemory.from_config(config.model_copy(update={
-        "memory": config.memory.model_copy(update=settings)}))
+    """The memory with other recall settings (the learned matrix does not depend on them)."""
+    return dataclasses.replace(memory, settings=memory.settings.model_copy(update=settings))
 
 
 def test_nearest_recall_is_the_ideal_memory():

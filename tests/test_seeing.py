@@ -57,7 +57,7 @@ def test_joints_hold_sensed_and_commanded_angles_and_contact(sim_run):
     codec = PatternCodec.from_layout(config.layout)
     from hexgait.gait.patterns import build_patterns
 
-    patterns = build_patterns(config, codec)
+    patterns = build_patterns(config.gaits, codec)
     for row, step in zip(rows, steps, strict=True):
         # the command is the recalled pattern's next pose (every recall here converges)
         k = patterns.index(step["pattern"])

@@ -41,7 +41,7 @@ def test_turning_gait_turns_in_place(config):
 def test_basic_motion(basic, config):
     s = basic.summary
     recs = basic.records
-    turning = turning_gaits(config)
+    turning = turning_gaits(config.gaits, config.layout)
     assert s.first_turn_step is not None, "the turning gait was never selected"
     k = s.first_turn_step
     # walks straight while the obstacle is out of range: heading stays near the start's

@@ -50,6 +50,11 @@ def terrain_of(kind: str, height_map, **extra) -> dict:
     return t
 
 
+def ground_of(config):
+    """The config's ground, as the model builds it."""
+    return generate(config.world.terrain, config.start, config.seed, robot_scale())
+
+
 def ground_z(m: mujoco.MjModel, x, y) -> np.ndarray:
     """The terrain's height under points: a ray straight down on the terrain's geoms."""
     d = mujoco.MjData(m)
@@ -84,7 +89,7 @@ def test_each_kind_builds_and_the_robot_stands_on_it(kind, height_map):
     assert world.model.ngeom > build_model(make({"kind": "flat"})).ngeom or kind == "slope"
     world.wait(0.3)
     x, y, z, _yaw, tilt = world.torso_poses()[0]
-    local = float(generate(config, robot_scale()).height_at(x, y))
+    local = float(ground_of(config).height_at(x, y))
     slope = math.radians(resolved(config.world.terrain, robot_scale()).get("slope_deg", 0.0))
     assert not world.fell[0] and not world.unstable[0]
     assert world.touch[0].sum() >= 3
@@ -123,7 +128,7 @@ def test_block_tops_and_their_random_heights():
     config = make({"kind": "blocks", "block_m": 0.25, "block_height_m": 0.03,
                    "size_m": [2.0, 1.0]})
     m = build_model(config)
-    ground = generate(config, robot_scale())
+    ground = ground_of(config)
     assert len(ground.boxes) == 8 * 4  # every block drew a height > 0
     centres = np.array([b.center[:2] for b in ground.boxes])
     tops = np.array([b.center[2] + b.half[2] for b in ground.boxes])
@@ -146,7 +151,7 @@ def test_heightfield_heights_are_the_grid_and_stay_within_amplitude():
     config = make({"kind": "heightfield", "size_m": [1.0, 0.6], "resolution_m": 0.01,
                    "amplitude_m": 0.02, "bump_m": 0.004, "feature_m": 0.2})
     m = build_model(config)
-    grid = generate(config, robot_scale()).grid
+    grid = ground_of(config).grid
     assert grid is not None and grid.heights.shape == (61, 101)  # rows along y
     assert m.hfield_nrow[0] == 61 and m.hfield_ncol[0] == 101
     rows, cols = np.meshgrid(np.arange(3, 61, 11), np.arange(2, 101, 13), indexing="ij")

@@ -361,8 +361,9 @@ def test_end_to_end_over_a_real_pty(cal, reference, tmp_path):
     config = default_config()
     _, gaits = commanded_gaits(config, motion)
     assert gaits[0] == "forward"
-    assert (gait_switches(gaits, turning_gaits(config)).count
-            == gait_switches([r["gait"] for r in rows], turning_gaits(config)).count)
+    turning = turning_gaits(config.gaits, config.layout)
+    assert (gait_switches(gaits, turning).count
+            == gait_switches([r["gait"] for r in rows], turning).count)
     # compare-runs puts a simulate run, this virtual robot and its PC's run side by side
     from hexgait.study.experiments.simulate import simulate
     from hexgait.study.views.compare_runs import compare_runs

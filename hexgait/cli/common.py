@@ -104,7 +104,7 @@ def load_config(path: Path | None):
         from hexgait.sim.terrain import generate
 
         try:
-            generate(config, robot_scale())
+            generate(config.world.terrain, config.start, config.seed, robot_scale())
         except ConfigError as exc:
             source = str(path) if path is not None else "<embedded default>"
             raise problems(ConfigError([f"{source}: {line}" for line in exc.problems])) from None

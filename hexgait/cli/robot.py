@@ -145,10 +145,10 @@ def run_robot(
 
     _sigterm_as_interrupt()
 
-    def figures(folder: Path, records: list) -> None:
+    def figures(folder: Path, records: list, turning: frozenset[str]) -> None:
         from hexgait.study.views.plots import write_run_figures
 
-        write_run_figures(cfg, folder, records)
+        write_run_figures(folder, records, turning=turning, phase_s=cfg.simulation.phase_s)
 
     try:
         session(cfg, settings, cal, port, steps=steps, dry_run=dry_run, out_dir=out,

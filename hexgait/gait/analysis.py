@@ -40,7 +40,7 @@ def ranks(memory: GaitMemory) -> RankReport:
 
 def fixed_points(memory: GaitMemory) -> list[bool]:
     """Whether each stored pattern is left unchanged by one synchronous recall."""
-    tol = memory.config.memory.tolerance
+    tol = memory.settings.tolerance
     return [bool(np.array_equal(associatron.recall_once(memory.matrix, x, tol=tol), x))
             for x in memory.patterns.matrix]
 
@@ -90,7 +90,7 @@ def kinematic_walk(memory: GaitMemory, start: RobotState, distances_m: list[floa
 
 
 def gait_distance(memory: GaitMemory, gait: str) -> float:
-    return next(g.distance_m for g in memory.config.gaits if g.name == gait)
+    return next(g.distance_m for g in memory.gaits if g.name == gait)
 
 
 def cycle_sequence(memory: GaitMemory, start_index: int, steps: int) -> list[str]:

@@ -8,11 +8,12 @@ set by `reset(B)`, so the same config and seed give the same numbers."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig, GaitConfig
+from hexgait.config import AngleTable, CpgControllerConfig, ExperimentConfig, GaitConfig
 from hexgait.gait.controller import GaitController
 from hexgait.gait.memory import Completion, Completions, GaitMemory
 from hexgait.gait.patterns import (
@@ -44,17 +45,17 @@ def build_controller(config: ExperimentConfig) -> GaitController:
     return GaitMemory.from_config(config)
 
 
-def walking_and_turning(config: ExperimentConfig) -> tuple[GaitConfig, GaitConfig]:
-    """The first walking gait and the first turning gait of the config."""
-    turning = turning_gaits(config)
-    return (next(g for g in config.gaits if g.name not in turning),
-            next(g for g in config.gaits if g.name in turning))
+def walking_and_turning(gaits: Sequence[GaitConfig], turning: frozenset[str]
+                        ) -> tuple[GaitConfig, GaitConfig]:
+    """The first walking gait and the first turning gait of the gait table."""
+    return (next(g for g in gaits if g.name not in turning),
+            next(g for g in gaits if g.name in turning))
 
 
-def _pattern_offsets(config: ExperimentConfig) -> dict[str, int]:
-    """The index of each gait's first stored pattern (`build_patterns` keeps config order)."""
+def _pattern_offsets(gaits: Sequence[GaitConfig]) -> dict[str, int]:
+    """The index of each gait's first stored pattern (`build_patterns` keeps table order)."""
     out, start = {}, 0
-    for gait in config.gaits:
+    for gait in gaits:
         out[gait.name] = start
         start += len(gait.patterns)
     return out
@@ -63,11 +64,12 @@ def _pattern_offsets(config: ExperimentConfig) -> dict[str, int]:
 @dataclass
 class _Baseline:
     """What both baselines share: the codec and stored patterns (for the records' names),
-    the batch size of the running episodes, and how a step becomes `Completions`."""
+    the turning gaits, the batch size of the running episodes, and how a step becomes
+    `Completions`."""
 
-    config: ExperimentConfig
     codec: PatternCodec
     patterns: StoredPatterns
+    turning: frozenset[str]  # the gait table's turning gaits (`switching.turning_gaits`)
     batch: int = field(default=0, init=False)
 
     def _check(self, angles: np.ndarray) -> None:
@@ -126,7 +128,8 @@ class TripodController(_Baseline):
     @classmethod
     def from_config(cls, config: ExperimentConfig) -> TripodController:
         codec = PatternCodec.from_layout(config.layout)
-        walk, turn = walking_and_turning(config)
+        turning = turning_gaits(config.gaits, config.layout)
+        walk, turn = walking_and_turning(config.gaits, turning)
         tables = (walk, turn)
         n = max(len(g.patterns) for g in tables)
         poses = np.zeros((2, n, 12))
@@ -141,12 +144,12 @@ class TripodController(_Baseline):
             for k, pose in enumerate(states[t]):
                 if pose in states[1 - t]:
                     shared[t, k] = states[1 - t].index(pose)
-        offsets = _pattern_offsets(config)
+        offsets = _pattern_offsets(config.gaits)
         start = (0, len(walk.patterns) - 1)  # home: the first command is the table's phase 1
         for t, gait in enumerate(tables):
             if config.start.pose in gait.patterns:
                 start = (t, gait.patterns.index(config.start.pose))
-        return cls(config, codec, build_patterns(config, codec),
+        return cls(codec, build_patterns(config.gaits, codec), turning,
                    below_m=config.controller.tripod.turn_below_m, poses=poses,
                    lengths=np.array([len(g.patterns) for g in tables]), shared=shared,
                    first=np.array([offsets[g.name] for g in tables]), start=start)
@@ -227,23 +230,23 @@ class CpgController(_Baseline):
     mode: np.ndarray = field(default_factory=lambda: np.zeros((0, 6), np.int8))
     direction: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     lift: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))  # deg, stance / search
+    params: CpgControllerConfig = field(kw_only=True)  # the config's controller.cpg
+    angles: AngleTable = field(kw_only=True)  # the layout's angles (the legs' geometry)
 
     @classmethod
     def from_config(cls, config: ExperimentConfig) -> CpgController:
         codec = PatternCodec.from_layout(config.layout)
-        walk, turn = walking_and_turning(config)
+        turning = turning_gaits(config.gaits, config.layout)
+        walk, turn = walking_and_turning(config.gaits, turning)
         n = len(walk.patterns)
-        offsets = _pattern_offsets(config)
+        offsets = _pattern_offsets(config.gaits)
         k0 = walk.patterns.index(config.start.pose) if config.start.pose in walk.patterns else 0
-        return cls(config, codec, build_patterns(config, codec),
+        return cls(codec, build_patterns(config.gaits, codec), turning,
+                   params=config.controller.cpg, angles=config.layout.angles,
                    dt=config.simulation.phase_s, psi=TWO_PI * stance_starts(walk) / n,
                    walk_dirs=stance_directions(walk), turn_dirs=stance_directions(turn),
                    first=np.array([offsets[walk.name], offsets[turn.name]]),
                    lengths=np.array([n, len(turn.patterns)]), theta0=TWO_PI * k0 / n)
-
-    @property
-    def params(self):
-        return self.config.controller.cpg
 
     def reset(self, batch: int) -> None:
         """Every leg where the start pose's table phase puts it, on the walking directions."""
@@ -253,11 +256,11 @@ class CpgController(_Baseline):
         self.mode = np.where(self.phi < TWO_PI * self.params.duty, STANCE, SWING
                              ).astype(np.int8)
         self.direction = np.tile(self.walk_dirs, (batch, 1))
-        self.lift = np.full((batch, 6), self.config.layout.angles.lift_down_deg)
+        self.lift = np.full((batch, 6), self.angles.lift_down_deg)
 
     # -- the pieces, each usable alone (the reflex tests call them) --------------------------
     def _geometry(self) -> tuple[float, float, float, float]:
-        a = self.config.layout.angles
+        a = self.angles
         return ((a.swing_front_deg + a.swing_back_deg) / 2,
                 (a.swing_front_deg - a.swing_back_deg) / 2, a.lift_up_deg, a.lift_down_deg)
 

@@ -31,10 +31,15 @@ class GaitController(Protocol):
     its nearest pattern and gait), or its own joint targets (`Completion.targets`).
     `complete_batch` serves the batched loop of `hexgait.sim`; one completion is a batch of
     one, so single and batched runs agree. `reset(B)` starts B episodes: a controller with
-    state (the CPG's oscillators) keeps it per episode, from the same start every time."""
+    state (the CPG's oscillators) keeps it per episode, from the same start every time.
+    `turning`: the names of its turning gaits (`gait.switching.turning_gaits` of its gait
+    table, computed once), which whatever reads its records' gaits takes from it."""
 
     @property
     def codec(self) -> PatternCodec: ...
+
+    @property
+    def turning(self) -> frozenset[str]: ...
 
     def reset(self, batch: int) -> None: ...
 

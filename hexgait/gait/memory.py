@@ -7,9 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig
+from hexgait.config import ExperimentConfig, GaitConfig, MemoryConfig
 from hexgait.gait import associatron
 from hexgait.gait.patterns import PatternCodec, RobotState, StoredPatterns, build_patterns
+from hexgait.gait.switching import turning_gaits
 
 
 @dataclass(frozen=True)
@@ -58,18 +59,24 @@ class Completions:
 
 @dataclass(frozen=True)
 class GaitMemory:
-    config: ExperimentConfig
+    """The memory and the parts of the config it was made from, cut once by `from_config`:
+    its settings (`memory`), the codec of the layout, the gait table and its turning gaits."""
+
+    settings: MemoryConfig
     codec: PatternCodec
+    gaits: tuple[GaitConfig, ...]
     patterns: StoredPatterns
     matrix: np.ndarray  # (N, N) float64
+    turning: frozenset[str]  # the gait table's turning gaits (`switching.turning_gaits`)
 
     @classmethod
     def from_config(cls, config: ExperimentConfig) -> GaitMemory:
         codec = PatternCodec.from_layout(config.layout)
-        patterns = build_patterns(config, codec)
+        patterns = build_patterns(config.gaits, codec)
         matrix = associatron.learn(patterns.matrix, config.memory.learning,
                                    zero_diagonal=config.memory.zero_diagonal)
-        return cls(config, codec, patterns, matrix)
+        return cls(config.memory, codec, tuple(config.gaits), patterns, matrix,
+                   turning_gaits(config.gaits, config.layout))
 
     @property
     def size(self) -> int:
@@ -81,7 +88,7 @@ class GaitMemory:
     def recall_batch(self, cues: np.ndarray) -> Completions:
         """Iterated recall of B cues (rows; unknown elements 0), each to a fixed point or the
         cap, and the nearest stored pattern of each."""
-        mem = self.config.memory
+        mem = self.settings
         stored = self.patterns.matrix
         if mem.recall == "nearest":
             # The ideal memory: the next part of a cue is unknown (0), so the overlap over the

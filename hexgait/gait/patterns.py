@@ -9,11 +9,12 @@ majority of the joint signs of its legs, 0 on a tie or when a joint sits in the 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig, GaitConfig, LayoutConfig
+from hexgait.config import GaitConfig, LayoutConfig
 from hexgait.names import JOINTS, LEGS, joint_index, leg_state_high, leg_state_signs
 
 
@@ -347,16 +348,16 @@ def gait_pose_angles(codec: PatternCodec, gait: GaitConfig) -> list[np.ndarray]:
             for k in range(len(gait.patterns))]
 
 
-def start_joint_angles(config: ExperimentConfig) -> np.ndarray:
-    """Joint angles (rad) of `start.pose`: zeros for the `home` keyframe, or a stored
-    pattern's current pose."""
-    if config.start.pose == "home":
+def start_joint_angles(pose: str, gaits: Sequence[GaitConfig], codec: PatternCodec
+                       ) -> np.ndarray:
+    """Joint angles (rad) of a start pose (`start.pose`): zeros for the `home` keyframe, or
+    the current pose of the stored pattern of that name in the gait table."""
+    if pose == "home":
         return np.zeros(len(JOINTS))
-    codec = PatternCodec.from_layout(config.layout)
-    for gait in config.gaits:
-        if config.start.pose in gait.patterns:
-            return gait_pose_angles(codec, gait)[gait.patterns.index(config.start.pose)]
-    raise ValueError(f"start.pose: no stored pattern {config.start.pose!r}")
+    for gait in gaits:
+        if pose in gait.patterns:
+            return gait_pose_angles(codec, gait)[gait.patterns.index(pose)]
+    raise ValueError(f"start.pose: no stored pattern {pose!r}")
 
 
 def pose_touch(leg_states: dict[str, str]) -> np.ndarray:
@@ -364,12 +365,11 @@ def pose_touch(leg_states: dict[str, str]) -> np.ndarray:
     return np.array([leg_state_signs(leg_states[leg])[0] < 0 for leg in LEGS])
 
 
-def build_patterns(config: ExperimentConfig, codec: PatternCodec | None = None) -> StoredPatterns:
-    """Build the stored patterns from the gait tables: pattern k of a gait is its phase k as
-    the current pose and phase k + 1 (cyclically) as the next pose."""
-    codec = codec or PatternCodec.from_layout(config.layout)
-    names, gaits, rows, current, nxt = [], [], [], [], []
-    for gait in config.gaits:
+def build_patterns(gaits: Sequence[GaitConfig], codec: PatternCodec) -> StoredPatterns:
+    """Build the stored patterns from the gait tables in the codec's layout: pattern k of a
+    gait is its phase k as the current pose and phase k + 1 (cyclically) as the next pose."""
+    names, gait_of, rows, current, nxt = [], [], [], [], []
+    for gait in gaits:
         n = len(gait.patterns)
         poses = [{leg: gait.legs[leg][k] for leg in LEGS} for k in range(n)]
         distance_code = codec.encode_distance(gait.distance_m)
@@ -384,11 +384,11 @@ def build_patterns(config: ExperimentConfig, codec: PatternCodec | None = None) 
             next_pose = poses[(k + 1) % n]
             x[codec.next_angles.slice] = codec.code_from_joint_signs(*_pose_signs(next_pose))
             names.append(name)
-            gaits.append(gait.name)
+            gait_of.append(gait.name)
             rows.append(x)
             current.append(poses[k])
             nxt.append(poses[(k + 1) % n])
-    return StoredPatterns(tuple(names), tuple(gaits), np.array(rows, dtype=np.int8),
+    return StoredPatterns(tuple(names), tuple(gait_of), np.array(rows, dtype=np.int8),
                           tuple(current), tuple(nxt))
 
 

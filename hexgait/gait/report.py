@@ -27,9 +27,9 @@ def patterns_json(memory: GaitMemory) -> dict[str, Any]:
         "gaits": {name: gait for name, gait in zip(memory.patterns.names,
                                                    memory.patterns.gait_of, strict=True)},
         "memory": memory.matrix.tolist(),
-        "learning": memory.config.memory.learning,
-        "zero_diagonal": memory.config.memory.zero_diagonal,
-        "tolerance": memory.config.memory.tolerance,
+        "learning": memory.settings.learning,
+        "zero_diagonal": memory.settings.zero_diagonal,
+        "tolerance": memory.settings.tolerance,
     }
 
 
@@ -37,7 +37,7 @@ def patterns_text(memory: GaitMemory) -> str:
     codec = memory.codec
     names = memory.patterns.names
     width = max(len(n) for n in names)
-    lines = [f"Pattern layout ({codec.size} elements, learning: {memory.config.memory.learning}):"]
+    lines = [f"Pattern layout ({codec.size} elements, learning: {memory.settings.learning}):"]
     for seg in codec.segments:
         lines.append(f"  {seg.name:<15} {seg.size:>3}  [{seg.start}, {seg.stop})  "
                      f"{seg.kind}, {seg.time}")

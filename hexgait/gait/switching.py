@@ -6,15 +6,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from hexgait.config import ExperimentConfig
+from hexgait.config import GaitConfig, LayoutConfig
 
 
-def turning_gaits(config: ExperimentConfig) -> frozenset[str]:
-    """Gaits stored with an obstacle reading (nearer than the distance code's largest
-    threshold): the turning gaits."""
-    seg = next(s for s in config.layout.segments if s.kind == "distance")
+def turning_gaits(gaits: Sequence[GaitConfig], layout: LayoutConfig) -> frozenset[str]:
+    """Gaits of the table stored with an obstacle reading (nearer than the layout's distance
+    code's largest threshold): the turning gaits. A controller computes it once
+    (`GaitController.turning`); whatever reads its records takes that set."""
+    seg = next(s for s in layout.segments if s.kind == "distance")
     limit = max(seg.thresholds_m or (0.0,))
-    return frozenset(g.name for g in config.gaits if g.distance_m < limit)
+    return frozenset(g.name for g in gaits if g.distance_m < limit)
 
 
 @dataclass(frozen=True)

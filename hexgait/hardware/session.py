@@ -6,20 +6,20 @@ from __future__ import annotations
 
 import csv
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig
+from hexgait.config import ExperimentConfig, GaitConfig, SensorsConfig
 from hexgait.gait.baselines import build_controller
 from hexgait.gait.controller import GaitController, StepRecord, run_loop
 from hexgait.gait.patterns import RobotState, start_joint_angles
 from hexgait.gait.records import RecordFiles
 from hexgait.gait.sensors import SensorFaults, Stream, episode_rng
-from hexgait.gait.switching import gait_switches, turning_gaits
+from hexgait.gait.switching import gait_switches
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import Calibration, HardwareSettings, check_link_budget
 from hexgait.hardware.link import DisarmNotConfirmed, FrameLog, Link, open_port
@@ -31,16 +31,17 @@ SENSOR_COLUMNS = ("t_s", "board_seq", "board_ms", "touch", "distance_adc", "dist
                   "state", "flags", "last_rx_seq", "rx_errors")
 
 
-def start_angles(config: ExperimentConfig) -> np.ndarray | None:
-    """The config's start pose (a stored pattern's current pose), or None for `home`."""
-    return None if config.start.pose == "home" else start_joint_angles(config)
+def start_angles(memory: GaitController, pose: str, gaits: Sequence[GaitConfig]
+                 ) -> np.ndarray | None:
+    """The joint angles of start pose `pose` (a stored pattern of the gait table `gaits`,
+    in the controller's codec), or None for `home`."""
+    return None if pose == "home" else start_joint_angles(pose, gaits, memory.codec)
 
 
-def warm_memory(config: ExperimentConfig) -> GaitController:
-    """The config's controller (`controller.kind`), with one completion done: the memory's
+def warm_memory(memory: GaitController) -> GaitController:
+    """The controller (the config's `controller.kind`) with one completion done: the memory's
     first recall compiles or loads the numba kernels, which must not happen while the robot
     is armed. The loop resets the controller before it walks."""
-    memory = build_controller(config)
     memory.reset(1)
     memory.complete(RobotState(np.zeros(len(JOINTS)), np.zeros(len(LEGS), bool), 1.0))
     return memory
@@ -97,31 +98,32 @@ def connect(robot: HardwareRobot, run: Run, port: str, dry_run: bool,
     return ack
 
 
-def stand_up(robot: HardwareRobot, config: ExperimentConfig, calibration: Calibration) -> None:
+def stand_up(robot: HardwareRobot, calibration: Calibration, start: np.ndarray | None,
+             settle_s: float) -> None:
     """Arm, let the servos reach the safe stance (the time a full-range move takes), then move
-    to the config's start pose and stand as the simulation does."""
+    to the start pose (`start_angles`; None: stay) in `settle_s` (simulation.settle_s) and
+    stand as the simulation does."""
     robot.arm()
     lo, hi = calibration.joint_limits_rad
     full_range_deg = float(np.max(np.degrees(hi - lo)))
     robot.wait(full_range_deg / calibration.servo_file.max_speed_deg_s)
-    start = start_angles(config)
     if start is not None:
-        robot.move_to(start, config.simulation.settle_s)
+        robot.move_to(start, settle_s)
 
 
-def walk(robot: HardwareRobot, memory: GaitController, config: ExperimentConfig, steps: int,
-         on_step: Callable[[StepRecord], None]) -> None:
-    """The controller loop, with the config's sensor faults (touch and distance) from the
-    fault stream of its seed, as in simulation."""
-    run_loop(robot, memory, steps, config.simulation.phase_s,
-             SensorFaults.from_config(config.sensors),
-             episode_rng(config.seed, Stream.FAULT), on_step=on_step)
+def walk(robot: HardwareRobot, memory: GaitController, steps: int, phase_s: float,
+         sensors: SensorsConfig, seed: int, on_step: Callable[[StepRecord], None]) -> None:
+    """The controller loop, `phase_s` a recall, with the sensor faults (touch and distance)
+    of the config's `sensors` from the fault stream of its `seed`, as in simulation."""
+    run_loop(robot, memory, steps, phase_s, SensorFaults.from_config(sensors),
+             episode_rng(seed, Stream.FAULT), on_step=on_step)
 
 
-def session_summary(config: ExperimentConfig, robot: HardwareRobot, link: Link,
+def session_summary(turning: frozenset[str], robot: HardwareRobot, link: Link,
                     records: list[StepRecord], wall_s: float, stopped: bool | None,
                     error: BaseException | None) -> dict[str, Any]:
-    switches = gait_switches([r.gait for r in records], turning_gaits(config))
+    """The manifest's summary; `turning`: the controller's turning gaits."""
+    switches = gait_switches([r.gait for r in records], turning)
     return {"recall_steps": len(records), "wall_seconds": round(wall_s, 3),
             "first_turn_step": switches.first,
             "link": link.stats.as_dict(), "decoder": link.decoder.stats.as_dict(),
@@ -137,20 +139,22 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
               warn: Callable[[str], None] | None = None, transport: Any = None,
               clock: Callable[[], float] = time.monotonic,
               sleep: Callable[[float], None] = time.sleep,
-              figures: Callable[[Path, list[StepRecord]], Any] | None = None) -> Path:
+              figures: Callable[[Path, list[StepRecord], frozenset[str]], Any] | None = None
+              ) -> Path:
     """Handshake, arm, the gait loop for `steps` recalls, and disarm on every way out. Writes
     a run folder: manifest.json, frames.csv (every frame), sensors.csv (every report),
     trajectory.csv (every recall). `transport` replaces opening `port` (tests); `warn`
     (default: `echo`) gets one-line warnings (sensor data older than its bound). `figures`
     (the CLI's: the gait diagram and similarity of `hexgait.study.views.plots`) draws the run's
-    figures into the folder from its recalls before the folder is sealed, however the session
-    ended.
+    figures into the folder from its recalls and the controller's turning gaits before the
+    folder is sealed, however the session ended. The config's parts are cut here, once.
 
     A session that ends without a confirmed disarm raises DisarmNotConfirmed (after the
     summary is written), so the run folder says FAILED and the command exits non-zero."""
     budget = check_link_budget(settings)
     steps = config.simulation.recall_steps if steps is None else steps
-    memory = warm_memory(config)
+    memory = warm_memory(build_controller(config))
+    start = start_angles(memory, config.start.pose, config.gaits)
     if transport is None:
         transport = open_port(port, settings.baud)  # fails before anything is written
     extra = {"port": port, "baud": settings.baud, "dry_run": dry_run, "steps": steps,
@@ -169,14 +173,15 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
             error: BaseException | None = None
             try:
                 connect(robot, run, port, dry_run, echo)
-                stand_up(robot, config, calibration)
-                walk(robot, memory, config, steps, files.on_step)
+                stand_up(robot, calibration, start, config.simulation.settle_s)
+                walk(robot, memory, steps, config.simulation.phase_s, config.sensors,
+                     config.seed, files.on_step)
             except BaseException as exc:
                 error = exc
                 raise
             finally:
                 stopped = robot.safe_stop()
-                summary = session_summary(config, robot, link, files.records,
+                summary = session_summary(memory.turning, robot, link, files.records,
                                           clock() - started, stopped, error)
                 if stopped is False:  # however the session ended: never a success
                     summary["ended_by"] = (summary["ended_by"] if error is not None
@@ -186,7 +191,7 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
                 link.close()
                 files.close()
                 if figures is not None and files.records:
-                    figures(run.path, files.records)
+                    figures(run.path, files.records, memory.turning)
                 if error is not None and stopped is not None:
                     echo("disarmed to the safe stance: " + ("confirmed" if stopped else
                          "NOT confirmed (the board's watchdog moves it there on its own)"))

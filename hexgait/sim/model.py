@@ -61,7 +61,7 @@ def world_xml(config: ExperimentConfig) -> str:
     MuJoCo's own tools (`hexgait export-world`)."""
     import numpy as np
 
-    from hexgait.gait.patterns import start_joint_angles
+    from hexgait.gait.patterns import PatternCodec, start_joint_angles
     from hexgait.names import JOINTS
 
     spec = build_spec(config)
@@ -71,7 +71,9 @@ def world_xml(config: ExperimentConfig) -> str:
     heading = math.radians(config.start.heading_deg)
     qpos[0:2] = config.start.position
     qpos[3:7] = [math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)]
-    for joint, angle in zip(JOINTS, start_joint_angles(config), strict=True):
+    start = start_joint_angles(config.start.pose, config.gaits,
+                               PatternCodec.from_layout(config.layout))
+    for joint, angle in zip(JOINTS, start, strict=True):
         j = model.joint(joint)
         qpos[j.qposadr[0]] = np.clip(angle, *j.range)
     key = spec.add_key()
@@ -84,7 +86,9 @@ def build_spec(config: ExperimentConfig) -> mujoco.MjSpec:
     """scene.xml plus the config's terrain and obstacle boxes, as an MjSpec (not compiled)."""
     spec = mujoco.MjSpec.from_file(str(model_dir() / "scene.xml"))
     spec.option.timestep = config.simulation.timestep_s
-    ground = generate(config, robot_scale()) if config.world.terrain.kind != "flat" else None
+    terrain = config.world.terrain
+    ground = (generate(terrain, config.start, config.seed, robot_scale())
+              if terrain.kind != "flat" else None)
     if ground is not None:
         _add_ground(spec, ground)
     height = config.simulation.obstacle_height_m

@@ -4,11 +4,12 @@ the timing checks of a config's phase, control chunk and sensor arithmetic."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig
+from hexgait.config import ExperimentConfig, GaitConfig, SimulationConfig
 from hexgait.gait.patterns import PatternCodec, gait_pose_angles
 from hexgait.sim.robot import SimRobot
 
@@ -60,8 +61,29 @@ def replay_gait(config: ExperimentConfig, gait_name: str, seconds: float,
 
 def timing_check(config: ExperimentConfig) -> list[str]:
     """What is off in the config's timing arithmetic: phases that are not whole physics steps,
-    moves the servos cannot finish within a phase, a distance sensor slower than a phase."""
-    sim = config.simulation
+    moves the servos cannot finish within a phase, a distance sensor slower than a phase. The
+    check of a whole config: it cuts the parts `timing_notes` weighs."""
+    # the CPG ramps its targets every control period; the tables' jumps are not its moves
+    move = (None if config.controller.kind == "cpg"
+            else largest_gait_move_rad(config.gaits, PatternCodec.from_layout(config.layout)))
+    return timing_notes(config.simulation, config.sensors.distance.period_s, move)
+
+
+def largest_gait_move_rad(gaits: Sequence[GaitConfig], codec: PatternCodec) -> float:
+    """The largest joint move (rad) between consecutive phases of any gait of the table."""
+    worst = 0.0
+    for gait in gaits:
+        poses = gait_pose_angles(codec, gait)
+        for k in range(len(poses)):
+            worst = max(worst, float(np.abs(poses[(k + 1) % len(poses)] - poses[k]).max()))
+    return worst
+
+
+def timing_notes(sim: SimulationConfig, distance_period_s: float, largest_move_rad: float | None
+                 ) -> list[str]:
+    """`timing_check`'s notes from its parts: the simulation settings, the distance sensor's
+    update period and the largest gait move (None: the controller's moves are not the
+    tables' jumps)."""
     notes = []
     chunk = sim.timestep_s * sim.control_substeps
     n = round(sim.phase_s / chunk)
@@ -72,25 +94,13 @@ def timing_check(config: ExperimentConfig) -> list[str]:
     if abs(round(sim.path_every_s / chunk) * chunk - sim.path_every_s) > 1e-9:
         notes.append(f"path_every_s {sim.path_every_s:g} s is not a whole number of {chunk:g} s "
                      "control chunks; the path is sampled at the nearest multiple")
-    if config.controller.kind == "cpg":
-        # the CPG ramps its targets every control period; the tables' jumps are not its moves
-        return notes + _sensor_note(config)
-    codec = PatternCodec.from_layout(config.layout)
-    worst = 0.0
-    for gait in config.gaits:
-        poses = gait_pose_angles(codec, gait)
-        for k in range(len(poses)):
-            worst = max(worst, float(np.abs(poses[(k + 1) % len(poses)] - poses[k]).max()))
-    needed = math.degrees(worst) / sim.servo_speed_deg_s
-    if needed > sim.phase_s:
-        notes.append(f"the largest gait move ({math.degrees(worst):.0f} deg) takes {needed:.3f} s "
-                     f"at {sim.servo_speed_deg_s:g} deg/s, longer than phase_s {sim.phase_s:g} s")
-    return notes + _sensor_note(config)
-
-
-def _sensor_note(config: ExperimentConfig) -> list[str]:
-    sim = config.simulation
-    if config.sensors.distance.period_s > sim.phase_s:
-        return [f"the distance sensor updates every {config.sensors.distance.period_s:g} s, "
-                f"slower than one phase ({sim.phase_s:g} s)"]
-    return []
+    if largest_move_rad is not None:
+        needed = math.degrees(largest_move_rad) / sim.servo_speed_deg_s
+        if needed > sim.phase_s:
+            notes.append(f"the largest gait move ({math.degrees(largest_move_rad):.0f} deg) "
+                         f"takes {needed:.3f} s at {sim.servo_speed_deg_s:g} deg/s, longer "
+                         f"than phase_s {sim.phase_s:g} s")
+    if distance_period_s > sim.phase_s:
+        notes.append(f"the distance sensor updates every {distance_period_s:g} s, "
+                     f"slower than one phase ({sim.phase_s:g} s)")
+    return notes

@@ -17,7 +17,6 @@ class SimRobot:
 
     def __init__(self, config: ExperimentConfig, spec: EpisodeSpec | None = None,
                  model: mujoco.MjModel | None = None, keep_motion: bool = False):
-        self.config = config
         spec = spec or EpisodeSpec(seed=config.seed,
                                    randomize=config.randomization.in_simulate)
         self.world = BatchWorld(config, [spec], nthread=1,

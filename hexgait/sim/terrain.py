@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig, TerrainConfig
+from hexgait.config import StartConfig, TerrainConfig
 from hexgait.reading import ConfigError
 
 #: The last word of the terrain generator's seed ([seed, TERRAIN_STREAM]); the episodes'
@@ -117,9 +117,9 @@ class Ground:
         return z
 
 
-def terrain_seed(config: ExperimentConfig) -> int:
-    t = config.world.terrain
-    return config.seed if t.seed is None else t.seed
+def terrain_seed(terrain: TerrainConfig, seed: int) -> int:
+    """The terrain's own seed, else the config's `seed`."""
+    return seed if terrain.seed is None else terrain.seed
 
 
 def resolved(terrain: TerrainConfig, scale: RobotScale) -> dict[str, float | int | str]:
@@ -154,12 +154,14 @@ def difficulty_table(kind: str, scale: RobotScale, levels=(0.0, 0.25, 0.5, 0.75,
     return rows
 
 
-def generate(config: ExperimentConfig, scale: RobotScale) -> Ground:
-    """The config's ground. Same config (and seed), same arrays, bit for bit."""
-    t = config.world.terrain
+def generate(terrain: TerrainConfig, start: StartConfig, seed: int, scale: RobotScale
+             ) -> Ground:
+    """The ground of `world.terrain`, laid out from the config's `start` (heading, position)
+    and drawn from its `seed`. Same parts, same arrays, bit for bit."""
+    t = terrain
     p = resolved(t, scale)
-    rng = np.random.default_rng([terrain_seed(config), TERRAIN_STREAM])
-    heading = math.radians(config.start.heading_deg if t.heading_deg is None else t.heading_deg)
+    rng = np.random.default_rng([terrain_seed(t, seed), TERRAIN_STREAM])
+    heading = math.radians(start.heading_deg if t.heading_deg is None else t.heading_deg)
     if t.kind == "flat":
         return Ground("flat", p)
     if t.kind in ("heightfield", "file"):
@@ -169,8 +171,8 @@ def generate(config: ExperimentConfig, scale: RobotScale) -> Ground:
         return Ground(t.kind, p, floor_z=float(grid.heights.min()) - HFIELD_BASE_M, grid=grid)
     if t.kind == "slope":
         return Ground(t.kind, p, tilt_rad=math.radians(float(p["slope_deg"])),
-                      tilt_heading=heading, tilt_origin=tuple(config.start.position))
-    frame = _Frame(t.center, t.size_m, heading, config.start.position)
+                      tilt_heading=heading, tilt_origin=tuple(start.position))
+    frame = _Frame(t.center, t.size_m, heading, start.position)
     if t.kind == "steps":
         return Ground(t.kind, p, boxes=_steps(frame, p))
     if t.kind == "blocks":

@@ -19,8 +19,8 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from hexgait.config import ExperimentConfig
-from hexgait.gait.patterns import start_joint_angles
+from hexgait.config import ExperimentConfig, RandomizationConfig
+from hexgait.gait.patterns import PatternCodec, start_joint_angles
 from hexgait.gait.sensors import (
     DistanceSensor,
     SensorFaults,
@@ -80,18 +80,21 @@ class EpisodeSpec:
     #: touch thresholds); False: the nominal robot.
     randomize: bool = False
 
-    def variation(self, config: ExperimentConfig) -> EpisodeVariation:
-        return (EpisodeVariation.draw(self.seed, config.randomization) if self.randomize
+    def variation(self, randomization: RandomizationConfig) -> EpisodeVariation:
+        """This episode's draws of the config's `randomization` (nominal unless
+        `randomize`)."""
+        return (EpisodeVariation.draw(self.seed, randomization) if self.randomize
                 else EpisodeVariation.nominal())
 
 
 class BatchWorld:
-    """B simulations of the config's world, with the robot's sensors and servos."""
+    """B simulations of the config's world, with the robot's sensors and servos. The
+    constructor cuts the parts it keeps from the config (servo and timing settings, sensor
+    models, obstacles, start pose); nothing holds the config itself."""
 
     def __init__(self, config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
                  nthread: int | None = None, model: mujoco.MjModel | None = None,
                  keep_motion: bool = False):
-        self.config = config
         self.episodes = list(episodes)
         self.nsim = len(self.episodes)
         if self.nsim == 0:
@@ -125,7 +128,7 @@ class BatchWorld:
         sim = config.simulation
         self.dt = float(m.opt.timestep)
         self.substeps = sim.control_substeps
-        self.variations = [e.variation(config) for e in self.episodes]
+        self.variations = [e.variation(config.randomization) for e in self.episodes]
         # per episode and servo (B, 12): the speed limit as a step per control chunk
         self.max_delta = (math.radians(sim.servo_speed_deg_s) * self.dt * self.substeps
                           * np.array([v.servo_speed_factor for v in self.variations]))
@@ -172,7 +175,8 @@ class BatchWorld:
 
         # start: keyframe, then position, heading, joint angles, drop height
         self.batch.reset(keyframe=m.keyframe("home").id, stage=mujoco.mjtStage.mjSTAGE_NONE)
-        default_angles = start_joint_angles(config)
+        default_angles = start_joint_angles(config.start.pose, config.gaits,
+                                            PatternCodec.from_layout(config.layout))
         if any(e.randomize for e in self.episodes):
             self._vary_model(m)
         for i, (e, v) in enumerate(zip(self.episodes, self.variations, strict=True)):

@@ -156,7 +156,6 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> Rows:
     the deviation of a fault-free point) are None."""
     from hexgait.gait.baselines import build_controller
     from hexgait.gait.sensors import SensorFaults, TouchFaults
-    from hexgait.gait.switching import turning_gaits
     from hexgait.sim.runner import run_episodes
     from hexgait.sim.world import EpisodeSpec
     from hexgait.study.measures.deviation import sample_aligned
@@ -176,7 +175,7 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> Rows:
                        nthread=nthread or config.experiments.threads or None)
     world = run.world
     gaits = [g.name for g in config.gaits]
-    turning = turning_gaits(config)
+    turning = memory.turning
     n_patterns = sum(len(g.patterns) for g in config.gaits)
     gait_of = np.array([gaits.index(memory.gait_name(k)) for k in range(n_patterns)])
     is_turning = np.array([gaits[g] in turning for g in gait_of])

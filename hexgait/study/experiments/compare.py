@@ -109,7 +109,8 @@ def compare(run_dir: str | Path, measured_csv: str | Path, out_dir: str | Path =
                        header="t,distance_m", comments="", fmt="%.6f")
         from hexgait.study.views.plots import top_view
 
-        top_view(config, {"simulation": simulated, "measured": measured}, run.path / "compare",
+        top_view(config.world.obstacles, {"simulation": simulated, "measured": measured},
+                 run.path / "compare",
                  title=f"mean deviation {aligned.mean_m * 100:.1f} cm, final "
                        f"{aligned.final_m * 100:.1f} cm",
                  colors={"simulation": "k", "measured": "tab:red"})

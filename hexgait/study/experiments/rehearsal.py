@@ -52,14 +52,17 @@ def write_virtual_run(run_path: Path, config: ExperimentConfig, robot: VirtualRo
         title = f"virtual robot: walked {summary['distance_walked_m']:.2f} m"
         if motion is not None and len(walked) > 1:
             recall_t, gaits = commanded_gaits(config, motion)
-            save_figure(gait_trajectory_figure(config, walked, recall_t, gaits,
-                                               turning_gaits(config), title=title),
+            save_figure(gait_trajectory_figure(config.world.obstacles, walked, recall_t, gaits,
+                                               turning_gaits(config.gaits, config.layout),
+                                               heading_deg=config.start.heading_deg,
+                                               title=title),
                         run_path / "trajectory")
             armed = motion["t"] >= 0
             if armed.any():
                 save_figure(gait_diagram_figure(motion["t"][armed], motion["contact"][armed],
                                                 recall_t=recall_t, gaits=gaits,
-                                                turning=turning_gaits(config),
+                                                turning=turning_gaits(config.gaits,
+                                                                      config.layout),
                                                 t_end=float(motion["t"][-1]), title=title),
                             run_path / "gait")
     return summary | robot.stats()
@@ -72,7 +75,7 @@ def commanded_gaits(config: ExperimentConfig, motion: dict[str, np.ndarray],
     joint), with that pattern's gait. A pose two gaits share keeps the gait before it. The
     PC's run-robot folder has the recalls themselves."""
     codec = PatternCodec.from_layout(config.layout)
-    patterns = build_patterns(config, codec)
+    patterns = build_patterns(config.gaits, codec)
     poses = np.array([codec.pose_angles(p) for p in patterns.next_poses])  # (P, 12)
     distance = np.abs(motion["target"][:, None, :] - poses[None]).max(axis=2)  # (n, P)
     hits = distance < np.radians(tolerance_deg)

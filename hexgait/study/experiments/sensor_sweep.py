@@ -457,7 +457,8 @@ def run_sweep(config: ExperimentConfig, out_dir: str | Path = "results", *,
             rows = episode_rows(config, run_dir, loaded)
             table = _write_tables(run_dir, rows)
         claims = sweep_claims(config, rows)
-        plots.sweep_plots(config, run_dir, rows, table, claims,
+        plots.sweep_plots(config.experiments.sweep, config.world.obstacles, run_dir, rows,
+                          table, claims,
                           {c.key: loaded[c.key] for c in conditions},
                           sweep_conditions(config), REFERENCE)
         wall = round(time.perf_counter() - started + run.manifest.get("wall_seconds", 0), 3)

@@ -18,7 +18,7 @@ from hexgait.gait.controller import GaitController, StepRecord, run_loop
 from hexgait.gait.paths import after_start, net_displacement, path_length
 from hexgait.gait.records import RecordFiles
 from hexgait.gait.sensors import SensorFaults
-from hexgait.gait.switching import gait_switches, turning_gaits
+from hexgait.gait.switching import gait_switches
 from hexgait.runs import atomic_write, open_run
 from hexgait.study.rundata.motion import MOTION_FILE, write_motion
 
@@ -123,7 +123,7 @@ def run_episode(config: ExperimentConfig, memory: GaitController | None = None, 
     except FloatingPointError:
         pass  # recorded as unstable in the summary
     path = robot.path
-    summary = summarize(records, path, robot, turning_gaits(config))
+    summary = summarize(records, path, robot, memory.turning)
     from hexgait.sim.replay import timing_check
 
     return EpisodeResult(records, path, summary, robot.physics_steps, timing_check(config),
@@ -158,7 +158,10 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
         if result.motion is not None:
             write_motion(run.path / MOTION_FILE, result.motion)
         s = result.summary
-        plots.write_run_figures(config, run.path, result.records, result.path, result.motion,
+        plots.write_run_figures(run.path, result.records, result.path, result.motion,
+                                turning=memory.turning, phase_s=config.simulation.phase_s,
+                                obstacles=config.world.obstacles,
+                                heading_deg=config.start.heading_deg,
                                 title=f"walked {s.distance_walked_m:.2f} m, collision: "
                                       f"{'yes' if s.collided else 'no'}, fall: "
                                       f"{'yes' if s.fell else 'no'}")
@@ -177,7 +180,7 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
                 motion = RunMotion(config, result.motion["t"], result.motion["qpos"],
                                    [r.t for r in result.records],
                                    [f"recall {r.step}: {r.pattern}" for r in result.records],
-                                   [r.gait for r in result.records])
+                                   [r.gait for r in result.records], turning=memory.turning)
                 _, frames = render_video(motion, run.path / "video.mp4", **(video or {}))
                 run.update(video={"file": "video.mp4", "frames": frames, **{
                     k: v for k, v in (video or {}).items() if k != "progress"}})

@@ -5,6 +5,7 @@ folder's tables (`hexgait.load_run`); pandas is the `notebook` extra."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -68,20 +69,29 @@ class RunData:
     def summary(self) -> dict[str, Any]:
         return dict(self.manifest.get("summary") or {})
 
+    @cached_property
+    def turning(self) -> frozenset[str]:
+        """The turning gaits of the run's gait table, worked out once for the figures."""
+        from hexgait.gait.switching import turning_gaits
+
+        return turning_gaits(self.config.gaits, self.config.layout)
+
     def trajectory_figure(self, title: str = "") -> Figure:
         """The top view coloured by the recalled gait (as trajectory.png)."""
-        from hexgait.gait.switching import gait_switches, turning_gaits
+        from hexgait.gait.switching import gait_switches
         from hexgait.study.views.plots import gait_trajectory_figure
 
         path = self.path_array()
-        turning = turning_gaits(self.config)
+        turning = self.turning
         t, gaits = self.recall_gaits()
         marks = []
         if "trajectory" in self.tables:
             rows = self.tables["trajectory"]
             marks = [(float(rows["x"].iloc[k]), float(rows["y"].iloc[k]))
                      for k in gait_switches(gaits, turning).steps]
-        return gait_trajectory_figure(self.config, path[path[:, 0] >= 0], t, gaits, turning,
+        return gait_trajectory_figure(self.config.world.obstacles, path[path[:, 0] >= 0], t,
+                                      gaits, turning,
+                                      heading_deg=self.config.start.heading_deg,
                                       title=title or self.folder.name, marks=marks)
 
     def has_gait_data(self) -> bool:
@@ -89,7 +99,6 @@ class RunData:
 
     def gait_diagram(self, title: str = "", ax=None) -> Figure:
         """The gait diagram (as gait.png); on `ax` when given."""
-        from hexgait.gait.switching import turning_gaits
         from hexgait.names import CONTACT_COLUMNS
         from hexgait.study.views.plots import gait_diagram_figure
 
@@ -106,7 +115,7 @@ class RunData:
         else:
             raise RunDataError(f"{self.folder}: has neither motion.npz nor joints.csv")
         return gait_diagram_figure(t, contact, recall_t=recall_t, gaits=gaits,
-                                   turning=turning_gaits(self.config), t_end=end,
+                                   turning=self.turning, t_end=end,
                                    title=title or self.folder.name, ax=ax)
 
     def path_array(self) -> np.ndarray:

@@ -121,9 +121,10 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
         _write_csv(run.path / "deviations.csv", deviations)
         paths = {_label(r): p for r in runs if (p := _walked(r)) is not None}
         if paths:
+            first = runs[0].config
             plots.save_figure(plots.top_view_figure(
-                runs[0].config, paths, title=f"{len(paths)} runs (world of the first)",
-                heading_deg=runs[0].config.start.heading_deg), run.path / "trajectories")
+                first.world.obstacles, paths, title=f"{len(paths)} runs (world of the first)",
+                heading_deg=first.start.heading_deg), run.path / "trajectories")
         with_recalls = [r for r in runs if "trajectory" in r.tables]
         if with_recalls:
             fig, ax = plots._subplots(figsize=(7, 3))

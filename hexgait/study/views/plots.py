@@ -13,10 +13,10 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.transforms import Affine2D
 
-from hexgait.config import ExperimentConfig
+from hexgait.config import ObstacleConfig, SweepExperimentConfig
 from hexgait.gait.controller import StepRecord
 from hexgait.gait.paths import after_start
-from hexgait.gait.switching import gait_switches, turning_gaits
+from hexgait.gait.switching import gait_switches
 from hexgait.names import LEGS
 from hexgait.runs import atomic_write
 from hexgait.study.measures.statistics import CONFIDENCE
@@ -39,8 +39,9 @@ def save_figure(fig: Figure, stem: Path) -> None:
 _save = save_figure
 
 
-def draw_obstacles(ax, config: ExperimentConfig) -> None:
-    for obstacle in config.world.obstacles:
+def draw_obstacles(ax, obstacles: Sequence[ObstacleConfig]) -> None:
+    """The obstacle boxes (the config's `world.obstacles`) from above."""
+    for obstacle in obstacles:
         (cx, cy), (sx, sy) = obstacle.center, obstacle.size
         patch = Rectangle((cx - sx / 2, cy - sy / 2), sx, sy, facecolor="0.7", edgecolor="0.3",
                           label="obstacle")
@@ -49,7 +50,7 @@ def draw_obstacles(ax, config: ExperimentConfig) -> None:
         ax.add_patch(patch)
 
 
-def top_view_figure(config: ExperimentConfig, paths: dict[str, np.ndarray], *,
+def top_view_figure(obstacles: Sequence[ObstacleConfig], paths: dict[str, np.ndarray], *,
                     title: str = "", colors: dict[str, str] | None = None,
                     marks: dict[str, Sequence[tuple[float, float]]] | None = None,
                     heading_deg: float | None = None) -> Figure:
@@ -57,7 +58,7 @@ def top_view_figure(config: ExperimentConfig, paths: dict[str, np.ndarray], *,
     dot at its start, optional labelled marks (crosses) and an arrow for the start heading."""
     colors = colors or {}
     fig, ax = _subplots(figsize=(6, 6))
-    draw_obstacles(ax, config)
+    draw_obstacles(ax, obstacles)
     palette = iter(["k", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple",
                     "tab:brown", "tab:pink", "tab:olive", "tab:cyan"] * 10)
     first = None
@@ -96,10 +97,10 @@ def _finish_top_view(fig: Figure, ax, title: str) -> None:
     fig.tight_layout()
 
 
-def top_view(config: ExperimentConfig, paths: dict[str, np.ndarray], stem: Path,
+def top_view(obstacles: Sequence[ObstacleConfig], paths: dict[str, np.ndarray], stem: Path,
              **options: Any) -> None:
     """`top_view_figure`, saved as stem.png and stem.svg."""
-    save_figure(top_view_figure(config, paths, **options), stem)
+    save_figure(top_view_figure(obstacles, paths, **options), stem)
 
 
 #: Colours of the gait families in the gait-coloured figures.
@@ -114,15 +115,17 @@ def gait_at(times: np.ndarray, recall_t: Sequence[float], gaits: Sequence[str]) 
     return ["" if i < 0 else gaits[i] for i in k]
 
 
-def gait_trajectory_figure(config: ExperimentConfig, path: np.ndarray, recall_t: Sequence[float],
-                           gaits: Sequence[str], turning: frozenset[str], *, title: str = "",
-                           marks: Sequence[tuple[float, float]] = (),
+def gait_trajectory_figure(obstacles: Sequence[ObstacleConfig], path: np.ndarray,
+                           recall_t: Sequence[float], gaits: Sequence[str],
+                           turning: frozenset[str], *, heading_deg: float | None = None,
+                           title: str = "", marks: Sequence[tuple[float, float]] = (),
                            time_mark_s: float = 5.0) -> Figure:
     """Top view of one run, the torso path (rows t, x, y, ...) coloured by the recalled gait
-    in force (forward / turning; grey before the first recall or where unknown), a dot with
-    its time every `time_mark_s` seconds and a cross at each switch to turning (`marks`)."""
+    in force (forward / turning of the controller's `turning` gaits; grey before the first
+    recall or where unknown), a dot with its time every `time_mark_s` seconds, a cross at
+    each switch to turning (`marks`) and an arrow for the start heading."""
     fig, ax = _subplots(figsize=(6, 6))
-    draw_obstacles(ax, config)
+    draw_obstacles(ax, obstacles)
     path = np.asarray(path, dtype=float)
     if len(path):
         family = np.array([0 if not g else 2 if g in turning else 1
@@ -146,25 +149,28 @@ def gait_trajectory_figure(config: ExperimentConfig, path: np.ndarray, recall_t:
     if len(marks):
         xs, ys = zip(*marks, strict=True)
         ax.plot(xs, ys, "x", color="tab:red", ms=10, mew=2, label="turning selected")
-    _start_arrow(ax, path if len(path) else None, config.start.heading_deg)
+    _start_arrow(ax, path if len(path) else None, heading_deg)
     _finish_top_view(fig, ax, title)
     return fig
 
 
-def trajectory_figure(config: ExperimentConfig, path: np.ndarray,
-                      records: Sequence[StepRecord], title: str = "") -> Figure:
+def trajectory_figure(obstacles: Sequence[ObstacleConfig], path: np.ndarray,
+                      records: Sequence[StepRecord], turning: frozenset[str], *,
+                      heading_deg: float | None = None, title: str = "") -> Figure:
     """Top view of one run: torso path coloured by the recalled gait, time marks, obstacles,
     a cross where the turning gait was selected."""
-    turning = turning_gaits(config)
     switches = gait_switches([r.gait for r in records], turning)
-    return gait_trajectory_figure(config, after_start(path), [r.t for r in records],
-                                  [r.gait for r in records], turning, title=title,
+    return gait_trajectory_figure(obstacles, after_start(path), [r.t for r in records],
+                                  [r.gait for r in records], turning, heading_deg=heading_deg,
+                                  title=title,
                                   marks=[(records[k].x, records[k].y) for k in switches.steps])
 
 
-def trajectory_plot(config: ExperimentConfig, path: np.ndarray, records: Sequence[StepRecord],
-                    stem: Path, title: str = "") -> None:
-    save_figure(trajectory_figure(config, path, records, title), stem)
+def trajectory_plot(obstacles: Sequence[ObstacleConfig], path: np.ndarray,
+                    records: Sequence[StepRecord], turning: frozenset[str], stem: Path, *,
+                    heading_deg: float | None = None, title: str = "") -> None:
+    save_figure(trajectory_figure(obstacles, path, records, turning, heading_deg=heading_deg,
+                                  title=title), stem)
 
 
 def gait_diagram_figure(t: np.ndarray, contact: np.ndarray, *,
@@ -291,24 +297,24 @@ MODE_TEXT = {"count": ("k", "faulty touch sensors k"),
              "interval": ("interval", "fault interval n [recalls]")}
 
 
-def sweep_plots(config: ExperimentConfig, run_dir: Path, rows: Sequence[dict[str, Any]],
-                conditions: Sequence[dict[str, Any]], claims: Sequence[dict[str, Any]],
-                episodes: dict[str, dict[str, Any]], modes: Sequence[tuple[str, Any]],
-                reference: Any) -> None:
+def sweep_plots(s: SweepExperimentConfig, obstacles: Sequence[ObstacleConfig], run_dir: Path,
+                rows: Sequence[dict[str, Any]], conditions: Sequence[dict[str, Any]],
+                claims: Sequence[dict[str, Any]], episodes: dict[str, dict[str, Any]],
+                modes: Sequence[tuple[str, Any]], reference: Any) -> None:
     """For each fault model and mode: the trajectory overlays (Figs. 7 and 8), each seed's
     faulted path over its own fault-free run (the path its deviation is measured against),
     and the deviation trend with Student-t intervals, Spearman's rho, p and the threshold.
     `rows`: the episodes; `conditions`: their per-condition statistics; `episodes`: the
     paths by condition key; `modes`: (mode, condition) pairs, each condition with `model`,
-    `count`, `interval` and `runs_as()`; `reference`: the fault-free condition."""
-    s = config.experiments.sweep
+    `count`, `interval` and `runs_as()`; `reference`: the fault-free condition. `s`: the
+    config's experiments.sweep; `obstacles`: its world.obstacles."""
     base = episodes[reference.key]["paths"]
     for model in s.fault_models:
         for mode in ("count", "interval"):
             chosen = [c for m, c in modes if m == mode and c.model == model]
             if not chosen:
                 continue
-            _overlay(config, run_dir / f"trajectories_{model}_{mode}", chosen, episodes, base,
+            _overlay(obstacles, run_dir / f"trajectories_{model}_{mode}", chosen, episodes, base,
                      f"{model} faults: " + (f"k sensors, n = {s.count_interval}"
                                             if mode == "count" else
                                             f"{s.interval_count} sensors, every n recalls"),
@@ -322,13 +328,13 @@ def sweep_plots(config: ExperimentConfig, run_dir: Path, rows: Sequence[dict[str
         _trend_by_model(run_dir / f"deviation_{mode}_models", conditions, claims, mode)
 
 
-def _overlay(config: ExperimentConfig, stem: Path, chosen: Sequence[Any],
+def _overlay(obstacles: Sequence[ObstacleConfig], stem: Path, chosen: Sequence[Any],
              episodes: dict[str, dict[str, Any]], base: Sequence[np.ndarray], title: str,
              mode: str) -> None:
     fig, axes = _subplots(1, len(chosen), figsize=(2.6 * len(chosen), 3.4), sharey=True,
                           squeeze=False)
     for ax, c in zip(axes[0], chosen, strict=True):
-        draw_obstacles(ax, config)
+        draw_obstacles(ax, obstacles)
         for path in base:
             ref = after_start(path)
             ax.plot(ref[:, 1], ref[:, 2], color="k", lw=0.5, alpha=0.5,
@@ -419,20 +425,25 @@ def contact_of(records: Sequence[StepRecord]) -> np.ndarray:
                      for r in records], dtype=bool).reshape(-1, len(LEGS))
 
 
-def write_run_figures(config: ExperimentConfig, folder: Path, records: Sequence[StepRecord],
+def write_run_figures(folder: Path, records: Sequence[StepRecord],
                       path: np.ndarray | None = None, motion: dict[str, np.ndarray] | None = None,
-                      *, title: str = "") -> list[str]:
+                      *, turning: frozenset[str], phase_s: float,
+                      obstacles: Sequence[ObstacleConfig] = (), heading_deg: float | None = None,
+                      title: str = "") -> list[str]:
     """The figures of every run folder with a robot: trajectory (the top view coloured by
     gait, where the torso's position is known), gait (the gait diagram: from the touch
     switches at the path samples of `motion` when there, else at each recall) and similarity
-    (when there are recalls). Returns the stems written."""
-    turning = turning_gaits(config)
+    (when there are recalls). Returns the stems written. The run's parts: the controller's
+    `turning` gaits, simulation.phase_s, and for the top view world.obstacles and
+    start.heading_deg."""
     written = []
-    phase = config.simulation.phase_s
+    phase = phase_s
     recall_t = [r.t for r in records]
     gaits = [r.gait for r in records]
     if path is not None and len(after_start(path)) > 1:
-        save_figure(trajectory_figure(config, path, records, title), folder / "trajectory")
+        save_figure(trajectory_figure(obstacles, path, records, turning,
+                                      heading_deg=heading_deg, title=title),
+                    folder / "trajectory")
         written.append("trajectory")
     end = recall_t[-1] + phase if recall_t else None
     if motion is not None and len(motion["t"]):

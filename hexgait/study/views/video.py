@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig
+from hexgait.config import ExperimentConfig, ObstacleConfig
 
 CAMERAS = ("track", "top", "side")
 GL_BACKENDS = ("egl", "osmesa")
@@ -91,7 +91,9 @@ def gl_backend() -> str:
 
 @dataclass
 class RunMotion:
-    """A run's motion and what to write on each frame."""
+    """A run's motion and what to write on each frame: `config` is the world it was made in
+    (the model is built from it), `turning` the controller's turning gaits (the frames'
+    gait colours), computed once by whoever made the run."""
 
     config: ExperimentConfig
     t: np.ndarray  # (n,) s
@@ -101,6 +103,7 @@ class RunMotion:
     gaits: list[str] = field(default_factory=list)  # the gait in force from label_t on
     title: str = ""
     note: str = ""  # for the user (a re-simulated episode that differs, say)
+    turning: frozenset[str] = field(kw_only=True)
 
 
 def _records(run_dir: Path) -> tuple[list[float], list[str], list[str]]:
@@ -153,8 +156,11 @@ def run_motion(run_dir: str | Path, episode: str | None = None) -> RunMotion:
         labels = [f"commanded: {g}" for g in gaits]
     else:
         label_t, labels, gaits = _records(run_dir)
+    from hexgait.gait.switching import turning_gaits
+
     return RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits,
-                     title=f"{command} {run_dir.name}")
+                     title=f"{command} {run_dir.name}",
+                     turning=turning_gaits(config.gaits, config.layout))
 
 
 def _episode_motion(config: ExperimentConfig, spec, steps: int, memory=None, model=None
@@ -172,8 +178,8 @@ def _episode_motion(config: ExperimentConfig, spec, steps: int, memory=None, mod
     names = [memory.pattern_name(int(s.patterns[0])) for s in active]
     gaits = [memory.gait_name(int(s.patterns[0])) for s in active]
     labels = [f"recall {s.step}: {n}" for s, n in zip(active, names, strict=True)]
-    return (RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits),
-            run.world.path(0))
+    return (RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits,
+                      turning=memory.turning), run.world.path(0))
 
 
 def _recall_episode(config: ExperimentConfig, run_dir: Path, episode: str) -> RunMotion:
@@ -241,12 +247,15 @@ def parse_size(text: str) -> tuple[int, int]:
     return width, height
 
 
-def _camera(mujoco, camera: str, rm: RunMotion, fovy_deg: float):
+def _camera(mujoco, camera: str, qpos: np.ndarray, obstacles: Sequence[ObstacleConfig],
+            heading: float, fovy_deg: float):
+    """A camera that frames the path (`qpos`'s x, y) and the obstacles, turned to the start
+    `heading` (deg)."""
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    xy = rm.qpos[:, :2]
+    xy = qpos[:, :2]
     points = [xy]
-    for ob in rm.config.world.obstacles:
+    for ob in obstacles:
         (cx, cy), (sx, sy) = ob.center, ob.size
         points.append(np.array([[cx - sx / 2, cy - sy / 2], [cx + sx / 2, cy + sy / 2]]))
     everything = np.vstack(points)
@@ -254,7 +263,6 @@ def _camera(mujoco, camera: str, rm: RunMotion, fovy_deg: float):
     centre = (lo + hi) / 2
     half = float(np.max(hi - lo)) / 2
     fit = half / math.tan(math.radians(fovy_deg) / 2) * 1.1
-    heading = rm.config.start.heading_deg
     if camera == "top":
         cam.lookat[:] = [centre[0], centre[1], 0.0]
         cam.distance, cam.elevation, cam.azimuth = fit, -90.0, heading + 90.0
@@ -301,7 +309,6 @@ def render_video(rm: RunMotion, out: str | Path, *, fps: float = DEFAULT_FPS,
     import mujoco
     from PIL import ImageFont
 
-    from hexgait.gait.switching import turning_gaits
     from hexgait.sim.model import build_model
 
     out = Path(out)
@@ -329,9 +336,10 @@ def render_video(rm: RunMotion, out: str | Path, *, fps: float = DEFAULT_FPS,
                                 f"{os.environ.get('MUJOCO_GL', 'default')}: {exc}") from None
     renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(shadows)
     renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = int(shadows)
-    turning = turning_gaits(rm.config)
+    turning = rm.turning
     font = ImageFont.load_default(size=max(10, height // 26))
-    cam = _camera(mujoco, camera, rm, float(model.vis.global_.fovy))
+    cam = _camera(mujoco, camera, rm.qpos, rm.config.world.obstacles,
+                  rm.config.start.heading_deg, float(model.vis.global_.fovy))
     sample = nearest_samples(rm.t, times)
     label_at = np.searchsorted(np.asarray(rm.label_t, dtype=float), times, side="right") - 1
     fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
