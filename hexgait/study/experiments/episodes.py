@@ -71,8 +71,11 @@ def run_motion(run_dir: str | Path, episode: str | None = None) -> RunMotion:
         labels = [f"commanded: {g}" for g in gaits]
     else:
         label_t, labels, gaits = _records(run_dir)
+    from hexgait.gait.switching import turning_gaits
+
     return RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits,
-                     title=f"{command} {run_dir.name}")
+                     title=f"{command} {run_dir.name}",
+                     turning=turning_gaits(config.gaits, config.layout))
 
 
 def _episode_motion(config: ExperimentConfig, spec, steps: int, memory=None, model=None
@@ -90,7 +93,8 @@ def _episode_motion(config: ExperimentConfig, spec, steps: int, memory=None, mod
     names = [memory.pattern_name(int(s.patterns[0])) for s in active]
     gaits = [memory.gait_name(int(s.patterns[0])) for s in active]
     labels = [f"recall {s.step}: {n}" for s, n in zip(active, names, strict=True)]
-    return (RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits),
+    return (RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits,
+                      turning=memory.turning),
             run.world.path(0))
 
 

@@ -5,6 +5,7 @@ folder's tables (`hexgait.load_run`); pandas is the `notebook` extra."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -66,6 +67,13 @@ class RunData:
     @property
     def summary(self) -> dict[str, Any]:
         return dict(self.manifest.get("summary") or {})
+
+    @cached_property
+    def turning(self) -> frozenset[str]:
+        """The turning gaits of the run's gait table, worked out once for the figures."""
+        from hexgait.gait.switching import turning_gaits
+
+        return turning_gaits(self.config.gaits, self.config.layout)
 
     def has_gait_data(self) -> bool:
         return self.motion is not None or "joints" in self.tables

@@ -68,7 +68,7 @@ def commanded_gaits(config: ExperimentConfig, motion: dict[str, np.ndarray],
     joint), with that pattern's gait. A pose two gaits share keeps the gait before it. The
     PC's run-robot folder has the recalls themselves."""
     codec = PatternCodec.from_layout(config.layout)
-    patterns = build_patterns(config, codec)
+    patterns = build_patterns(config.gaits, codec)
     poses = np.array([codec.pose_angles(p) for p in patterns.next_poses])  # (P, 12)
     distance = np.abs(motion["target"][:, None, :] - poses[None]).max(axis=2)  # (n, P)
     hits = distance < np.radians(tolerance_deg)
