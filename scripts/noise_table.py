@@ -1,7 +1,9 @@
-"""Write the noise table of docs/noise_table.md: for 0..K flipped elements of each stored cue,
-the fraction of recalls that come out exact, for both learning rules.
+"""The noise table of docs/noise_table.md printed to stdout (or --out PATH), with no run folder:
+a thin wrapper over hexgait.study.experiments.noise, the measurement behind `hexgait
+noise-table` (which writes the run folder with noise.csv and the claims that `hexgait check`
+verifies; use that for the doc).
 
-    python scripts/noise_table.py [CONFIG] [--max-flips 6] [--samples 300] [--out PATH]
+    python scripts/noise_table.py [CONFIG] [--max-flips 6] [--samples 300] [--seed 0] [--out PATH]
 """
 
 from __future__ import annotations
@@ -11,50 +13,23 @@ import sys
 from pathlib import Path
 
 from hexgait.config import load_config
-from hexgait.gait import analysis
-from hexgait.gait.memory import GaitMemory
 from hexgait.reading import ConfigError
+from hexgait.study.experiments import noise
 
 
 def table(config_path: str | None, max_flips: int, samples: int, seed: int) -> str:
     config = load_config(config_path)
-    memories = {}
-    for rule in ("orthogonal", "correlation"):
-        cfg = config.model_copy(update={"memory": config.memory.model_copy(
-            update={"learning": rule})})
-        memories[rule] = GaitMemory.from_config(cfg)
-    rows = {rule: analysis.noise_table(mem, max_flips, samples=samples, seed=seed)
-            for rule, mem in memories.items()}
-    n_cue = memories["orthogonal"].codec.cue_size
-    lines = [
-        "# Noise table",
-        "",
-        f"Made by `python scripts/noise_table.py {config_path or ''}".rstrip()
-        + f" --max-flips {max_flips} --samples {samples} --seed {seed}`.",
-        "",
-        f"Each stored pattern's cue (its {n_cue} current elements, next angles unknown) with k "
-        "elements flipped (+1 <-> -1), recalled to a fixed point (cap "
-        f"{config.memory.max_recall_steps} steps). Every k-subset is tried when there are at "
-        f"most {samples}, otherwise {samples} random ones per pattern (seed {seed}). "
-        "\"next exact\": the recalled next angles equal the stored ones; \"pattern exact\": the "
-        "whole recall equals the stored pattern.",
-        "",
-        "| k flipped | cues | orthogonal: next exact | orthogonal: pattern exact | "
-        "correlation: next exact | correlation: pattern exact |",
-        "|---:|---:|---:|---:|---:|---:|",
-    ]
-    for o, c in zip(rows["orthogonal"], rows["correlation"], strict=True):
-        lines.append(f"| {o.flips} | {o.cues} | {o.next_exact:.3f} | {o.pattern_exact:.3f} | "
-                     f"{c.next_exact:.3f} | {c.pattern_exact:.3f} |")
-    return "\n".join(lines) + "\n"
+    rows = noise.noise_rows(config, max_flips, samples, seed)
+    return noise.table(config, rows, config_name=config_path, max_flips=max_flips,
+                       samples=samples, seed=seed)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("config", nargs="?", default=None)
-    parser.add_argument("--max-flips", type=int, default=6)
-    parser.add_argument("--samples", type=int, default=300)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--max-flips", type=int, default=noise.MAX_FLIPS)
+    parser.add_argument("--samples", type=int, default=noise.SAMPLES)
+    parser.add_argument("--seed", type=int, default=noise.SEED)
     parser.add_argument("--out", type=Path, default=None, help="write here instead of stdout")
     args = parser.parse_args()
     try:

@@ -108,26 +108,19 @@ def test_groups_only_on_touch():
         config_from_mapping(data, "test")
 
 
-def _script(name: str):
-    import importlib.util
+def test_robustness_memory_target_and_cliff():
+    from hexgait.study.experiments import robustness as rb
 
-    spec = importlib.util.spec_from_file_location(f"robust_{name}", ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_robustness_table_memory_target_and_cliff():
-    table = _script("robustness_table")
-    got = table.memory_targets(GaitMemory.from_config(load_config(WALSH63)), 5000)
+    got = rb.memory_result(*rb.measure_memory(GaitMemory.from_config(load_config(WALSH63)),
+                                              5000))
     assert got["pass"] and (got["fixed_points"], got["completed"]) == (8, 8)
-    default = table.memory_targets(GaitMemory.from_config(load_config(None)), 5000)
+    default = rb.memory_result(*rb.measure_memory(GaitMemory.from_config(load_config(None)),
+                                                  5000))
     assert not default["pass"] and round(default["noise_1"], 3) == 0.719
     # the default's measured deviation by k (docs/robustness.md): the k = 3 -> 4 step is a cliff
-    ok, share = table.no_cliff([0.0, 0.0, 0.58, 0.58, 1.24, 1.28, 1.28])
+    ok, share = rb.no_cliff([0.0, 0.0, 0.58, 0.58, 1.24, 1.28, 1.28])
     assert not ok and share == pytest.approx(0.66 / 1.28)
-    assert table.no_cliff([0.0, 0.1, 0.2, 0.3]) == (True, pytest.approx(1 / 3))
+    assert rb.no_cliff([0.0, 0.1, 0.2, 0.3]) == (True, pytest.approx(1 / 3))
 
 
 def test_robustness_table_end_to_end_on_the_default(tmp_path):
@@ -213,12 +206,12 @@ def test_config_overrides_by_dotted_key():
 
 
 def test_robustness_table_start_poses_only_and_bad_options():
-    """`--targets 3 --set memory.recall=nearest`: the ideal memory's start-pose row (target
-    3 only); a bad --set or --targets is one error line and exit 2."""
+    """`--targets 3,4 --set memory.recall=nearest`: the ideal memory's start-pose row and its
+    memory (targets 3 and 4 only); a bad --set or --targets is one error line and exit 2."""
     import subprocess
 
     script = str(ROOT / "scripts" / "robustness_table.py")
-    out = subprocess.run([sys.executable, script, "--seeds", "1", "--targets", "3", "--json",
+    out = subprocess.run([sys.executable, script, "--seeds", "1", "--targets", "3,4", "--json",
                           "--set", "memory.recall=nearest"], capture_output=True, text=True,
                          check=True, cwd=ROOT, timeout=300)
     (result,) = json.loads(out.stdout)
@@ -228,7 +221,7 @@ def test_robustness_table_start_poses_only_and_bad_options():
     assert result["selects"]["starts"]["F1"] == {"turned": 1, "collided": 0, "fell": 0}
     assert result["memory"]["pass"]  # the ideal memory meets target 4
     for args, message in [(["--set", "memory.recal=1"], "memory.recal: no such config key"),
-                          (["--targets", "5"], "--targets: '5'")]:
+                          (["--targets", "5"], "--targets '5'")]:
         bad = subprocess.run([sys.executable, script, "--seeds", "1", *args], capture_output=True,
                              text=True, cwd=ROOT, timeout=120)
         assert bad.returncode == 2 and message in bad.stderr

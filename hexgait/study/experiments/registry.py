@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from hexgait.study.experiments import recall, sensor_sweep
+from hexgait.study.experiments import noise, recall, robustness_run, sensor_sweep
 from hexgait.study.rundata.check import ClaimCheck
 from hexgait.study.rundata.check import check_run as _check_run
 
@@ -17,6 +17,11 @@ CLAIM_CHECKS: dict[str, ClaimCheck] = {
     "sweep-sensor-errors": ClaimCheck(
         sensor_sweep.SWEEP_DATA, lambda config, manifest: sensor_sweep.sweep_data_files(config),
         lambda config, run_dir, manifest: sensor_sweep.sweep_claims_from_csv(config, run_dir)),
+    robustness_run.COMMAND: ClaimCheck(
+        robustness_run.EPISODES, lambda config, manifest: set(robustness_run.DATA_FILES),
+        robustness_run.claims_from_csv),
+    noise.COMMAND: ClaimCheck(
+        noise.DATA_FILE, lambda config, manifest: {noise.DATA_FILE}, noise.claims_from_csv),
 }
 
 

@@ -114,3 +114,12 @@ def sample_aligned(reference: np.ndarray, path: np.ndarray) -> tuple[float, floa
         raise ValueError("paths are not sampled at the same times")
     d = np.linalg.norm(a[:n, 1:3] - b[:n, 1:3], axis=1)
     return float(d.mean()), float(d[-1])
+
+
+def index_aligned_mean(reference: np.ndarray, path: np.ndarray) -> float:
+    """The robustness table's measure (docs/robustness.md, target 2): the mean distance (m)
+    between the torso positions of equal sample index over the samples both have (rows t, x,
+    y, yaw), settling included. Unlike `sample_aligned` it keeps the t < 0 samples, so the
+    table's published numbers stay as they were measured."""
+    n = min(len(path), len(reference))
+    return float(np.linalg.norm(path[:n, 1:3] - reference[:n, 1:3], axis=1).mean())
