@@ -281,3 +281,16 @@ def test_check_refuses_a_malformed_record_of_the_run(walking_run, tmp_path):
     assert result.exit_code == 2, result.output
     (line,) = result.output.strip().splitlines()
     assert "'targets' is not a list of 1, 2, 3, 4" in line
+
+
+def test_an_interrupted_run_is_incomplete_and_exit_130(tmp_path, monkeypatch):
+    from hexgait.study.experiments import robustness as rb
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rb, "measure", interrupted)
+    result = _invoke("robustness", "--targets", "4", "--out", str(tmp_path), "--quiet")
+    assert result.exit_code == 130 and "INCOMPLETE" in result.output
+    manifest = json.loads((_run_folder(tmp_path, "robustness") / "manifest.json").read_text())
+    assert manifest["status"] == "INCOMPLETE" and "claims" not in manifest

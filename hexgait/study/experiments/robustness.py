@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Iterable, Sequence
+import time
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -457,18 +458,15 @@ def target_claims(result: dict[str, Any], targets: frozenset[int]) -> list[dict[
 
 
 def evaluate(config: ExperimentConfig, label: str, *, seeds: int, quick: bool,
-             targets: frozenset[int] = TARGETS, progress: Progress | None = None,
-             clock: Callable[[], float] | None = None) -> tuple[dict[str, Any], Measured]:
+             targets: frozenset[int] = TARGETS, progress: Progress | None = None
+             ) -> tuple[dict[str, Any], Measured]:
     """Measure one layout: (the result, as the tables show it, the rows it came from)."""
-    import time
-
-    clock = clock or time.perf_counter
-    started = clock()
+    started = time.perf_counter()
     memory = GaitMemory.from_config(config)
     measured = measure(config, memory, seeds=seeds, quick=quick, targets=targets,
                        progress=progress)
     result = {"config": label, "size": memory.size, "seeds": seeds,
               "targets": sorted(targets), "quick": quick,
               **summarize(measured, seeds=seeds, quick=quick, targets=targets)}
-    result["wall_s"] = round(clock() - started, 1)
+    result["wall_s"] = round(time.perf_counter() - started, 1)
     return result, measured
