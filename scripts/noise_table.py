@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from hexgait.config import load_config
+from hexgait.gait.memory import GaitMemory
 from hexgait.reading import ConfigError
 from hexgait.study.experiments import noise
 
@@ -20,8 +21,10 @@ from hexgait.study.experiments import noise
 def table(config_path: str | None, max_flips: int, samples: int, seed: int) -> str:
     config = load_config(config_path)
     rows = noise.noise_rows(config, max_flips, samples, seed)
-    return noise.table(config, rows, config_name=config_path, max_flips=max_flips,
-                       samples=samples, seed=seed)
+    return noise.table(rows, cue_size=GaitMemory.from_config(config).codec.cue_size,
+                       max_recall_steps=config.memory.max_recall_steps,
+                       config_name=config_path, max_flips=max_flips, samples=samples,
+                       seed=seed)
 
 
 def main() -> int:

@@ -57,10 +57,10 @@ def _by_rule(rows: Sequence[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
     return {rule: [r for r in rows if r["rule"] == rule] for rule in RULES}
 
 
-def table(config: ExperimentConfig, rows: Sequence[dict[str, Any]], *, config_name: str | None,
-          max_flips: int, samples: int, seed: int) -> str:
-    """docs/noise_table.md: the rows as its markdown table, with what made them."""
-    n_cue = GaitMemory.from_config(config).codec.cue_size
+def table(rows: Sequence[dict[str, Any]], *, cue_size: int, max_recall_steps: int,
+          config_name: str | None, max_flips: int, samples: int, seed: int) -> str:
+    """docs/noise_table.md: the rows as its markdown table, with what made them (`cue_size`
+    elements a cue, recalled at most `max_recall_steps` times)."""
     command = " ".join(["hexgait noise-table", *([config_name] if config_name else []),
                         f"--max-flips {max_flips} --samples {samples} --seed {seed}"])
     lines = [
@@ -69,9 +69,9 @@ def table(config: ExperimentConfig, rows: Sequence[dict[str, Any]], *, config_na
         f"Made by `{command}` (the run folder's noise_table.md; noise.csv holds the counts, "
         "`hexgait check` verifies them).",
         "",
-        f"Each stored pattern's cue (its {n_cue} current elements, next angles unknown) with k "
+        f"Each stored pattern's cue (its {cue_size} current elements, next angles unknown) with k "
         "elements flipped (+1 <-> -1), recalled to a fixed point (cap "
-        f"{config.memory.max_recall_steps} steps). Every k-subset is tried when there are at "
+        f"{max_recall_steps} steps). Every k-subset is tried when there are at "
         f"most {samples}, otherwise {samples} random ones per pattern (seed {seed}). "
         "\"next exact\": the recalled next angles equal the stored ones; \"pattern exact\": the "
         "whole recall equals the stored pattern.",
@@ -118,8 +118,9 @@ def run_noise_table(config: ExperimentConfig, out_dir: str | Path = "results", *
             w = csv.DictWriter(f, fieldnames=list(FIELDS))
             w.writeheader()
             w.writerows(rows)
-        text = table(config, rows, config_name=config_name, max_flips=max_flips,
-                     samples=samples, seed=seed)
+        text = table(rows, cue_size=GaitMemory.from_config(config).codec.cue_size,
+                     max_recall_steps=config.memory.max_recall_steps, config_name=config_name,
+                     max_flips=max_flips, samples=samples, seed=seed)
         with atomic_write(run.path / REPORT) as f:
             f.write(text)
         claims = noise_claims(rows)

@@ -35,7 +35,6 @@ from hexgait.gait import analysis
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.patterns import start_joint_angles
 from hexgait.gait.sensors import TouchFaults
-from hexgait.gait.switching import turning_gaits
 from hexgait.names import LEGS
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import EpisodeSpec
@@ -143,7 +142,7 @@ def run_condition(config: ExperimentConfig, memory: GaitMemory, faults: list[Tou
     """One batch: every fault setting of `faults` for seeds 0..seeds-1, randomized."""
     specs = [EpisodeSpec(seed=(config.seed, s), faults=f, randomize=True)
              for f in faults for s in range(seeds)]
-    turning = turning_gaits(config)
+    turning = memory.turning
     is_turn = np.array([g in turning for g in memory.patterns.gait_of])
     turn_count = np.zeros(len(specs))
     recalls = np.zeros(len(specs))
@@ -205,7 +204,7 @@ def measure_starts(config: ExperimentConfig, memory: GaitMemory, seeds: int,
     rows = []
     for c in start_conditions(start_poses(memory)):
         cfg = with_overrides(config, {"start.pose": c.pose})
-        start_joint_angles(cfg)  # validates the pose
+        start_joint_angles(c.pose, cfg.gaits, memory.codec)  # validates the pose
         rows += _rows([c], run_condition(cfg, memory, [c.faults], seeds, progress), c.pose,
                       None)
     return rows
@@ -248,11 +247,12 @@ def measure(config: ExperimentConfig, memory: GaitMemory, *, seeds: int, quick: 
     return Measured(episodes, noise, patterns, start_poses(memory))
 
 
-def total_recall_steps(config: ExperimentConfig, targets: frozenset[int], poses: int) -> int:
-    """Recall steps a measurement runs (for progress bars): one batch for the config's world
-    and one for open ground (targets 1, 2), one per start pose (target 3)."""
+def total_recall_steps(recall_steps: int, targets: frozenset[int], poses: int) -> int:
+    """Recall steps a measurement runs (for progress bars), `recall_steps` an episode: one
+    batch for the config's world and one for open ground (targets 1, 2), one per start pose
+    (target 3)."""
     batches = (2 if targets & {1, 2} else 0) + (poses if 3 in targets else 0)
-    return batches * config.simulation.recall_steps
+    return batches * recall_steps
 
 
 # ---------------------------------------------------------------------------------------------
