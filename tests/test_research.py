@@ -73,6 +73,10 @@ def _failing_lines(output: str) -> list[str]:
     return [line for line in output.splitlines() if line.startswith("FAIL")]
 
 
+def _missed_lines(output: str) -> list[str]:
+    return [line for line in output.splitlines() if line.startswith("target not met: ")]
+
+
 @pytest.fixture(scope="module")
 def walking_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("robustness")
@@ -121,13 +125,11 @@ def test_robustness_target_1_claims_are_the_csv_numbers(walking_run):
 def test_check_verifies_the_folder_and_catches_an_edited_number(walking_run, tmp_path):
     claims = _claims(walking_run)
     checked = _invoke("check", str(walking_run))
-    if all(c["pass"] for c in claims.values()):
-        assert checked.exit_code == 0, checked.output
-        assert "every file and every claim verified" in checked.output
-    else:  # a failing target is reported, and nothing else
-        assert checked.exit_code == 1
-        assert len(_failing_lines(checked.output)) == sum(
-            not c["pass"] for c in claims.values())
+    # verified, whether or not the targets are met: a missed target is a note, not a failure
+    assert checked.exit_code == 0, checked.output
+    assert "every file and every claim verified" in checked.output
+    assert _failing_lines(checked.output) == []
+    assert len(_missed_lines(checked.output)) == sum(not c["pass"] for c in claims.values())
     for reseal in (False, True):
         copy = tmp_path / f"copy-{reseal}"
         shutil.copytree(walking_run, copy)
@@ -163,12 +165,11 @@ def test_robustness_target_3_counts_and_its_failing_claim(tmp_path):
     assert f"| 3 selects from anywhere | {ok}/9 start poses" in (folder /
                                                                  "robustness.md").read_text()
     checked = _invoke("check", str(folder))
-    if ok == 9:
-        assert checked.exit_code == 0, checked.output
-    else:  # the target is missed: check says so in one line, and nothing else fails
-        assert checked.exit_code == 1
-        assert [line for line in checked.output.splitlines() if line] == [
-            f"FAIL: {claim['name']}: measured {ok}, threshold 9 (recomputed from episodes.csv)"]
+    assert checked.exit_code == 0, checked.output
+    # a missed target is said in one line, and nothing fails
+    assert _missed_lines(checked.output) == ([] if ok == 9 else [
+        f"target not met: {claim['name']}: measured {ok}, threshold 9 (recomputed from "
+        "episodes.csv)"])
 
 
 def test_robustness_target_4_from_noise_and_patterns(tmp_path):
@@ -195,7 +196,8 @@ def test_robustness_target_4_from_noise_and_patterns(tmp_path):
     assert fixed == sum(analysis.fixed_points(memory)) and len(patterns) == 8
     assert [c["pass"] for c in claims] == [one >= 0.95, two >= 0.8, fixed == 8, completed == 8]
     checked = _invoke("check", str(folder))
-    assert checked.exit_code == (0 if all(c["pass"] for c in claims) else 1), checked.output
+    assert checked.exit_code == 0, checked.output
+    assert len(_missed_lines(checked.output)) == sum(not c["pass"] for c in claims)
 
 
 def test_noise_table_command_claims_and_check(tmp_path):
@@ -219,8 +221,8 @@ def test_noise_table_command_claims_and_check(tmp_path):
     assert f"| 1 | {o1['cues']} | {int(o1['next_exact']) / int(o1['cues']):.3f} |" in markdown
     checked = _invoke("check", str(folder))
     failing = [c for c in claims.values() if not c["pass"]]
-    assert checked.exit_code == (1 if failing else 0), checked.output
-    assert len(_failing_lines(checked.output)) == len(failing)
+    assert checked.exit_code == 0, checked.output
+    assert len(_missed_lines(checked.output)) == len(failing)
 
     def one_more_exact(rows):
         row = next(r for r in rows if r["rule"] == "orthogonal" and r["flips"] == "1")

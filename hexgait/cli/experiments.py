@@ -150,5 +150,6 @@ def check(run_dir: Annotated[Path, typer.Argument(help="A run folder.")]) -> Non
     for line in lines:
         typer.echo(line, err=code != 0)
     if code == 0:
-        typer.echo(f"{run_dir}: every file and every claim verified")
+        missed = f"; {len(lines)} research target(s) not met, as recorded" if lines else ""
+        typer.echo(f"{run_dir}: every file and every claim verified{missed}")
     raise typer.Exit(code)

@@ -19,9 +19,10 @@ CLAIM_CHECKS: dict[str, ClaimCheck] = {
         lambda config, run_dir, manifest: sensor_sweep.sweep_claims_from_csv(config, run_dir)),
     robustness_run.COMMAND: ClaimCheck(
         robustness_run.EPISODES, lambda config, manifest: set(robustness_run.DATA_FILES),
-        robustness_run.claims_from_csv),
+        robustness_run.claims_from_csv, targets=True),
     noise.COMMAND: ClaimCheck(
-        noise.DATA_FILE, lambda config, manifest: {noise.DATA_FILE}, noise.claims_from_csv),
+        noise.DATA_FILE, lambda config, manifest: {noise.DATA_FILE}, noise.claims_from_csv,
+        targets=True),
 }
 
 

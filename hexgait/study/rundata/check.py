@@ -28,6 +28,10 @@ class ClaimCheck:
     data_file: str
     data_files: Callable[[ExperimentConfig, dict[str, Any]], set[str]]
     recompute: Callable[[ExperimentConfig, Path, dict[str, Any]], list[dict[str, Any]]]
+    #: The claims are research targets (`hexgait robustness`, `noise-table`): one the run
+    #: misses, as its manifest records, is a `target not met:` note, not a failure. A claim
+    #: of the paper (E1, E3, E4) must hold.
+    targets: bool = False
 
 
 def _recorded_claims(manifest: dict[str, Any], source: str) -> dict[str, dict[str, Any]]:
@@ -50,15 +54,21 @@ def _recorded_claims(manifest: dict[str, Any], source: str) -> dict[str, dict[st
 
 
 def _compare_claims(recorded: dict[str, dict[str, Any]], recomputed: list[dict[str, Any]],
-                    data_file: str) -> list[str]:
+                    data_file: str, notes: list[str] | None = None) -> list[str]:
+    """FAIL lines; with `notes`, a recomputed claim that does not pass (a research target the
+    run missed) goes there instead, unless the manifest says otherwise."""
     lines = []
     verdict = {True: "PASS", False: "FAIL"}
     for claim in recomputed:
         name = claim["name"]
         mine = recorded.get(name)
         if not claim["pass"]:
-            lines.append(f"FAIL: {name}: measured {claim['value']}, threshold "
-                         f"{claim['threshold']} (recomputed from {data_file})")
+            text = (f"{name}: measured {claim['value']}, threshold {claim['threshold']} "
+                    f"(recomputed from {data_file})")
+            if notes is not None:
+                notes.append(f"target not met: {text}")
+            else:
+                lines.append(f"FAIL: {text}")
         if mine is None:
             lines.append(f"FAIL: {name}: missing from the manifest's claims")
             continue
@@ -81,7 +91,8 @@ def _compare_claims(recorded: dict[str, dict[str, Any]], recomputed: list[dict[s
 def check_run(run_dir: str | Path, checks: Mapping[str, ClaimCheck]
               ) -> tuple[int, list[str]]:
     """(exit code, lines): 0 everything verified (every file as recorded, every claim of the
-    command recomputed from its data file, agreeing with the manifest, and holding); 1 a claim
+    command recomputed from its data file, agreeing with the manifest, and holding; research
+    targets the run missed, as recorded, are `target not met:` lines then); 1 a claim
     or a file fails, or the run did not complete (then one line); 2 not a hexgait run or a
     malformed manifest (one line). Never raises."""
     run_dir = Path(run_dir)
@@ -125,8 +136,11 @@ def _check(run_dir: Path, checks: Mapping[str, ClaimCheck]) -> tuple[int, list[s
         except DataError as exc:
             lines.append(f"FAIL: claims not recomputed: {exc}")
         else:
-            lines += _compare_claims(recorded, recomputed, data_file)
+            notes: list[str] | None = [] if spec.targets else None
+            lines += _compare_claims(recorded, recomputed, data_file, notes)
     lines += file_lines
-    return (1 if lines else 0), lines
+    if lines:
+        return 1, lines
+    return 0, notes or []
 
 
