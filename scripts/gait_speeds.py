@@ -2,52 +2,36 @@
 basic motion under several seeds.
 
     python scripts/gait_speeds.py [CONFIG] [--seconds 10] [--seeds 5]
+
+The computation is `hexgait.study.experiments.gait_speeds`.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
-import time
+import sys
+from pathlib import Path
 
 from hexgait.config import load_config
-from hexgait.sim.replay import replay_gait
-from hexgait.study.experiments.simulate import run_episode
+from hexgait.study.experiments import gait_speeds
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import run_report
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("config", nargs="?", default=None)
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--seeds", type=int, default=5)
-    args = parser.parse_args()
-    config = load_config(args.config)
+    args = parser.parse_args(argv)
 
-    print(f"Open-loop gait replay, {args.seconds:g} s on an empty floor:\n")
-    print("| gait | forward (m) | speed (m/s) | turned (deg) | turn rate (deg/s) | "
-          "displacement (m) | heading drift (deg/m) |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
-    for gait in config.gaits:
-        r = replay_gait(config, gait.name, args.seconds)
-        drift = abs(r.turned_deg) / r.forward_m if r.forward_m > 0.05 else math.nan
-        print(f"| {gait.name} | {r.forward_m:.3f} | {r.forward_m / args.seconds:.3f} | "
-              f"{r.turned_deg:.1f} | {r.turned_deg / args.seconds:.1f} | "
-              f"{r.displacement_m:.3f} | {drift:.2f} |")
+    def build() -> dict:
+        config = load_config(args.config)
+        return {"replays": gait_speeds.gait_replays(config, args.seconds),
+                "basic_motion": gait_speeds.basic_motion(config, args.seeds)}
 
-    print(f"\nClosed loop, the config's world, seeds 0..{args.seeds - 1}:\n")
-    print("| seed | first turn (recall) | at x, y (m) | switches | min clearance (cm) | "
-          "collision | fall | end x, y (m) | end heading (deg) | wall (s) |")
-    print("|---:|---:|---|---:|---:|---|---|---|---:|---:|")
-    for seed in range(args.seeds):
-        started = time.perf_counter()
-        s = run_episode(config.model_copy(update={"seed": seed})).summary
-        wall = time.perf_counter() - started
-        at = f"{s.first_turn_xy[0]:.2f}, {s.first_turn_xy[1]:.2f}" if s.first_turn_xy else "-"
-        clearance = f"{100 * s.min_clearance_m:.1f}" if s.min_clearance_m is not None else "-"
-        print(f"| {seed} | {s.first_turn_step} | {at} | {s.turn_selections} | {clearance} | "
-              f"{'yes' if s.collided else 'no'} | {'yes' if s.fell else 'no'} | "
-              f"{s.final_x:.2f}, {s.final_y:.2f} | {s.final_heading_deg:.0f} | {wall:.1f} |")
-    return 0
+    return run_report(build, gait_speeds.markdown, as_json=False)
 
 
 if __name__ == "__main__":

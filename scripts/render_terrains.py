@@ -3,11 +3,13 @@ terrain kind of the default config at difficulty 0.5, headless, one PNG per kind
 the difficulty table of docs/terrain.md (feature sizes at each level, in m and leg lengths).
 
     MUJOCO_GL=egl python scripts/render_terrains.py [--out docs/img] [--difficulty 0.5]
-                                                   [--width 360] [--height 220]
+                                                   [--width 360] [--height 220] [--table-only]
 
 MUJOCO_GL defaults to egl here (osmesa also works). The file kind renders a height map this
 script writes (concentric ripples, 81 x 81, saved as terrain_file_example.npy beside the
-pictures), so every picture is regenerated from the repository alone.
+pictures), so every picture is regenerated from the repository alone. The table is
+`hexgait.study.experiments.terrain_table`; `--table-only` prints it without rendering (no GL
+needed).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 
 from hexgait.config import TERRAIN_KINDS, _default_mapping, _merge, config_from_mapping
+from hexgait.study.experiments import terrain_table
 
 #: Colours in the saved PNGs: a palette keeps each picture well under 100 KB.
 COLOURS = 96
@@ -67,22 +70,23 @@ def render(config, path: Path, width: int, height: int) -> int:
     return path.stat().st_size
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/img")
     parser.add_argument("--difficulty", type=float, default=0.5)
     parser.add_argument("--width", type=int, default=360)
     parser.add_argument("--height", type=int, default=220)
-    args = parser.parse_args()
+    parser.add_argument("--table-only", action="store_true",
+                        help="print the difficulty table only; render nothing")
+    args = parser.parse_args(argv)
+    if args.table_only:
+        sys.stdout.write(terrain_table.markdown(terrain_table.difficulty_rows()))
+        return 0
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     heights = out / "terrain_file_example.npy"
     np.save(heights, example_heights())
 
-    from hexgait.sim.model import robot_scale
-    from hexgait.sim.terrain import difficulty_table
-
-    scale = robot_scale()
     for kind in TERRAIN_KINDS:
         terrain = {"kind": kind, "difficulty": args.difficulty}
         if kind == "file":
@@ -93,18 +97,7 @@ def main() -> int:
         size = render(config, path, args.width, args.height)
         print(f"{path}: {size / 1024:.0f} KB", file=sys.stderr)
 
-    levels = (0.0, 0.25, 0.5, 0.75, 1.0)
-    print(f"leg length {scale.leg_m * 1000:.1f} mm, foot radius {scale.foot_radius_m * 1000:.1f}"
-          " mm\n")
-    print("| kind | key | " + " | ".join(f"d = {d:g}" for d in levels) + " |")
-    print("|---|---|" + "---:|" * len(levels))
-    for kind in TERRAIN_KINDS:
-        for key, values in difficulty_table(kind, scale, levels).items():
-            if key == "slope_deg":
-                cells = [f"{v:.1f} deg" for v in values]
-            else:
-                cells = [f"{v * 1000:.0f} mm ({v / scale.leg_m:.2f} L)" for v in values]
-            print(f"| {kind} | `{key}` | " + " | ".join(cells) + " |")
+    sys.stdout.write(terrain_table.markdown(terrain_table.difficulty_rows()))
     return 0
 
 

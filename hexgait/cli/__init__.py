@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from hexgait.cli import benchmark, experiments, grid, memory, robot, seeing
+from hexgait.cli import analysis, benchmark, experiments, grid, memory, robot, seeing
 
 app = typer.Typer(
     name="hexgait",
@@ -42,6 +42,7 @@ app.add_typer(robot.app)  # run-robot, virtual-robot, compare, firmware-header
 app.add_typer(seeing.app)  # render, replay, export-world, compare-runs
 app.add_typer(benchmark.app)  # benchmark
 app.add_typer(grid.app)  # sweep (any config keys; local or Dask)
+app.add_typer(analysis.app)  # tune-baseline, rough-gaits
 
 
 #: Set to 1 to let an unexpected exception end the program with its traceback.
