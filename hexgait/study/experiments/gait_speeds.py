@@ -54,16 +54,18 @@ def basic_motion(config: ExperimentConfig, seeds: int = 5) -> list[dict[str, Any
 
 
 def replay_markdown(rows: list[dict[str, Any]]) -> str:
-    """The open-loop table of docs/simulation.md."""
+    """The open-loop table of docs/simulation.md ("–": no drift for a gait that barely moves
+    forward)."""
     seconds = rows[0]["seconds"] if rows else 0.0
     lines = [f"Open-loop gait replay, {seconds:g} s on an empty floor:", "",
              "| gait | forward (m) | speed (m/s) | turned (deg) | turn rate (deg/s) | "
              "displacement (m) | heading drift (deg/m) |",
              "|---|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
+        drift = "–" if math.isnan(r["drift_deg_per_m"]) else f"{r['drift_deg_per_m']:.2f}"
         lines.append(f"| {r['gait']} | {r['forward_m']:.3f} | {r['speed_m_s']:.3f} | "
                      f"{r['turned_deg']:.1f} | {r['turn_rate_deg_s']:.1f} | "
-                     f"{r['displacement_m']:.3f} | {r['drift_deg_per_m']:.2f} |")
+                     f"{r['displacement_m']:.3f} | {drift} |")
     return "\n".join(lines) + "\n"
 
 
