@@ -22,7 +22,7 @@ def tune_baseline(
     kind: Annotated[str, typer.Argument(metavar="KIND", help="tripod or cpg.",
                                         show_default=False)],
     config: Annotated[Path | None, typer.Argument(
-        metavar="[FILE]", help="Base config (its controller.kind must be KIND); none: "
+        metavar="FILE", help="Base config (its controller.kind must be KIND); none: "
                                "configs/controllers/KIND.yaml.", show_default=False)] = None,
     seeds: Annotated[int, typer.Option("--seeds", min=1, max=1000,
                                        help="Episodes per parameter set.")] = 3,
@@ -55,7 +55,7 @@ def tune_baseline(
 @app.command("rough-gaits")
 def rough_gaits(
     configs: Annotated[list[Path] | None, typer.Argument(
-        metavar="[FILE]...", help="Configs to compare; none: configs/rough/walsh_high.yaml and "
+        metavar="FILE", help="Configs to compare; none: configs/rough/walsh_high.yaml and "
                                   "configs/robust/walsh63.yaml.", show_default=False)] = None,
     seeds: Annotated[int, typer.Option("--seeds", min=1, max=1000,
                                        help="Randomized episodes per terrain.")] = 10,
