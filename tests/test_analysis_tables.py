@@ -167,7 +167,7 @@ def test_switch_window_agrees_with_the_episode_records(config, memory):
     assert set(e["f3_pose_not_stored"]) <= set(e["not_stored_steps"])
 
 
-def test_memory_alone_recalls_each_stored_cue_at_its_gait_distance(memory):
+def test_memory_alone_recalls_each_stored_cue_at_its_gait_distance(config, memory):
     rows = switch_sequence.memory_alone(memory)
     labels = [label for label, _ in switch_sequence.DISTANCES]
     assert [(r["pose"], r["distance"]) for r in rows] == [
@@ -184,7 +184,7 @@ def test_memory_alone_recalls_each_stored_cue_at_its_gait_distance(memory):
         assert r["distance_code"] == memory.codec.encode_distance(d).tolist()
     report_codes = [r["distance_code"] for r in rows if r["pose"] == "F3"
                     and r["similarity"] < 1.0]
-    assert switch_sequence.switch_report(memory.config, 0)["f3_prime_codes"] == report_codes
+    assert switch_sequence.switch_report(config, 0)["f3_prime_codes"] == report_codes
 
 
 def test_cue_pose_tells_the_shared_pose_apart_by_distance(memory):
@@ -242,7 +242,7 @@ def test_consistent_touch_is_lift_below_the_midpoint(memory):
     rng = np.random.default_rng(4)
     angles = rng.uniform(-0.6, 0.7, size=(20, len(JOINTS)))
     touch = memory_recall.consistent_touch(memory, angles)
-    a = memory.config.layout.angles
+    a = memory.codec.layout.angles
     mid = math.radians((a.lift_up_deg + a.lift_down_deg) / 2)
     for b in range(20):
         for i, leg in enumerate(LEGS):
@@ -452,6 +452,10 @@ def test_tune_baseline_writes_a_checked_run_folder(tmp_path):
     assert [float(r["net_seed_100"]) for r in rows] == scores  # one seed: its net is the score
     assert "| turn_below_m |" in (run / "tuning.md").read_text()
     assert check_run(run) == (0, [])
+    inside = CliRunner().invoke(app, ["tune-baseline", "tripod", "--seeds", "1", "--steps", "10",
+                                      "--out", str(run)])
+    assert inside.exit_code == 2 and "--out" in inside.output, inside.output
+    assert "Traceback" not in inside.output and check_run(run) == (0, [])
 
 
 def test_rough_gaits_writes_shares_that_sum_to_one(tmp_path):

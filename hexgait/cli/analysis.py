@@ -81,10 +81,14 @@ def rough_gaits(
 
 
 def _run(work) -> None:
-    """The run's one-line errors: the disk exit 1, Ctrl-C exit 130 (the folder says
-    INCOMPLETE)."""
+    """The run's one-line errors: an --out that cannot hold a run folder exit 2, the disk
+    exit 1, Ctrl-C exit 130 (the folder says INCOMPLETE)."""
+    from hexgait.runs import RunFolderError
+
     try:
         work()
+    except RunFolderError as exc:
+        raise fail(str(exc), 2) from None
     except KeyboardInterrupt:
         typer.echo("interrupted: the run folder's manifest says INCOMPLETE", err=True)
         raise typer.Exit(130) from None

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig, TerrainConfig
+from hexgait.config import StartConfig, TerrainConfig
 from hexgait.reading import ConfigError
 
 #: The last word of the terrain generator's seed ([seed, TERRAIN_STREAM]); the episodes'
@@ -24,6 +24,7 @@ TERRAIN_STREAM = 101
 MAX_SAMPLES = 4_000_000
 MAX_BOXES = 5_000
 MAX_FILE_SIDE = 4096
+MAX_FILE_BYTES = 256 << 20  # a 4096 x 4096 array of float64 is 128 MiB
 #: Where steps and gaps begin ahead of the start when start_m is null: past the front feet
 #: (0.14 m ahead of the torso centre) with room for the settle.
 DEFAULT_START_M = 0.3
@@ -117,9 +118,9 @@ class Ground:
         return z
 
 
-def terrain_seed(config: ExperimentConfig) -> int:
-    t = config.world.terrain
-    return config.seed if t.seed is None else t.seed
+def terrain_seed(terrain: TerrainConfig, seed: int) -> int:
+    """The terrain's own seed, else the config's `seed`."""
+    return seed if terrain.seed is None else terrain.seed
 
 
 def resolved(terrain: TerrainConfig, scale: RobotScale) -> dict[str, float | int | str]:
@@ -154,12 +155,14 @@ def difficulty_table(kind: str, scale: RobotScale, levels=(0.0, 0.25, 0.5, 0.75,
     return rows
 
 
-def generate(config: ExperimentConfig, scale: RobotScale) -> Ground:
-    """The config's ground. Same config (and seed), same arrays, bit for bit."""
-    t = config.world.terrain
+def generate(terrain: TerrainConfig, start: StartConfig, seed: int, scale: RobotScale
+             ) -> Ground:
+    """The ground of `world.terrain`, laid out from the config's `start` (heading, position)
+    and drawn from its `seed`. Same parts, same arrays, bit for bit."""
+    t = terrain
     p = resolved(t, scale)
-    rng = np.random.default_rng([terrain_seed(config), TERRAIN_STREAM])
-    heading = math.radians(config.start.heading_deg if t.heading_deg is None else t.heading_deg)
+    rng = np.random.default_rng([terrain_seed(t, seed), TERRAIN_STREAM])
+    heading = math.radians(start.heading_deg if t.heading_deg is None else t.heading_deg)
     if t.kind == "flat":
         return Ground("flat", p)
     if t.kind in ("heightfield", "file"):
@@ -169,8 +172,8 @@ def generate(config: ExperimentConfig, scale: RobotScale) -> Ground:
         return Ground(t.kind, p, floor_z=float(grid.heights.min()) - HFIELD_BASE_M, grid=grid)
     if t.kind == "slope":
         return Ground(t.kind, p, tilt_rad=math.radians(float(p["slope_deg"])),
-                      tilt_heading=heading, tilt_origin=tuple(config.start.position))
-    frame = _Frame(t.center, t.size_m, heading, config.start.position)
+                      tilt_heading=heading, tilt_origin=tuple(start.position))
+    frame = _Frame(t.center, t.size_m, heading, start.position)
     if t.kind == "steps":
         return Ground(t.kind, p, boxes=_steps(frame, p))
     if t.kind == "blocks":
@@ -208,18 +211,25 @@ def _relief(t: TerrainConfig, p: dict, rng: np.random.Generator) -> HeightGrid:
 
 def _from_file(t: TerrainConfig, elevation: float) -> HeightGrid:
     """A .npy array (row 0 at -y, MuJoCo's order) or a grayscale .png (seen as a map from
-    above: its top row at +y), scaled to [0, elevation_m]."""
+    above: its top row at +y), scaled to [0, elevation_m]. The file's size, and the array's or
+    image's shape and type from its header, are checked before anything is decoded."""
     assert t.path is not None
     path = Path(t.path)
     key = "world.terrain.path"
     try:
+        size = path.stat().st_size
+        if not path.is_file():
+            raise ConfigError([f"{key}: {str(path)!r} is not a regular file"])
+        if size > MAX_FILE_BYTES:
+            raise ConfigError([f"{key}: {str(path)!r} is {size:,} bytes; at most "
+                               f"{MAX_FILE_BYTES:,} are allowed"])
         if path.suffix.lower() == ".npy":
-            data = np.load(path, allow_pickle=False)
+            data = _read_npy(path, key)
         else:
-            data = np.flipud(_read_png(path))
+            data = np.flipud(_read_png(path, key))
     except ConfigError:
         raise
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, EOFError, SyntaxError) as exc:
         raise ConfigError([f"{key}: cannot read {str(path)!r}: {str(exc)[:160]}"]) from None
     if data.ndim != 2 or min(data.shape) < 2 or max(data.shape) > MAX_FILE_SIDE \
             or data.dtype.kind not in "iuf":
@@ -233,19 +243,49 @@ def _from_file(t: TerrainConfig, elevation: float) -> HeightGrid:
     return HeightGrid(heights, tuple(t.center), (t.size_m[0] / 2, t.size_m[1] / 2))
 
 
-def _read_png(path: Path) -> np.ndarray:
-    try:
-        import imageio.v3 as iio
-        image = np.asarray(iio.imread(path))
-    except ImportError:
+def _shape_problem(path: Path, key: str, shape: tuple[int, ...], kind: str) -> None:
+    if len(shape) != 2 or min(shape) < 2 or max(shape) > MAX_FILE_SIDE or kind not in "iuf":
+        raise ConfigError([f"{key}: {str(path)!r} must hold a 2-d array of numbers, each side "
+                           f"2..{MAX_FILE_SIDE}; its header says shape {shape} of kind "
+                           f"{kind!r}"])
+
+
+def _read_npy(path: Path, key: str) -> np.ndarray:
+    """The array, after its header's shape and dtype are checked (a header may claim any
+    size; nothing is allocated before the check)."""
+    from numpy.lib import format as npy
+
+    with path.open("rb") as handle:
+        version = npy.read_magic(handle)
+        read_header = {(1, 0): npy.read_array_header_1_0,
+                       (2, 0): npy.read_array_header_2_0}.get(version)
+        if read_header is None:
+            raise ConfigError([f"{key}: {str(path)!r}: .npy format version {version} is not "
+                               "supported"])
+        shape, _fortran, dtype = read_header(handle)
+        _shape_problem(path, key, tuple(shape), dtype.kind)
+    return np.load(path, allow_pickle=False)
+
+
+def _read_png(path: Path, key: str) -> np.ndarray:
+    """The image's pixels, after its header's size is checked (Pillow reads the header
+    first, decoding only on demand)."""
+    import warnings
+
+    from PIL import Image
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # sized below
         try:
-            from PIL import Image
-        except ImportError:
-            raise ConfigError(["world.terrain.path: reading a .png needs imageio or Pillow, "
-                               "neither is installed (pip install imageio), or save the heights "
-                               "with numpy.save as .npy"]) from None
-        with Image.open(path) as img:
-            image = np.asarray(img)
+            img = Image.open(path)
+        except Image.DecompressionBombError:
+            raise ConfigError([f"{key}: {str(path)!r}: its header claims an image of over "
+                               f"{2 * Image.MAX_IMAGE_PIXELS:,} pixels; each side must be "
+                               f"2..{MAX_FILE_SIDE}"]) from None
+    with img:
+        width, height = img.size
+        _shape_problem(path, key, (height, width), "u")
+        image = np.asarray(img)
     if image.ndim == 3:
         if image.shape[2] == 4:
             image = image[..., :3]

@@ -8,6 +8,7 @@ episode: tests/test_batch.py; a sweep episode's path is checked against the one 
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 
 import numpy as np
@@ -20,8 +21,12 @@ def _records(run_dir: Path) -> tuple[list[float], list[str], list[str]]:
     path = run_dir / "trajectory.csv"
     if not path.is_file():
         return [], [], []
-    with path.open(newline="", encoding="utf-8") as handle:
-        rows = list(csv.DictReader(handle))
+    from hexgait.study.engine.table import DataError, read_limited
+
+    try:
+        rows = list(csv.DictReader(io.StringIO(read_limited(path, str(path)), newline="")))
+    except (DataError, csv.Error) as exc:
+        raise VideoError(str(exc)) from None
     try:
         return ([float(r["t"]) for r in rows],
                 [f"recall {int(r['step'])}: {r['pattern']}" for r in rows],
@@ -66,8 +71,11 @@ def run_motion(run_dir: str | Path, episode: str | None = None) -> RunMotion:
         labels = [f"commanded: {g}" for g in gaits]
     else:
         label_t, labels, gaits = _records(run_dir)
+    from hexgait.gait.switching import turning_gaits
+
     return RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits,
-                     title=f"{command} {run_dir.name}")
+                     title=f"{command} {run_dir.name}",
+                     turning=turning_gaits(config.gaits, config.layout))
 
 
 def _episode_motion(config: ExperimentConfig, spec, steps: int, memory=None, model=None
@@ -85,7 +93,8 @@ def _episode_motion(config: ExperimentConfig, spec, steps: int, memory=None, mod
     names = [memory.pattern_name(int(s.patterns[0])) for s in active]
     gaits = [memory.gait_name(int(s.patterns[0])) for s in active]
     labels = [f"recall {s.step}: {n}" for s, n in zip(active, names, strict=True)]
-    return (RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits),
+    return (RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits,
+                      turning=memory.turning),
             run.world.path(0))
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from hexgait.config import config_from_mapping
+from hexgait.config import ExperimentConfig, config_from_mapping
 from hexgait.study.engine.plan import Chunk, has_touch_faults
 from hexgait.study.engine.runner import ChunkOutput
 from hexgait.study.engine.table import TableSpec
@@ -50,7 +50,6 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> ChunkOutput:
     the deviation of a fault-free point) are None."""
     from hexgait.gait.baselines import build_controller
     from hexgait.gait.sensors import SensorFaults, TouchFaults
-    from hexgait.gait.switching import turning_gaits
     from hexgait.sim.runner import run_episodes
     from hexgait.sim.world import EpisodeSpec
     from hexgait.study.measures.deviation import sample_aligned
@@ -70,7 +69,7 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> ChunkOutput:
                        nthread=nthread or config.experiments.threads or None)
     world = run.world
     gaits = [g.name for g in config.gaits]
-    turning = turning_gaits(config)
+    turning = memory.turning
     n_patterns = sum(len(g.patterns) for g in config.gaits)
     gait_of = np.array([gaits.index(memory.gait_name(k)) for k in range(n_patterns)])
     is_turning = np.array([gaits[g] in turning for g in gait_of])
@@ -138,3 +137,14 @@ def grid_prefix(labels: Sequence[Mapping[str, str]]) -> Callable[[Chunk], dict[s
 def chunk_runner(threads: int | None) -> Callable[[Chunk], ChunkOutput]:
     """`run_chunk` with the thread count (picklable, for a Dask worker)."""
     return partial(run_chunk, nthread=threads) if threads else run_chunk
+
+
+def check_world(config: ExperimentConfig) -> None:
+    """What only building a point's world shows (an unreadable or hostile height map, too
+    many samples or boxes), as a ConfigError: every grid point passes it before a run."""
+    if config.world.terrain.kind == "flat":
+        return
+    from hexgait.sim.model import robot_scale
+    from hexgait.sim.terrain import generate
+
+    generate(config.world.terrain, config.start, config.seed, robot_scale())

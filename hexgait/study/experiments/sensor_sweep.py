@@ -346,7 +346,8 @@ def sweep_experiment(config: ExperimentConfig, *, threads: int | None = None) ->
         rows = episode_rows(config, run.path, loaded)
         table = _write_tables(run.path, rows)
         claims = sweep_claims(config, rows)
-        plots.sweep_plots(config, run.path, rows, table, claims,
+        plots.sweep_plots(config.experiments.sweep, config.world.obstacles, run.path, rows,
+                          table, claims,
                           {c.key: loaded[c.key] for c in conditions},
                           sweep_conditions(config), REFERENCE)
         run.update(claims=claims, confidence=CONFIDENCE, conditions_total=len(conditions),

@@ -22,7 +22,7 @@ import numpy as np
 from hexgait.config import ExperimentConfig
 from hexgait.gait.analysis import pose_state
 from hexgait.gait.memory import GaitMemory
-from hexgait.gait.switching import gait_switches, turning_gaits
+from hexgait.gait.switching import gait_switches
 from hexgait.study.experiments.sensed_cues import OFF_GAIT, cue_pose
 
 #: The distances of part B: one a distance code.
@@ -77,7 +77,7 @@ def episode_window(config: ExperimentConfig, memory: GaitMemory, seed: int, befo
     done = memory.recall_batch(cues)
     if not np.allclose(done.similarity, [r.similarity for r in records]):
         raise RuntimeError("recomputed recalls differ from the episode's records")
-    switches = gait_switches([r.gait for r in records], turning_gaits(cfg))
+    switches = gait_switches([r.gait for r in records], memory.turning)
     first = switches.first
     poses = [cue_pose(memory, c) for c in cues]
     rows = []

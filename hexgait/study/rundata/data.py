@@ -5,6 +5,7 @@ folder's tables (`hexgait.load_run`); pandas is the `notebook` extra."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -67,6 +68,13 @@ class RunData:
     def summary(self) -> dict[str, Any]:
         return dict(self.manifest.get("summary") or {})
 
+    @cached_property
+    def turning(self) -> frozenset[str]:
+        """The turning gaits of the run's gait table, worked out once for the figures."""
+        from hexgait.gait.switching import turning_gaits
+
+        return turning_gaits(self.config.gaits, self.config.layout)
+
     def has_gait_data(self) -> bool:
         return self.motion is not None or "joints" in self.tables
 
@@ -117,8 +125,14 @@ def load_run(path: str | Path) -> RunData:
     path = Path(path)
     manifest, config = read_run_config(path)
     tables = {}
+    from hexgait.study.engine.table import MAX_TABLE_BYTES
+
     for name, file in TABLES.items():
         if (path / file).is_file():
+            size = (path / file).stat().st_size
+            if size > MAX_TABLE_BYTES:
+                raise RunDataError(f"{path / file}: {size:,} bytes; at most "
+                                   f"{MAX_TABLE_BYTES:,} are read")
             try:
                 # strings stay strings (a pattern name is not a number)
                 tables[name] = pd.read_csv(path / file, dtype={"pattern": str, "gait": str,
