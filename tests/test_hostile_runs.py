@@ -26,6 +26,7 @@ from hexgait.runs import (
     MANIFEST,
     RUNNING,
     Run,
+    RunFolderError,
     RunLocked,
     open_run,
     read_manifest,
@@ -125,6 +126,33 @@ def test_the_lock_is_the_kernels_and_goes_with_its_holder(tmp_path, config):
         run.end(INCOMPLETE)
     with resume_run(run.path) as again:  # the holder left: resumable
         assert again.manifest["status"] == RUNNING
+
+
+def test_a_resume_that_waited_for_the_lock_finds_the_run_complete(tmp_path, config):
+    with open_run(tmp_path, "fake", config) as run:
+        pass  # COMPLETED and sealed on leaving
+    with pytest.raises(RunFolderError, match="already complete"), resume_run(run.path):
+        pass
+    assert read_manifest(run.path)["status"] == COMPLETED
+
+
+def test_check_fails_an_edited_row_even_with_the_folder_sealed_again(tmp_path, short):
+    result = CliRunner().invoke(app, ["sweep", str(short), "--grid",
+                                      "memory.learning=orthogonal", "--seeds", "3",
+                                      "--chunk-size", "1", "--out", str(tmp_path), "--quiet"])
+    assert result.exit_code == 0, result.output
+    run_dir = _only_run(tmp_path)
+    lines = (run_dir / "sweep.csv").read_bytes().decode().split("\r\n")
+    at = lines[0].split(",").index("progress_m")
+    row = lines[2].split(",")  # chunk 1's row
+    row[at] = str(float(row[at]) + 9)[: len(row[at])]  # the same length: offsets unchanged
+    (run_dir / "sweep.csv").write_bytes("\r\n".join([*lines[:2], ",".join(row), *lines[3:]])
+                                        .encode())
+    Run(run_dir, read_manifest(run_dir)).end(COMPLETED)  # files and manifest sealed again
+    code, found = check_run(run_dir)
+    assert code == 1
+    assert found == ["FAIL: sweep.csv: the rows of chunk 1 are not the ones it wrote (edited "
+                     "after the chunk finished)"]
 
 
 def test_check_fails_a_sealed_run_that_lacks_episodes_of_its_plan(tmp_path, short):

@@ -218,9 +218,11 @@ def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
             # chunks arrive in any order (a cluster, a resume): the finished file is written
             # in plan order, so the same plan gives the same file whichever executor ran it
             records = plan_order(table, records)
-            with atomic_write(run.path / table.file, newline="") as handle:
-                handle.write(encode_header(table.fields))
-                handle.write(_encode_records(records))
+            header = encode_header(table.fields)
+            body = _encode_records(records).encode("utf-8")
+            _check_chunk_runs(body, finished)
+            with atomic_write(run.path / table.file, "wb") as handle:
+                handle.write(header.encode("utf-8") + body)
         rows = typed_rows(table, records)
     wall = round(prior_wall + time.perf_counter() - started, 3)
     run.update(wall_seconds=wall)
@@ -283,6 +285,19 @@ def _encode_records(records: Iterable[Sequence[str]]) -> str:
     out = io.StringIO(newline="")
     csv.writer(out).writerows(records)
     return out.getvalue()
+
+
+def _check_chunk_runs(body: bytes, finished: Sequence[Mapping[str, Any]]) -> None:
+    """The table in plan order must hold each chunk's rows as one run, in chunk-id order, as
+    written (what `check` verifies later); a preset whose chunks do not follow its table's
+    order is a bug, said before the folder is sealed."""
+    offset = 0
+    for rec in sorted(finished, key=lambda r: r["id"]):
+        segment = body[offset:offset + rec["bytes"]]
+        offset += rec["bytes"]
+        if hashlib.sha256(segment).hexdigest() != rec["sha256"]:
+            raise ValueError(f"chunk {rec['id']}: its rows are not one run of the table in plan "
+                             "order; the plan's chunks must follow TableSpec.order")
 
 
 def _table_records(path: Path, table: TableSpec) -> list[list[str]]:
@@ -409,4 +424,15 @@ def completeness_problems(run_dir: Path, manifest: Mapping[str, Any]) -> list[st
         if len(records) - 1 != rows or len(content) != size:
             lines.append(f"FAIL: {table}: {max(len(records) - 1, 0)} rows in {len(content)} "
                          f"bytes, the finished chunks wrote {rows} rows in {size} bytes")
+        elif records and not lines:
+            # the finished table is in plan order, where each chunk's rows are one run, in
+            # chunk order: every run must still have the digest recorded when it was written
+            offset = len(encode_header(records[0]).encode())
+            for c in sorted(chunks, key=lambda c: c["id"]):
+                segment = content[offset:offset + c["bytes"]]
+                offset += c["bytes"]
+                if hashlib.sha256(segment).hexdigest() != c.get("sha256"):
+                    lines.append(f"FAIL: {table}: the rows of chunk {c['id']} are not the ones "
+                                 "it wrote (edited after the chunk finished)")
+                    break
     return lines
