@@ -480,7 +480,7 @@ def test_composed_cli_has_each_command_once_and_keeps_help_light():
                          check=True, cwd=REPO)
     assert "DUPLICATES 0" in out.stdout and "HEAVY []" in out.stdout
     names = out.stdout.split("NAMES ", 1)[1].split("\n", 1)[0].split()
-    assert len(names) == 17
+    assert len(names) == 21
     for name in ("run-robot", "virtual-robot", "compare", "firmware-header", "simulate",
                  "sweep-sensor-errors", "validate", "render", "replay", "export-world",
                  "compare-runs", "benchmark", "sweep"):

@@ -135,14 +135,9 @@ def test_rough_config_errors_name_the_key():
 
 @pytest.mark.parametrize("terrain", ["flat", "blocks 1.0"])
 def test_closed_loop_selects_rough_on_blocks_not_on_flat(terrain):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("rough_gait_table",
-                                                  ROOT / "scripts" / "rough_gait_table.py")
-    table = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(table)
     from hexgait.sim.runner import run_grouped
     from hexgait.sim.world import EpisodeSpec
+    from hexgait.study.experiments import rough_gaits as table
 
     base = load_config(ROUGH)
     memory = GaitMemory.from_config(base)
