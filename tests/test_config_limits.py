@@ -91,17 +91,50 @@ def test_file_over_one_mib_is_refused(tmp_path):
     assert "1 MiB" in line
 
 
-def test_a_flat_file_with_too_many_values_is_refused(tmp_path):
-    line = one_line(write(tmp_path, "seed: [" + "0," * 30_000 + "0]\n"))
+def _counting_nodes(monkeypatch) -> list[int]:
+    """Counts the YAML nodes the bounded loader composes: the work the limits bound."""
+    composed = [0]
+    original = reading._BoundedLoader.compose_node
+
+    def compose_node(self, parent, index):
+        composed[0] += 1
+        return original(self, parent, index)
+
+    monkeypatch.setattr(reading._BoundedLoader, "compose_node", compose_node)
+    return composed
+
+
+# These two read thousands of values through PyYAML's pure-Python scanner (about 1.5 s on the
+# 2-core machine): the bound is the number of nodes composed, counted; the clock (10 s) only
+# guards against a blowup.
+
+
+def test_a_flat_file_with_too_many_values_is_refused(tmp_path, monkeypatch):
+    composed = _counting_nodes(monkeypatch)
+    path = write(tmp_path, "seed: [" + "0," * 30_000 + "0]\n")
+    (line,) = problems_of(load_config, path, seconds=10.0)
+    assert line.startswith(f"{path}: ") and "\n" not in line and len(line) < 400, line
     assert "seed" in line and "more than 20000 values" in line
+    # composing stops at the limit, not after the 30001 values of the file
+    assert reading.MAX_VALUES < composed[0] <= reading.MAX_VALUES + 3
 
 
-def test_a_huge_value_is_shown_shortly(tmp_path):
+def test_a_huge_value_is_shown_shortly(tmp_path, monkeypatch):
     # A value that expands to many elements reaches validation: only a short summary is shown.
-    line = one_line(write(tmp_path, "seed: [" + ", ".join(["[1, 2, 3, 4, 5, 6]"] * 2000)
-                          + "]\n"))
+    composed = _counting_nodes(monkeypatch)
+    small = write(tmp_path, "seed: [1]\n", name="small.yaml")
+    problems_of(load_config, small)
+    composed[0] = 0
+    problems_of(load_config, small)  # the nodes of the file and of the embedded default
+    baseline = composed[0]
+    composed[0] = 0
+    path = write(tmp_path, "seed: [" + ", ".join(["[1, 2, 3, 4, 5, 6]"] * 2000) + "]\n")
+    (line,) = problems_of(load_config, path, seconds=10.0)
+    assert line.startswith(f"{path}: ") and "\n" not in line and len(line) < 400, line
     assert ("seed: Input should be a valid integer (got a list of 2000 items: "
             "[[...6 items...]") in line
+    # each value composed once: 2000 lists of 6 in place of one 1
+    assert composed[0] - baseline == 2000 * 7 - 1
 
 
 def test_format_error_never_reprs_a_giant_value():

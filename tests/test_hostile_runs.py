@@ -533,13 +533,20 @@ def test_a_terrain_file_is_sized_by_its_header_before_it_is_decoded(tmp_path, ma
 # 11, 13, 14. SIGTERM, bad environment variables, writing into a sealed run folder
 
 
-def test_sigterm_ends_a_run_as_ctrl_c_does(tmp_path, short):
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_sigterm_ends_a_run_as_ctrl_c_does(tmp_path, short, sig):
+    """SIGTERM as SIGINT; and SIGINT even when inherited ignored (a script's background job)."""
     out = tmp_path / "runs"
-    proc = _popen("sweep", str(short), "--grid", "memory.learning=orthogonal,correlation",
-                  "--seeds", "6", "--chunk-size", "1", "--out", str(out), "--quiet")
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hexgait.cli", "sweep", str(short), "--grid",
+         "memory.learning=orthogonal,correlation", "--seeds", "6", "--chunk-size", "1",
+         "--out", str(out), "--quiet"], env=env, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     assert _wait_for(lambda: out.exists() and any(out.iterdir())
                      and _chunks_done(_only_run(out)) >= 1)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(getattr(signal, sig))
     proc.wait(timeout=120)
     assert proc.returncode == 130, proc.stderr.read()
     run = _only_run(out)

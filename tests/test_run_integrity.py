@@ -212,8 +212,13 @@ def test_a_claim_forced_to_pass_is_recomputed_from_the_data(runs, tmp_path):
     assert _manifest(run)["claims"][0]["pass"] is True
     code, lines = check_run(run)
     assert code == 1
-    assert lines[0].startswith("FAIL: every pose reaches 100 % similarity within 10 steps")
-    assert "recomputed from similarity.csv" in lines[0]
+    # the edited rows are not the ones their chunk wrote (docs/engine.md) ...
+    assert lines[0] == ("FAIL: similarity.csv: the rows of chunk 0 are not the ones it wrote "
+                        "(edited after the chunk finished)")
+    # ... and the claim recomputed from them fails, against the manifest's PASS
+    claim = [line for line in lines
+             if line.startswith("FAIL: every pose reaches 100 % similarity within 10 steps")]
+    assert claim and "recomputed from similarity.csv" in claim[0]
     assert any("the manifest says PASS, similarity.csv gives FAIL" in line for line in lines)
 
 

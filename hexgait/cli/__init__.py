@@ -52,13 +52,17 @@ DEBUG_VARIABLE = "HEXGAIT_DEBUG"
 
 def _terminate_as_interrupt() -> None:
     """SIGTERM (what `timeout`, SLURM and container stops send) ends a run as Ctrl-C does:
-    the run folder is marked INCOMPLETE and sealed, and can be resumed."""
+    the run folder is marked INCOMPLETE and sealed, and can be resumed; the robot is disarmed.
+    SIGINT does so too even when hexgait was started with it ignored (a background job of a
+    script inherits SIGINT ignored), so that `kill -INT` always reaches the safe stance."""
     import signal
 
     def interrupt(signum, frame):
         raise KeyboardInterrupt(f"signal {signum}")
 
     signal.signal(signal.SIGTERM, interrupt)
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _check_environment() -> None:
