@@ -220,7 +220,10 @@ def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
             records = plan_order(table, records)
             header = encode_header(table.fields)
             body = _encode_records(records).encode("utf-8")
-            _check_chunk_runs(body, finished)
+            bad = unlike_chunk(body, finished)
+            if bad is not None:  # a preset bug, said before the folder is sealed
+                raise ValueError(f"chunk {bad}: its rows are not one run of the table in plan "
+                                 "order; the plan's chunks must follow TableSpec.order")
             with atomic_write(run.path / table.file, "wb") as handle:
                 handle.write(header.encode("utf-8") + body)
         rows = typed_rows(table, records)
@@ -287,17 +290,17 @@ def _encode_records(records: Iterable[Sequence[str]]) -> str:
     return out.getvalue()
 
 
-def _check_chunk_runs(body: bytes, finished: Sequence[Mapping[str, Any]]) -> None:
-    """The table in plan order must hold each chunk's rows as one run, in chunk-id order, as
-    written (what `check` verifies later); a preset whose chunks do not follow its table's
-    order is a bug, said before the folder is sealed."""
+def unlike_chunk(body: bytes, finished: Sequence[Mapping[str, Any]]) -> int | None:
+    """The first chunk (by id) whose rows are not, in `body` (a finished table without its
+    header, in plan order), one run with the digest recorded when they were written; None
+    when every chunk's are. A plan's chunks follow its table's order, so they are."""
     offset = 0
     for rec in sorted(finished, key=lambda r: r["id"]):
         segment = body[offset:offset + rec["bytes"]]
         offset += rec["bytes"]
-        if hashlib.sha256(segment).hexdigest() != rec["sha256"]:
-            raise ValueError(f"chunk {rec['id']}: its rows are not one run of the table in plan "
-                             "order; the plan's chunks must follow TableSpec.order")
+        if hashlib.sha256(segment).hexdigest() != rec.get("sha256"):
+            return rec["id"]
+    return None
 
 
 def _table_records(path: Path, table: TableSpec) -> list[list[str]]:
@@ -425,14 +428,8 @@ def completeness_problems(run_dir: Path, manifest: Mapping[str, Any]) -> list[st
             lines.append(f"FAIL: {table}: {max(len(records) - 1, 0)} rows in {len(content)} "
                          f"bytes, the finished chunks wrote {rows} rows in {size} bytes")
         elif records and not lines:
-            # the finished table is in plan order, where each chunk's rows are one run, in
-            # chunk order: every run must still have the digest recorded when it was written
-            offset = len(encode_header(records[0]).encode())
-            for c in sorted(chunks, key=lambda c: c["id"]):
-                segment = content[offset:offset + c["bytes"]]
-                offset += c["bytes"]
-                if hashlib.sha256(segment).hexdigest() != c.get("sha256"):
-                    lines.append(f"FAIL: {table}: the rows of chunk {c['id']} are not the ones "
-                                 "it wrote (edited after the chunk finished)")
-                    break
+            bad = unlike_chunk(content[len(encode_header(records[0]).encode()):], chunks)
+            if bad is not None:
+                lines.append(f"FAIL: {table}: the rows of chunk {bad} are not the ones it "
+                             "wrote (edited after the chunk finished)")
     return lines
