@@ -177,11 +177,39 @@ def test_the_quick_benchmark_end_to_end_through_the_cli(tmp_path):
     for c in table:
         assert (f"| {c['controller']} | {c['terrain']} | {c['fault']} | {suite.seeds} | "
                 f"{100 * float(c['success_rate']):.0f} [") in report
-    assert "## Highest difficulty level passed" in report
-    assert "| heightfield | associatron | none |" in report
+    assert "## Highest level passed" in report
+    assert "| steps_up | associatron | none |" in report
     assert "## Which gait the Associatron recalled where" in report
-    for stem in ("benchmark_success", "benchmark_progress"):
+    for stem in ("benchmark_success", "benchmark_progress", "benchmark_paired_success",
+                 "benchmark_paired_progress", *(f"pareto/{t}" for t in suite.terrains)):
         assert (run_dir / f"{stem}.png").stat().st_size > 1000
+    # the paired columns, recomputed seed by seed from the episodes
+    ref = {(r["terrain"], r["fault"], r["seed"]): r for r in episodes
+           if r["controller"] == suite.reference}
+    separated = 0
+    for c in table:
+        if c["controller"] == suite.reference:
+            assert c["pairs"] == "" and c["separated"] == ""
+            continue
+        sel = [r for r in episodes if (r["controller"], r["terrain"], r["fault"])
+               == (c["controller"], c["terrain"], c["fault"])]
+        pairs = [(r, ref[(r["terrain"], r["fault"], r["seed"])]) for r in sel]
+        assert int(c["pairs"]) == len(pairs) == suite.seeds
+        diff = sum(int(a["success"]) - int(b["success"]) for a, b in pairs) / len(pairs)
+        assert float(c["success_diff"]) == pytest.approx(diff, abs=1e-4)
+        moved = sum(float(a["progress_m"]) - float(b["progress_m"]) for a, b in pairs)
+        assert float(c["progress_diff_m"]) == pytest.approx(moved / len(pairs), abs=1e-4)
+        assert float(c["progress_diff_ci_low_m"]) <= float(c["progress_diff_m"]) \
+            <= float(c["progress_diff_ci_high_m"])
+        excludes = (float(c["progress_diff_ci_low_m"]) > 0 or float(c["progress_diff_ci_high_m"])
+                    < 0 or float(c["success_diff_ci_low"]) > 0
+                    or float(c["success_diff_ci_high"]) < 0)
+        assert int(c["separated"]) == excludes
+        separated += excludes
+    # --quick keeps a cell where two controllers differ beyond their paired intervals, so a
+    # change of ranking shows in CI
+    assert separated >= 1
+    assert f"{separated} of " in report
     manifest = read_manifest(run_dir)
     assert manifest["command"] == "benchmark" and manifest["status"] == COMPLETED
     assert manifest["suite"]["name"] == "default-quick"
@@ -195,16 +223,31 @@ def test_the_quick_benchmark_end_to_end_through_the_cli(tmp_path):
 
 
 def test_the_default_suite_is_the_documented_grid():
+    from hexgait.sim.anchors import anchors
+
     suite = bench.load_suite()
     plan = bench.plan_suite(suite)
-    assert (len(suite.controllers), len(suite.terrains), len(suite.faults)) == (3, 9, 2)
-    assert suite.seeds == 30 and len(plan.points) == 54
+    assert list(suite.controllers) == ["associatron", "walsh63", "walsh_high", "tripod",
+                                       "tripod_high", "cpg"]
+    assert suite.reference == "tripod"
+    assert set(suite.levels) == {"steps_up", "blocks", "gapped", "heightfield", "slope"}
+    assert len(suite.terrains) == 1 + sum(len(v) for v in suite.levels.values())
+    assert len(plan.points) == 6 * len(suite.terrains) * 2
+    # every ladder level is its multiple of the anchor measured on the model
+    measured = anchors().as_dict()
+    for ladder, info in suite.ladder_levels.items():
+        for name, level in info["levels"].items():
+            assert suite.terrains[name][info["key"]] == pytest.approx(
+                level["level"] * measured[info["anchor"]], abs=1e-5)
+        assert list(info["levels"]) == suite.levels[ladder]
+    # the stair's top rise is past what the lift joint can clear at all
+    top = suite.levels["steps_up"][-1]
+    assert suite.ladder_levels["steps_up"]["levels"][top]["value"] > measured["max_clearance_m"]
+    # one time limit for every controller, whatever its control period
     steps = {lab["controller"]: p["simulation.recall_steps"]
              for lab, p in zip(plan.labels, plan.points, strict=True)}
-    # one time limit for every controller, whatever its control period
-    assert steps == {"associatron": round(suite.duration_s / 0.3),
-                     "tripod": round(suite.duration_s / 0.3),
-                     "cpg": round(suite.duration_s / 0.05)}
+    assert steps["associatron"] == steps["tripod"] == round(suite.duration_s / 0.3)
+    assert steps["cpg"] == round(suite.duration_s / 0.05)
 
 
 @pytest.mark.parametrize(("change", "names"), [
@@ -232,6 +275,98 @@ def test_a_bad_suite_file_is_one_line(tmp_path, change, names):
     for name in names:
         assert name in lines[0], lines[0]
     assert not (tmp_path / "r").exists()
+
+
+LADDER = {"terrain": {"world.terrain.kind": "steps"}, "key": "world.terrain.rise_m",
+          "anchor": "clearance_m", "levels": [0.5, 2]}
+
+
+def test_a_ladder_expands_to_anchored_levels_and_a_controller_file_to_its_sections():
+    from hexgait.config import load_config
+    from hexgait.sim.anchors import anchors
+
+    walsh = Path(__file__).parents[1] / "configs" / "robust" / "walsh63.yaml"
+    suite = bench.parse_suite({**TINY, "ladders": {"stair": LADDER}, "reference": "memory63",
+                               "controllers": {"associatron": {},
+                                               "memory63": {"config_file": str(walsh)}}},
+                              "tiny.yaml")
+    clearance = anchors().clearance_m
+    assert list(suite.terrains) == ["flat", "stair_0.5x", "stair_2x"]
+    assert suite.terrains["stair_2x"] == {"world.terrain.kind": "steps",
+                                          "world.terrain.rise_m": round(2 * clearance, 5)}
+    assert suite.levels == {"stair": ["stair_0.5x", "stair_2x"]}
+    assert suite.ladder_levels["stair"]["anchor_value"] == round(clearance, 5)
+    assert suite.reference == "memory63"
+    assert suite.controller_files == {"memory63": str(walsh)}
+    assert suite.controllers["memory63"] == {
+        "layout": load_config(walsh).model_dump(mode="json")["layout"]}
+    # the manifest's copy is plain overrides: it parses to the same suite without the files
+    again = bench.parse_suite(json.loads(json.dumps(suite.as_json())), "manifest")
+    assert again.as_json() == suite.as_json()
+
+
+@pytest.mark.parametrize(("change", "names"), [
+    ({"ladders": {"stair": {**LADDER, "anchor": "knee"}}}, ["ladders.stair.anchor", "knee",
+                                                             "clearance_m"]),
+    ({"ladders": {"stair": {**LADDER, "levels": [2, 1]}}}, ["ladders.stair.levels",
+                                                            "increasing"]),
+    ({"ladders": {"stair": {**LADDER, "key": "world.seed"}}}, ["ladders.stair.key",
+                                                               "world.terrain"]),
+    ({"ladders": {"stair": {**LADDER, "step": 1}}}, ["ladders.stair.step", "not a ladder key"]),
+    ({"ladders": {"flat": {**LADDER, "levels": [1]}}, "terrains": {"flat_1x": {}}},
+     ["terrains.flat_1x", "ladder level"]),
+    ({"controllers": {"a": {"config_file": "nowhere.yaml"}}},
+     ["controllers.a.config_file", "nowhere.yaml"]),
+    ({"reference": "nobody"}, ["reference", "nobody", "associatron"]),
+    ({"quick": {"controllers": ["associatron"]}, "reference": "other",
+      "controllers": {"associatron": {}, "other": {}}}, ["quick.controllers", "reference"]),
+])
+def test_a_bad_ladder_file_or_reference_is_one_line(change, names):
+    with pytest.raises(ConfigError) as info:
+        bench.parse_suite({**TINY, **change}, "tiny.yaml", folder=Path("/nonexistent"))
+    (line,) = info.value.problems
+    assert line.startswith("tiny.yaml: ")
+    for name in names:
+        assert name in line, line
+
+
+def test_the_anchors_are_measured_on_the_model():
+    import mujoco
+    import numpy as np
+
+    from hexgait.sim.anchors import anchors
+    from hexgait.sim.model import model_dir
+
+    a = anchors()
+    angles = default_config().layout.angles
+    # naive: turn the home foot about the lift joint's axis (Rodrigues) and see how far its
+    # centre rises, without the model's kinematics
+    m = mujoco.MjModel.from_xml_path(str(model_dir() / "scene.xml"))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.keyframe("home").id)
+    mujoco.mj_kinematics(m, d)
+    joint = m.joint("L1_lift").id
+    anchor, axis = d.xanchor[joint], d.xaxis[joint]
+    foot = d.geom_xpos[m.geom("L1_foot").id] - anchor
+
+    def turned(v, axis, q: float):
+        return (v * math.cos(q) + np.cross(axis, v) * math.sin(q)
+                + axis * axis.dot(v) * (1 - math.cos(q)))
+
+    def rise(q: float) -> float:
+        return float(turned(foot, axis, q)[2] - foot[2])
+
+    swing = m.joint("L1_swing").id
+    arm = d.geom_xpos[m.geom("L1_foot").id] - d.xanchor[swing]
+    front = turned(arm, d.xaxis[swing], math.radians(angles.swing_front_deg))
+    back = turned(arm, d.xaxis[swing], math.radians(angles.swing_back_deg))
+    assert a.stride_m == pytest.approx(float(np.hypot(*(front - back)[:2])), abs=1e-6)
+
+    assert a.clearance_m == pytest.approx(rise(math.radians(angles.lift_up_deg)), abs=1e-6)
+    assert a.max_clearance_m == pytest.approx(rise(m.jnt_range[joint][1]), abs=1e-6)
+    assert a.leg_m == pytest.approx(-foot[2] + m.geom("L1_foot").size[0], abs=1e-6)
+    assert a.foot_spacing_m == pytest.approx(0.13, abs=1e-6)
+    assert a.friction_cone_deg == pytest.approx(math.degrees(math.atan(1.0)))
 
 
 def test_the_manifest_records_the_suite_as_run(tmp_path):

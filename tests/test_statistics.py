@@ -6,7 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from hexgait.study.measures.statistics import bootstrap_ci, distinct_outcomes, mean_ci, spearman
+from scipy import stats
+
+from hexgait.study.measures.statistics import (
+    bootstrap_ci,
+    distinct_outcomes,
+    mean_ci,
+    paired_mean,
+    paired_success,
+    spearman,
+)
 
 
 def _ranks(v):
@@ -65,3 +74,87 @@ def test_distinct_outcomes_counts_rounded_values():
     # rows: final positions to 1 mm; a row counts once, a row with a nan not at all
     finals = [(0.1001, 2.0), (0.1004, 2.0), (0.1001, 2.1), (np.nan, 1.0)]
     assert distinct_outcomes(finals, decimals=3) == 2
+
+
+# ---------------------------------------------------------------------------------------------
+# Paired comparisons (the benchmark's common random numbers), against naive versions
+
+
+def _binom_cdf(k: int, n: int, p: float) -> float:
+    return sum(math.comb(n, i) * p ** i * (1 - p) ** (n - i) for i in range(k + 1))
+
+
+def _naive_mcnemar(a_only: int, b_only: int) -> float:
+    """Two-sided exact McNemar p: double the smaller tail of Binomial(d, 1/2), at most 1."""
+    d = a_only + b_only
+    k = min(a_only, b_only)
+    return min(1.0, 2 * _binom_cdf(k, d, 0.5))
+
+
+def _naive_clopper_pearson(k: int, n: int, alpha: float = 0.05) -> tuple[float, float]:
+    """By bisection on the binomial tails (no beta quantiles)."""
+    def solve(f, target):
+        lo, hi = 0.0, 1.0
+        for _ in range(80):
+            mid = (lo + hi) / 2
+            if f(mid) > target:
+                lo = mid
+            else:
+                hi = mid
+        return (lo + hi) / 2
+
+    low = 0.0 if k == 0 else solve(lambda p: 1 - (1 - _binom_cdf(k - 1, n, p)), 1 - alpha / 2)
+    high = 1.0 if k == n else solve(lambda p: _binom_cdf(k, n, p), alpha / 2)
+    return low, high
+
+
+@pytest.mark.parametrize(("a_only", "b_only", "both", "neither"),
+                         [(5, 0, 10, 5), (6, 0, 10, 4), (1, 7, 2, 10), (3, 3, 4, 0), (0, 0, 9, 1)])
+def test_paired_success_is_mcnemars_exact_test(a_only, b_only, both, neither):
+    a = [1] * a_only + [0] * b_only + [1] * both + [0] * neither
+    b = [0] * a_only + [1] * b_only + [1] * both + [0] * neither
+    n = len(a)
+    result = paired_success(a, b)
+    assert result.n == n
+    assert result.diff == pytest.approx((a_only - b_only) / n)
+    d = a_only + b_only
+    if d == 0:
+        assert (result.ci_low, result.ci_high, result.p) == (0.0, 0.0, 1.0)
+        assert not result.separated
+        return
+    assert result.p == pytest.approx(_naive_mcnemar(a_only, b_only), rel=1e-9)
+    low, high = _naive_clopper_pearson(a_only, d)
+    assert result.ci_low == pytest.approx(d / n * (2 * low - 1), abs=1e-6)
+    assert result.ci_high == pytest.approx(d / n * (2 * high - 1), abs=1e-6)
+    assert result.ci_low <= result.diff <= result.ci_high
+    # the interval and the test agree
+    assert result.separated == (result.p < 0.05)
+
+
+def test_paired_mean_is_the_paired_t_interval():
+    rng = np.random.default_rng(3)
+    a = rng.normal(1.0, 0.1, 12)
+    b = a - 0.05 + rng.normal(0, 0.02, 12)  # b a little worse, seed by seed
+    b[4] = np.nan  # an undefined value drops its pair
+    result = paired_mean(a, b)
+    keep = np.isfinite(b)
+    d = a[keep] - b[keep]
+    n = d.size
+    half = stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / math.sqrt(n)
+    assert result.n == n == 11
+    assert result.diff == pytest.approx(d.mean())
+    assert (result.ci_low, result.ci_high) == pytest.approx((d.mean() - half, d.mean() + half))
+    assert result.separated and result.p < 1e-6
+    # unpaired, the same shift hides in the spread between seeds
+    assert mean_ci(a[keep]).ci_low < mean_ci(b[keep]).ci_high
+
+
+def test_paired_mean_edge_cases():
+    same = paired_mean([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])
+    assert (same.diff, same.ci_low, same.ci_high, same.p) == (0.0, 0.0, 0.0, 1.0)
+    shifted = paired_mean([1.5, 2.5], [1.0, 2.0])
+    assert (shifted.diff, shifted.ci_low, shifted.p) == (0.5, 0.5, 0.0) and shifted.separated
+    assert math.isnan(paired_mean([1.0], [0.0]).ci_low)
+    assert paired_mean([], []).n == 0
+    with pytest.raises(ValueError, match="pairs"):
+        paired_mean([1.0, 2.0], [1.0])

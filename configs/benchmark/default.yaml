@@ -3,38 +3,64 @@
 # over the embedded default plus `base` (later axes win: base < controller < terrain < fault).
 # `hexgait benchmark FILE` runs another suite written the same way.
 name: default
-seeds: 30                   # episodes per cell: seeds 0..29, each its own randomization
-chunk_size: 30              # episodes per chunk (one lockstep batch of one model)
-duration_s: 12              # each episode's time limit: recall_steps = duration_s / phase_s
-pass_rate: 0.8              # a difficulty level is passed at this success rate or above
-base:                       # every episode: open ground, no box, success at 0.6 m
+seeds: 16                   # episodes per cell: seeds 0..15 (held out: tuning used 100..)
+chunk_size: 16              # episodes per chunk (one lockstep batch of one model)
+duration_s: 8               # each episode's time limit: recall_steps = duration_s / phase_s
+pass_rate: 0.8              # a ladder level is passed at this success rate or above
+reference: tripod           # every controller is compared with it, seed by seed
+base:                       # every episode: no box but the world's, success at 0.35 m
   world.obstacles: []
-  experiments.grid.goal_m: 0.6
+  experiments.grid.goal_m: 0.35
+  world.terrain.seed: 1000  # held out: the tuning's terrains used seeds 0 and 1
 controllers:
+  # the paper's 24-element memory, the robust 63-element one (docs/robustness.md) and the
+  # rough-ground one that reads a lifted foot's touch (docs/rough.md)
   associatron: {controller.kind: associatron}
+  walsh63: {config_file: ../robust/walsh63.yaml}
+  walsh_high: {config_file: ../rough/walsh_high.yaml}
+  # the blind baselines, their free parameters tuned with equal budgets and frozen
+  # (configs/benchmark/tuned.yaml, `hexgait tune-baseline`)
   tripod: {controller.kind: tripod}
-  cpg: {controller.kind: cpg, simulation.phase_s: 0.05}   # its control period (configs/controllers/cpg.yaml)
+  tripod_high: {controller.kind: tripod, layout.angles.lift_up_deg: 40.0}
+  cpg: {controller.kind: cpg, simulation.phase_s: 0.05}
 terrains:
   flat: {world.terrain.kind: flat}
-  heightfield_0.3: {world.terrain.kind: heightfield, world.terrain.difficulty: 0.3}
-  heightfield_0.6: {world.terrain.kind: heightfield, world.terrain.difficulty: 0.6}
-  heightfield_0.9: {world.terrain.kind: heightfield, world.terrain.difficulty: 0.9}
-  steps_up: {world.terrain.kind: steps, world.terrain.direction: up, world.terrain.difficulty: 0.5}
-  steps_down: {world.terrain.kind: steps, world.terrain.direction: down, world.terrain.difficulty: 0.5}
-  slope: {world.terrain.kind: slope, world.terrain.difficulty: 0.5}
-  blocks: {world.terrain.kind: blocks, world.terrain.difficulty: 0.5}
-  gapped: {world.terrain.kind: gapped, world.terrain.difficulty: 0.5}
+ladders:                    # levels = multiples of a limit measured on the model (sim/anchors)
+  steps_up:                 # step rise against the paper gait's 27 mm foot clearance; the
+    terrain: {world.terrain.kind: steps, world.terrain.direction: up}   # lift limit is 2.17x
+    key: world.terrain.rise_m
+    anchor: clearance_m
+    levels: [0.5, 1, 1.5, 2, 2.5]
+  blocks:                   # random block heights up to a multiple of the foot clearance
+    terrain: {world.terrain.kind: blocks}
+    key: world.terrain.block_height_m
+    anchor: clearance_m
+    levels: [0.5, 1, 2, 3, 4]
+  gapped:                   # gap width against a foot's 37 mm travel per step
+    terrain: {world.terrain.kind: gapped}
+    key: world.terrain.gap_m
+    anchor: stride_m
+    levels: [0.5, 1, 2, 4]
+  heightfield:              # relief amplitude against the foot clearance
+    terrain: {world.terrain.kind: heightfield}
+    key: world.terrain.amplitude_m
+    anchor: clearance_m
+    levels: [0.5, 1, 2, 4]
+  slope:                    # incline against the feet's 45-degree friction cone
+    terrain: {world.terrain.kind: slope}
+    key: world.terrain.slope_deg
+    anchor: friction_cone_deg
+    levels: [0.1, 0.2, 0.3, 0.4]
 faults:
   none: {}
   touch2_random:            # 2 touch sensors reversed, at a random third of the control steps
     sensors.touch_faults.reversed: 2
     sensors.touch_faults.model: random
     sensors.touch_faults.interval_steps: 3
-levels:                     # terrains that are difficulty levels of one kind, easiest first
-  heightfield: [heightfield_0.3, heightfield_0.6, heightfield_0.9]
 quick:                      # --quick: a tiny suite for CI (these keys replace the above;
-  seeds: 2                  # an axis given as a list keeps only those entries; base is
-  duration_s: 1.5           # laid over the base above)
-  chunk_size: 2
-  terrains: [flat, heightfield_0.3]
-  base: {experiments.grid.goal_m: 0.1}
+  seeds: 4                  # an axis given as a list keeps only those entries; base is
+  duration_s: 6             # laid over the base above). It keeps a cell where two
+  chunk_size: 4             # controllers differ beyond their paired intervals.
+  controllers: [tripod, associatron, cpg]
+  terrains: [flat, steps_up_0.5x]
+  base: {experiments.grid.goal_m: 0.25}

@@ -116,3 +116,73 @@ def distinct_outcomes(values: Sequence[float] | np.ndarray, decimals: int = 4) -
     x = x.reshape(len(x), -1)
     x = x[np.isfinite(x).all(axis=1)]
     return int(np.unique(np.round(x, decimals), axis=0).shape[0])
+
+
+@dataclass(frozen=True)
+class PairedDifference:
+    """The mean of a - b over n pairs (the same seed under two controllers), its interval and
+    a two-sided p-value; nan below n = 2."""
+
+    n: int
+    diff: float
+    ci_low: float
+    ci_high: float
+    p: float
+
+    @property
+    def separated(self) -> bool:
+        """Whether the interval excludes 0: the pairs differ beyond their noise."""
+        return bool(self.ci_low > 0 or self.ci_high < 0)
+
+
+_NO_PAIRS = PairedDifference(0, math.nan, math.nan, math.nan, math.nan)
+
+
+def paired_success(a: Sequence[bool] | np.ndarray, b: Sequence[bool] | np.ndarray, *,
+                   confidence: float = CONFIDENCE) -> PairedDifference:
+    """The success-rate difference of paired episodes (a - b) by McNemar's exact test: given
+    the d discordant pairs of n, the pairs where only `a` succeeded follow Binomial(d, pi),
+    pi = 1/2 without a difference (p: scipy.stats.binomtest(a_only, d, 0.5)), and the
+    difference is (d / n)(2 pi - 1), so the Clopper-Pearson interval of pi gives its exact
+    conditional interval; the two agree (the interval excludes 0 exactly when p < 1 -
+    confidence). No discordant pair: the difference is 0 on these seeds, [0, 0], p = 1."""
+    x = np.asarray(a, dtype=bool)
+    y = np.asarray(b, dtype=bool)
+    if x.shape != y.shape:
+        raise ValueError(f"paired_success: {x.shape} against {y.shape} pairs")
+    n = int(x.size)
+    if n == 0:
+        return _NO_PAIRS
+    only_a, only_b = int(np.sum(x & ~y)), int(np.sum(~x & y))
+    discordant = only_a + only_b
+    diff = (only_a - only_b) / n
+    if discordant == 0:
+        return PairedDifference(n, diff, 0.0, 0.0, 1.0)
+    test = stats.binomtest(only_a, discordant, 0.5)
+    ci = test.proportion_ci(confidence_level=confidence, method="exact")
+    scale = discordant / n
+    return PairedDifference(n, diff, scale * (2 * float(ci.low) - 1),
+                            scale * (2 * float(ci.high) - 1), float(test.pvalue))
+
+
+def paired_mean(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, *,
+                confidence: float = CONFIDENCE) -> PairedDifference:
+    """The mean difference of paired values (pairs where both are finite) with the paired
+    Student-t interval and p (scipy.stats.ttest_rel). All differences equal: that
+    difference, a zero-width interval and p = 1 if it is 0, else 0."""
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if x.shape != y.shape:
+        raise ValueError(f"paired_mean: {x.shape} against {y.shape} pairs")
+    keep = np.isfinite(x) & np.isfinite(y)
+    x, y = x[keep], y[keep]
+    n = int(x.size)
+    if n < 2:
+        return _NO_PAIRS if n == 0 else PairedDifference(1, float(x[0] - y[0]), math.nan,
+                                                          math.nan, math.nan)
+    d = x - y
+    diff = float(d.mean())
+    if np.all(d == d[0]):
+        return PairedDifference(n, diff, diff, diff, 1.0 if diff == 0 else 0.0)
+    result = stats.ttest_rel(x, y)
+    ci = result.confidence_interval(confidence_level=confidence)
+    return PairedDifference(n, diff, float(ci.low), float(ci.high), float(result.pvalue))

@@ -30,9 +30,10 @@ def _subplots(*args: Any, figsize: tuple[float, float], **kwargs: Any) -> tuple[
 
 
 def save_figure(fig: Figure, stem: Path) -> None:
-    """PNG and SVG, each written whole through a temporary file (never through a link)."""
+    """PNG and SVG, each written whole through a temporary file (never through a link). The
+    suffix is appended, so a stem with a dot in its name (`steps_up_0.5x`) keeps it."""
     for suffix, options in ((".png", {"dpi": 150}), (".svg", {})):
-        with atomic_write(stem.with_suffix(suffix), "wb") as handle:
+        with atomic_write(stem.with_name(stem.name + suffix), "wb") as handle:
             fig.savefig(handle, format=suffix[1:], **options)
 
 
