@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-
 from scipy import stats
 
 from hexgait.study.measures.statistics import (
