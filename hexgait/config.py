@@ -144,9 +144,11 @@ class ObstacleConfig(FrozenModel):
 #: docs/terrain.md. flat: today's floor plane; heightfield: seeded smooth relief plus bumps;
 #: steps: a stair up or down; slope: an incline; blocks: boxes of random height; gapped: a
 #: floor with gaps; file: heights from a .npy or grayscale .png.
-TerrainKind = Literal["flat", "heightfield", "steps", "slope", "blocks", "gapped", "file"]
+#: mixed: a course of patches of the others laid along the start heading.
+TerrainKind = Literal["flat", "heightfield", "steps", "slope", "blocks", "gapped", "file",
+                      "mixed"]
 TERRAIN_KINDS: tuple[TerrainKind, ...] = ("flat", "heightfield", "steps", "slope", "blocks",
-                                          "gapped", "file")
+                                          "gapped", "file", "mixed")
 #: The keys each kind reads besides kind, seed, difficulty, center, size_m; any other key left
 #: set (not null) is an error, so a misplaced key is never silently ignored.
 TERRAIN_KEYS: dict[str, tuple[str, ...]] = {
@@ -157,8 +159,44 @@ TERRAIN_KEYS: dict[str, tuple[str, ...]] = {
     "blocks": ("heading_deg", "block_m", "block_height_m"),
     "gapped": ("heading_deg", "start_m", "gap_m", "tile_m", "gap_depth_m"),
     "file": ("path", "elevation_m"),
+    "mixed": ("heading_deg", "start_m", "patches"),
 }
 Length = Annotated[Float, Field(ge=0.0, le=10.0)]
+#: The most patches of a mixed course.
+MAX_PATCHES = 20
+#: The kinds a patch of a mixed course may be, and the keys each reads besides kind,
+#: length_m and difficulty. A slope would tilt every later patch (the box and hfield
+#: patches are level), and a file has its own extent, so neither is a patch.
+PATCH_KEYS: dict[str, tuple[str, ...]] = {
+    "flat": (),
+    "heightfield": ("resolution_m", "amplitude_m", "feature_m", "bump_m"),
+    "steps": ("rise_m", "run_m", "count", "direction"),
+    "blocks": ("block_m", "block_height_m"),
+    "gapped": ("gap_m", "tile_m", "gap_depth_m"),
+}
+
+
+class PatchConfig(FrozenModel):
+    """One patch of a mixed course (docs/terrain.md): a kind's ground over length_m along the
+    path, at the level the patch before it left. Feature sizes left null follow difficulty
+    (null: the course's)."""
+
+    kind: TerrainKind
+    length_m: Annotated[Float, Field(gt=0.0, le=20.0)]
+    difficulty: Annotated[Float, Field(ge=0.0, le=1.0)] | None = None
+    resolution_m: Annotated[Float, Field(ge=0.002, le=0.1)] | None = None
+    amplitude_m: Length | None = None
+    feature_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+    bump_m: Length | None = None
+    rise_m: Length | None = None
+    run_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+    count: Annotated[Int, Field(ge=1, le=100)] | None = None
+    direction: Literal["up", "down"] | None = None
+    block_m: Annotated[Float, Field(ge=0.01, le=10.0)] | None = None
+    block_height_m: Length | None = None
+    gap_m: Length | None = None
+    tile_m: Annotated[Float, Field(ge=0.01, le=10.0)] | None = None
+    gap_depth_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
 
 
 class TerrainConfig(FrozenModel):
@@ -189,11 +227,69 @@ class TerrainConfig(FrozenModel):
     gap_depth_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
     path: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
     elevation_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+    patches: Annotated[tuple[PatchConfig, ...],
+                       Field(min_length=1, max_length=MAX_PATCHES)] | None = None
+
+
+#: Places in the path frame of the start (along the start heading, across it to the left),
+#: m from the start position.
+PathCoordinate = Annotated[Float, Field(ge=-20.0, le=20.0)]
+PathPoint = tuple[PathCoordinate, PathCoordinate]
+#: The most boxes an obstacle field may draw.
+MAX_FIELD_BOXES = 200
+#: The most walls of world.walls.
+MAX_WALLS = 20
+Thickness = Annotated[Float, Field(gt=0.0, le=1.0)]
+Radius = Annotated[Float, Field(ge=0.0, le=20.0)]
+
+
+class ObstacleFieldConfig(FrozenModel):
+    """Seeded boxes in a region ahead of the start (docs/terrain.md): each box's centre
+    uniform in the region (path frame), each side uniform in size_m, yaw uniform in yaw_deg
+    (from the start heading); a box reaching into a clear disc is drawn again."""
+
+    count: Annotated[Int, Field(ge=1, le=MAX_FIELD_BOXES)] = 10
+    seed: Annotated[Int, Field(ge=0, le=2**32 - 1)] | None = None  # null: from config.seed
+    along_m: tuple[PathCoordinate, PathCoordinate] = (0.3, 2.0)
+    across_m: tuple[PathCoordinate, PathCoordinate] = (-0.5, 0.5)
+    size_m: tuple[Annotated[Float, Field(gt=0.0, le=5.0)],
+                  Annotated[Float, Field(gt=0.0, le=5.0)]] = (0.05, 0.15)
+    yaw_deg: tuple[Heading, Heading] = (-90.0, 90.0)
+    clear_start_m: Radius = 0.3
+    clear_goal_m: Radius | None = None  # null: boxes may stand on the goal
+
+
+class WallConfig(FrozenModel):
+    """A long thin box from from_m to to_m (path frame), with an optional opening of
+    opening_m centred at the fraction opening_at of its length."""
+
+    from_m: PathPoint
+    to_m: PathPoint
+    thickness_m: Thickness = 0.02
+    opening_m: Annotated[Float, Field(ge=0.0, le=40.0)] = 0.0
+    opening_at: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.5
+
+
+class CorridorConfig(FrozenModel):
+    """Two walls width_m apart (inner faces) along the path, from start_m for length_m, their
+    centre line offset_m to the left; optionally turning by bend_deg at bend_at_m."""
+
+    width_m: Annotated[Float, Field(gt=0.0, le=10.0)] = 0.5
+    start_m: PathCoordinate = 0.0
+    length_m: Annotated[Float, Field(gt=0.0, le=40.0)] = 2.0
+    offset_m: PathCoordinate = 0.0
+    bend_at_m: Annotated[Float, Field(gt=0.0, le=40.0)] | None = None  # null: straight
+    bend_deg: Annotated[Float, Field(ge=-90.0, le=90.0)] = 0.0
+    thickness_m: Thickness = 0.02
 
 
 class WorldConfig(FrozenModel):
     obstacles: Annotated[tuple[ObstacleConfig, ...], Field(max_length=100)] = ()
     terrain: TerrainConfig = TerrainConfig()
+    #: Generated boxes (hexgait.sim.worlds), joining `obstacles` when the model is built.
+    obstacle_field: ObstacleFieldConfig | None = None
+    walls: Annotated[tuple[WallConfig, ...], Field(max_length=MAX_WALLS)] = ()
+    corridor: CorridorConfig | None = None
 
 
 class StartConfig(FrozenModel):
@@ -323,6 +419,10 @@ class GridExperimentConfig(FrozenModel):
     #: m: an episode succeeds when its torso gets this far along its start heading, without
     #: a fall or a collision, within its time limit (the episode's length)
     goal_m: Annotated[Float, Field(gt=0.0, le=100.0)] = 1.0
+    #: The goal region of `reached_goal`: a disc of goal_radius_m around goal_point (world
+    #: x y, m; null: the point goal_m ahead of the torso's start along its start heading).
+    goal_point: Pair | None = None
+    goal_radius_m: Annotated[Float, Field(gt=0.0, le=10.0)] = 0.15
 
 
 class ExperimentsConfig(FrozenModel):
@@ -457,6 +557,7 @@ def semantic_problems(config: ExperimentConfig) -> Problems:
         *_sweep_problems(config.experiments.sweep),
         *_start_problems(config),
         *_terrain_problems(config.world.terrain),
+        *_world_problems(config.world),
         *_gait_problems(config.gaits),
         *_rough_gait_problems(config),
         *_controller_problems(config),
@@ -654,6 +755,59 @@ def _terrain_problems(terrain: TerrainConfig) -> Problems:
     if terrain.path is not None and not terrain.path.lower().endswith((".npy", ".png")):
         problems.append(("world.terrain.path",
                          f"must end in .npy or .png, got {terrain.path!r}"))
+    if terrain.kind == "mixed" and terrain.patches is None:
+        problems.append(("world.terrain.patches", "kind mixed needs a list of patches, each "
+                                                  "a mapping with kind and length_m"))
+    for n, patch in enumerate(terrain.patches or ()):
+        problems += _patch_problems(f"world.terrain.patches.{n}", patch)
+    return problems
+
+
+def _patch_problems(key: str, patch: PatchConfig) -> Problems:
+    """A patch is one of PATCH_KEYS' kinds and sets only that kind's keys; steps fit in it."""
+    if patch.kind not in PATCH_KEYS:
+        return [(f"{key}.kind", f"{patch.kind!r} cannot be a patch of a mixed course; allowed: "
+                                f"{', '.join(PATCH_KEYS)}")]
+    problems: Problems = []
+    own = PATCH_KEYS[patch.kind]
+    for name in dict.fromkeys(k for keys in PATCH_KEYS.values() for k in keys):
+        if name not in own and getattr(patch, name) is not None:
+            users = [k for k, keys in PATCH_KEYS.items() if name in keys]
+            problems.append((f"{key}.{name}",
+                             f"applies to a patch of kind {' or '.join(users)}, not "
+                             f"{patch.kind}; {patch.kind} takes: "
+                             f"{', '.join(own) or 'no feature keys'}"))
+    return problems
+
+
+def _world_problems(world: WorldConfig) -> Problems:
+    """Ranges run from low to high; a wall's opening fits in it; a corridor bends inside it."""
+    problems: Problems = []
+    field = world.obstacle_field
+    if field is not None:
+        for name in ("along_m", "across_m", "size_m", "yaw_deg"):
+            lo, hi = getattr(field, name)
+            if lo > hi:
+                problems.append((f"world.obstacle_field.{name}",
+                                 f"must be [low, high] with low <= high, got [{lo:g}, {hi:g}]"))
+    for n, wall in enumerate(world.walls):
+        length = ((wall.to_m[0] - wall.from_m[0]) ** 2 + (wall.to_m[1] - wall.from_m[1]) ** 2
+                  ) ** 0.5
+        if length == 0:
+            problems.append((f"world.walls.{n}.to_m", "must differ from from_m"))
+        elif wall.opening_m >= length:
+            problems.append((f"world.walls.{n}.opening_m",
+                             f"{wall.opening_m:g} m must be shorter than the wall "
+                             f"({length:g} m)"))
+    corridor = world.corridor
+    if corridor is not None:
+        if corridor.bend_at_m is not None and corridor.bend_at_m >= corridor.length_m:
+            problems.append(("world.corridor.bend_at_m",
+                             f"{corridor.bend_at_m:g} m must be inside the corridor "
+                             f"(length_m {corridor.length_m:g} m)"))
+        if corridor.bend_deg != 0 and corridor.bend_at_m is None:
+            problems.append(("world.corridor.bend_deg", "a bend needs bend_at_m (where along "
+                                                        "the corridor it turns)"))
     return problems
 
 

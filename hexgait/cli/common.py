@@ -97,14 +97,17 @@ def load_config(path: Path | None):
         config = load(path)
     except ConfigError as exc:
         raise problems(exc) from None
-    if config.world.terrain.kind != "flat":
-        # what only building the terrain shows (an unreadable height map, too many samples
-        # or boxes) is reported here, as a config problem of this file
+    if config.world.terrain.kind != "flat" or config.world.obstacle_field is not None:
+        # what only building the terrain or the obstacle field shows (an unreadable height
+        # map, too many samples or boxes, boxes that do not fit) is reported here, as a
+        # config problem of this file
         from hexgait.sim.model import robot_scale
         from hexgait.sim.terrain import generate
+        from hexgait.sim.worlds import world_obstacles
 
         try:
             generate(config.world.terrain, config.start, config.seed, robot_scale())
+            world_obstacles(config)
         except ConfigError as exc:
             source = str(path) if path is not None else "<embedded default>"
             raise problems(ConfigError([f"{source}: {line}" for line in exc.problems])) from None

@@ -20,6 +20,7 @@ import numpy as np
 from hexgait.config import ExperimentConfig
 from hexgait.names import LEGS
 from hexgait.sim.terrain import HFIELD_BASE_M, Ground, RobotScale, generate
+from hexgait.sim.worlds import world_obstacles
 
 #: Name prefix of the obstacle boxes (body, geom, site and touch sensor) added to the scene.
 OBSTACLE_PREFIX = "obstacle_"
@@ -83,7 +84,8 @@ def world_xml(config: ExperimentConfig) -> str:
 
 
 def build_spec(config: ExperimentConfig) -> mujoco.MjSpec:
-    """scene.xml plus the config's terrain and obstacle boxes, as an MjSpec (not compiled)."""
+    """scene.xml plus the config's terrain and obstacle boxes (world.obstacles and the
+    generated ones, `world_obstacles`), as an MjSpec (not compiled)."""
     spec = mujoco.MjSpec.from_file(str(model_dir() / "scene.xml"))
     spec.option.timestep = config.simulation.timestep_s
     terrain = config.world.terrain
@@ -92,7 +94,7 @@ def build_spec(config: ExperimentConfig) -> mujoco.MjSpec:
     if ground is not None:
         _add_ground(spec, ground)
     height = config.simulation.obstacle_height_m
-    for i, obstacle in enumerate(config.world.obstacles):
+    for i, obstacle in enumerate(world_obstacles(config)):
         yaw = math.radians(obstacle.yaw_deg)
         base = 0.0 if ground is None else _lowest_under(ground, obstacle.center,
                                                         obstacle.size, yaw)
@@ -184,6 +186,23 @@ def _add_ground(spec: mujoco.MjSpec, ground: Ground) -> None:
         geom.pos = [ground.grid.center[0], ground.grid.center[1], low]
         geom.group = TERRAIN_GROUP
         geom.material = "groundplane"  # the floor's checker shows the relief's shading
+    for k, grid in enumerate(ground.fields):  # a mixed course's heightfield patches
+        h = grid.heights
+        low, top = float(h.min()), float(h.max())
+        elevation = max(top - low, 1e-6)
+        field = spec.add_hfield()
+        field.name = f"{TERRAIN_PREFIX}_field{k}"
+        field.nrow, field.ncol = h.shape
+        field.size = [grid.half[0], grid.half[1], elevation, HFIELD_BASE_M]
+        field.userdata = ((h - low) / elevation).ravel().tolist()
+        geom = spec.worldbody.add_geom()
+        geom.name = field.name
+        geom.type = mujoco.mjtGeom.mjGEOM_HFIELD
+        geom.hfieldname = field.name
+        geom.pos = [grid.center[0], grid.center[1], low]
+        geom.quat = [math.cos(grid.yaw / 2), 0.0, 0.0, math.sin(grid.yaw / 2)]
+        geom.group = TERRAIN_GROUP
+        geom.material = "groundplane"
     for i, box in enumerate(ground.boxes):
         geom = spec.worldbody.add_geom()
         geom.name = f"{TERRAIN_PREFIX}_{i}"

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexgait.config import StartConfig, TerrainConfig
+from hexgait.config import PATCH_KEYS, PatchConfig, StartConfig, TerrainConfig
 from hexgait.reading import ConfigError
 
 #: The last word of the terrain generator's seed ([seed, TERRAIN_STREAM]); the episodes'
@@ -31,6 +31,16 @@ DEFAULT_START_M = 0.3
 DEFAULT_STEP_COUNT = 5
 #: Thickness of the hfield's base below its lowest point.
 HFIELD_BASE_M = 0.05
+#: A mixed course: level ground at z = 0 this far behind its first patch (the robot's rear
+#: feet and the settle stand on it) and at the last patch's level this far past its end.
+RUN_UP_M = 1.0
+RUN_OUT_M = 1.0
+#: A mixed course's floor plane lies this many leg lengths below its lowest surface: the
+#: pits of gapped patches and the ground beside the course.
+MIXED_FLOOR_L = 1.0
+#: A heightfield patch's relief fades to the patch's level over this share of the patch's
+#: length at each end, so it meets the patches before and after it without a step.
+FADE_SHARE = 0.2
 
 #: Feature sizes at difficulty 0 and 1, in leg lengths (slope_deg in degrees). Linear between.
 SCALES: dict[str, dict[str, tuple[float, float]]] = {
@@ -67,11 +77,16 @@ class HeightGrid:
     heights: np.ndarray  # (nrow, ncol)
     center: tuple[float, float]
     half: tuple[float, float]
+    yaw: float = 0.0  # rad: the grid's x axis turned by yaw (a mixed course's patches)
 
     def at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Bilinear heights at points; -inf outside the grid. Exact at the samples (MuJoCo
         splits each cell into two triangles, so between samples the two differ slightly)."""
         nrow, ncol = self.heights.shape
+        if self.yaw:  # into the grid's own axes, about its centre
+            c, sn = math.cos(self.yaw), math.sin(self.yaw)
+            dx, dy = x - self.center[0], y - self.center[1]
+            x, y = self.center[0] + dx * c + dy * sn, self.center[1] - dx * sn + dy * c
         fx = (x - self.center[0] + self.half[0]) / (2 * self.half[0]) * (ncol - 1)
         fy = (y - self.center[1] + self.half[1]) / (2 * self.half[1]) * (nrow - 1)
         inside = (fx >= -1e-9) & (fx <= ncol - 1 + 1e-9) & (fy >= -1e-9) & (fy <= nrow - 1 + 1e-9)
@@ -99,6 +114,8 @@ class Ground:
     tilt_origin: tuple[float, float] = (0.0, 0.0)
     grid: HeightGrid | None = None
     boxes: tuple[Box, ...] = ()
+    fields: tuple[HeightGrid, ...] = ()  # a mixed course's heightfield patches, each its own
+
 
     def height_at(self, x, y) -> np.ndarray:
         """The top surface's height (m) at points (arrays of x and y)."""
@@ -107,8 +124,9 @@ class Ground:
         s = ((x - self.tilt_origin[0]) * math.cos(self.tilt_heading)
              + (y - self.tilt_origin[1]) * math.sin(self.tilt_heading))
         z = self.floor_z + math.tan(self.tilt_rad) * s
-        if self.grid is not None:
-            z = np.maximum(z, self.grid.at(x, y))
+        for grid in (self.grid, *self.fields):
+            if grid is not None:
+                z = np.maximum(z, grid.at(x, y))
         for box in self.boxes:
             c, sn = math.cos(box.yaw), math.sin(box.yaw)
             dx, dy = x - box.center[0], y - box.center[1]
@@ -136,6 +154,9 @@ def resolved(terrain: TerrainConfig, scale: RobotScale) -> dict[str, float | int
                                else scale.foot_radius_m / 2)
     if terrain.kind in ("steps", "gapped"):
         out["start_m"] = DEFAULT_START_M if terrain.start_m is None else terrain.start_m
+    if terrain.kind == "mixed":
+        out["start_m"] = 0.0 if terrain.start_m is None else terrain.start_m
+        out["patches"] = len(terrain.patches or ())
     if terrain.kind == "steps":
         out["count"] = DEFAULT_STEP_COUNT if terrain.count is None else terrain.count
         out["direction"] = terrain.direction or "up"
@@ -180,6 +201,8 @@ def generate(terrain: TerrainConfig, start: StartConfig, seed: int, scale: Robot
         return Ground(t.kind, p, boxes=_blocks(frame, p, rng))
     if t.kind == "gapped":
         return Ground(t.kind, p, floor_z=-float(p["gap_depth_m"]), boxes=_gapped(frame, p))
+    if t.kind == "mixed":
+        return _mixed(t, start, heading, terrain_seed(t, seed), scale)
     raise AssertionError(t.kind)  # pragma: no cover - the config's Literal lists the kinds
 
 
@@ -375,3 +398,136 @@ def _gapped(f: _Frame, p: dict) -> tuple[Box, ...]:
         edges = [(-math.inf, math.inf)]
     boxes = [f.strip(lo, hi, -depth, 0.0) for lo, hi in edges]
     return tuple(b for b in boxes if b is not None)
+
+
+# -- mixed courses ----------------------------------------------------------------------------------
+
+def patch_terrain(course: TerrainConfig, patch: PatchConfig) -> TerrainConfig:
+    """The patch as a terrain of its kind (its keys, its difficulty, else the course's), so
+    that its feature sizes resolve as that kind's do (`resolved`, `SCALES`)."""
+    keys = {k: getattr(patch, k) for k in PATCH_KEYS.get(patch.kind, ())
+            if getattr(patch, k) is not None}
+    difficulty = course.difficulty if patch.difficulty is None else patch.difficulty
+    return TerrainConfig(kind=patch.kind, difficulty=difficulty, **keys)
+
+
+def _mixed(t: TerrainConfig, start: StartConfig, heading: float, seed: int,
+           scale: RobotScale) -> Ground:
+    """The patches in order along the heading from start_m ahead of the start, each at the
+    level the one before left (steps move it), `size_m[1]` wide; level ground before and after
+    (RUN_UP_M, RUN_OUT_M), a floor plane below it all. Patch n draws from its own stream
+    [seed, TERRAIN_STREAM, n]: changing one patch leaves the others' draws alone."""
+    patches = t.patches or ()
+    width = t.size_m[1]
+    first = float(t.start_m or 0.0)
+    # a frame whose centre is the start position and whose width is the course's: s is
+    # measured from the start, the rectangle's length is unbounded (strips are not clipped)
+    frame = _Frame(tuple(start.position), (math.inf, width), heading, tuple(start.position))
+    level = 0.0
+    plans = []  # (kind, s_lo, s_hi, level in, resolved sizes, rng)
+    s = first
+    for n, patch in enumerate(patches):
+        p = resolved(patch_terrain(t, patch), scale)
+        rng = np.random.default_rng([seed, TERRAIN_STREAM, n])
+        plans.append((n, patch, s, s + patch.length_m, level, p, rng))
+        if patch.kind == "steps":
+            count = _patch_step_count(n, patch, p)
+            sign = 1 if p["direction"] == "up" else -1
+            level += sign * count * float(p["rise_m"])
+        s += patch.length_m
+    end, final = s, level
+    # the lowest surface: every level, pits and heightfield dips (bounded by amplitude_m)
+    lows = [0.0]
+    for _n, patch, _lo, _hi, z0, p, _rng in plans:
+        lows.append(z0)
+        if patch.kind == "gapped":
+            lows.append(z0 - float(p["gap_depth_m"]))
+        if patch.kind == "heightfield":
+            lows.append(z0 - float(p["amplitude_m"]) - HFIELD_BASE_M)
+    lows.append(final)
+    floor = min(lows) - MIXED_FLOOR_L * scale.leg_m
+    boxes: list[Box] = [frame.box(first - RUN_UP_M, first, -width / 2, width / 2, floor, 0.0),
+                        frame.box(end, end + RUN_OUT_M, -width / 2, width / 2, floor, final)]
+    fields: list[HeightGrid] = []
+    samples = 0
+    for n, patch, lo, hi, z0, p, rng in plans:
+        key = f"patches.{n}"
+        if patch.kind == "flat":
+            boxes.append(frame.box(lo, hi, -width / 2, width / 2, floor, z0))
+        elif patch.kind == "steps":
+            count = _patch_step_count(n, patch, p)
+            rise, run = float(p["rise_m"]), float(p["run_m"])
+            sign = 1 if p["direction"] == "up" else -1
+            # the first riser at the patch's start, the last tread to its end
+            edges = [lo + k * run for k in range(count)] + [hi]
+            for k in range(count):
+                boxes.append(frame.box(edges[k], edges[k + 1], -width / 2, width / 2, floor,
+                                       z0 + sign * (k + 1) * rise))
+        elif patch.kind == "blocks":
+            boxes.append(frame.box(lo, hi, -width / 2, width / 2, floor, z0))
+            nx = max(1, round(patch.length_m / float(p["block_m"])))
+            ny = max(1, round(width / float(p["block_m"])))
+            _check_boxes(len(boxes) + nx * ny, f"{key}.block_m")
+            heights = rng.uniform(0.0, 1.0, (nx, ny)) * float(p["block_height_m"])
+            bx, by = patch.length_m / nx, width / ny
+            boxes += [frame.box(lo + i * bx, lo + (i + 1) * bx, -width / 2 + j * by,
+                                -width / 2 + (j + 1) * by, z0, z0 + heights[i, j])
+                      for i in range(nx) for j in range(ny) if heights[i, j] > 0]
+        elif patch.kind == "gapped":
+            gap, tile = float(p["gap_m"]), float(p["tile_m"])
+            bottom = z0 - float(p["gap_depth_m"])
+            if bottom > floor:  # the pits' bottom, gap_depth_m below the level
+                boxes.append(frame.box(lo, hi, -width / 2, width / 2, floor, bottom))
+            if gap > 0:
+                _check_boxes(len(boxes) + int(patch.length_m / (gap + tile)) + 2,
+                             f"{key}.tile_m")
+                # a gap first, then tiles; a piece shorter than a gap at the end is solid
+                s = lo
+                while s + gap < hi:
+                    boxes.append(frame.box(s + gap, min(s + gap + tile, hi), -width / 2,
+                                           width / 2, floor, z0))
+                    s += gap + tile
+            else:
+                boxes.append(frame.box(lo, hi, -width / 2, width / 2, floor, z0))
+        elif patch.kind == "heightfield":
+            res = float(p["resolution_m"])
+            samples += (round(patch.length_m / res) + 1) * (round(width / res) + 1)
+            if samples > MAX_SAMPLES:  # before any array is drawn
+                raise ConfigError([f"world.terrain.{key}.resolution_m: the course's "
+                                   f"heightfield patches would need {samples:,} samples; at "
+                                   f"most {MAX_SAMPLES:,} are allowed (a coarser resolution "
+                                   "or shorter patches)"])
+            fields.append(_patch_relief(frame, lo, hi, width, z0, p, rng))
+        else:  # pragma: no cover - PATCH_KEYS lists the kinds, the config checks them
+            raise AssertionError(patch.kind)
+    _check_boxes(len(boxes), "patches")
+    params = {**resolved(t, scale), "end_m": end, "final_level_m": final}
+    return Ground("mixed", params, floor_z=floor, boxes=tuple(boxes), fields=tuple(fields))
+
+
+def _patch_step_count(n: int, patch: PatchConfig, p: dict) -> int:
+    """The patch's risers: count, else as many as leave every tread run_m long; each riser
+    must lie inside the patch."""
+    run = float(p["run_m"])
+    count = patch.count if patch.count is not None else max(1, int(patch.length_m / run + 1e-9))
+    if (count - 1) * run >= patch.length_m:
+        raise ConfigError([f"world.terrain.patches.{n}.count: {count} risers {run:g} m apart "
+                           f"do not fit in the patch's length_m {patch.length_m:g} m"])
+    return count
+
+
+def _patch_relief(f: _Frame, lo: float, hi: float, width: float, z0: float, p: dict,
+                  rng: np.random.Generator) -> HeightGrid:
+    """The heightfield kind's relief over the patch (turned to the heading), around the
+    patch's level, fading to that level at both ends over FADE_SHARE of its length."""
+    length = hi - lo
+    local = TerrainConfig(kind="heightfield", size_m=(length, width),
+                          resolution_m=float(p["resolution_m"]))
+    grid = _relief(local, p, rng)
+    ncol = grid.heights.shape[1]
+    u = np.linspace(0.0, 1.0, ncol)
+    fade = np.clip(np.minimum(u, 1.0 - u) / FADE_SHARE, 0.0, 1.0)
+    fade = 0.5 - 0.5 * np.cos(math.pi * fade)  # smooth: no kink where the fade ends
+    heights = z0 + grid.heights * fade[None, :]
+    mid = f.box(lo, hi, -width / 2, width / 2, 0.0, 0.0).center
+    return HeightGrid(heights, (mid[0], mid[1]), (length / 2, width / 2), f.heading)

@@ -33,6 +33,7 @@ from hexgait.names import DISTANCE_SENSOR, JOINTS, LEGS, ORIENTATION_SENSOR
 from hexgait.reading import THREADS_ENV, thread_limit  # noqa: F401 (THREADS_ENV: re-exported)
 from hexgait.sim.model import OBSTACLE_PREFIX, TERRAIN_GROUP, build_model
 from hexgait.sim.randomization import EpisodeVariation
+from hexgait.sim.worlds import world_obstacles
 
 POSITION_SENSOR = "torso_position"
 TORSO_POSE_COLUMNS = ("x", "y", "z", "yaw", "tilt")
@@ -111,7 +112,7 @@ class BatchWorld:
         self.robot_geoms = np.array([g for g in range(m.ngeom)
                                      if m.body_rootid[m.geom_bodyid[g]] == torso], dtype=int)
         self.robot_geom_radius = m.geom_rbound[self.robot_geoms]
-        self.obstacles = config.world.obstacles
+        self.obstacles = world_obstacles(config)  # the built boxes, generated ones too
 
         sim = config.simulation
         self.dt = float(m.opt.timestep)

@@ -45,9 +45,9 @@ REPORT_FILE = "summary.md"
 SPEC_KEY = "sweep"  # the manifest's record of the grid (run_grid keeps its own under "grid")
 #: Metrics summarised by mean and t interval; the 0/1 ones by rate and Wilson interval.
 MEAN_METRICS = tuple(m for m in METRIC_FIELDS
-                     if m not in ("point", "seed", "episode_s", "goal_m", "success", "fell",
-                                  "collided", "unstable"))
-RATE_METRICS = ("success", "fell", "collided", "unstable")
+                     if m not in ("point", "seed", "episode_s", "goal_m", "success",
+                                  "reached_goal", "fell", "collided", "unstable"))
+RATE_METRICS = ("success", "reached_goal", "fell", "collided", "unstable")
 DEFAULT_METRICS = ("progress_m",)
 MAX_POINTS = 10_000
 MAX_SEEDS = 10_000

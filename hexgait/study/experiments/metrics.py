@@ -20,7 +20,8 @@ from hexgait.study.engine.table import TableSpec
 
 #: The columns of a row, before the per-gait recall fractions (`recalls_<gait>`).
 METRIC_FIELDS = ("point", "seed", "episode_s", "goal_m", "progress_m", "mean_speed_m_s",
-                 "success", "time_to_goal_s", "fell", "collided", "unstable",
+                 "success", "reached_goal", "goal_distance_m", "time_to_goal_s", "fell",
+                 "collided", "unstable",
                  "heading_drift_deg", "first_turn_recall", "mean_similarity",
                  "cost_of_transport", "work_j", "deviation_m")
 
@@ -79,7 +80,8 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> ChunkOutput:
     active = np.array([s.active for s in run.steps], dtype=bool).reshape(len(run.steps), -1)
     sim = config.simulation
     limit = sim.recall_steps * sim.phase_s
-    goal = config.experiments.grid.goal_m
+    grid = config.experiments.grid
+    goal = grid.goal_m
     weight = world.robot_mass * world.gravity
     rows = []
     for j, seed in enumerate(chunk.seeds):
@@ -93,6 +95,12 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> ChunkOutput:
         unstable = bool(world.unstable[j])
         reached = np.flatnonzero(along >= goal)
         success = reached.size > 0 and not (fell or collided or unstable)
+        # the goal region: a disc around goal_point, else around the point goal_m ahead of
+        # the torso's start along its start heading (where `success` measures to)
+        target = (np.asarray(grid.goal_point, dtype=float) if grid.goal_point is not None
+                  else start[1:3] + goal * np.array([math.cos(heading), math.sin(heading)]))
+        closest = float(np.linalg.norm(path[:, 1:3] - target, axis=1).min())
+        in_goal = closest <= grid.goal_radius_m and not (fell or collided or unstable)
         drift = math.degrees(math.remainder(path[-1, 3] - heading, 2 * math.pi))
         live = active[:, j]
         picked = patterns[live, j]
@@ -106,7 +114,8 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> ChunkOutput:
         row = {"point": chunk.point, "seed": seed, "episode_s": _num(limit),
                "goal_m": _num(goal), "progress_m": _num(progress),
                "mean_speed_m_s": _num(progress / walked_s) if walked_s > 0 else None,
-               "success": int(success),
+               "success": int(success), "reached_goal": int(in_goal),
+               "goal_distance_m": _num(closest),
                "time_to_goal_s": _num(path[reached[0], 0]) if success else None,
                "fell": int(fell), "collided": int(collided), "unstable": int(unstable),
                "heading_drift_deg": _num(drift, 3),
@@ -142,6 +151,9 @@ def chunk_runner(threads: int | None) -> Callable[[Chunk], ChunkOutput]:
 def check_world(config: ExperimentConfig) -> None:
     """What only building a point's world shows (an unreadable or hostile height map, too
     many samples or boxes), as a ConfigError: every grid point passes it before a run."""
+    from hexgait.sim.worlds import world_obstacles
+
+    world_obstacles(config)  # an obstacle field whose boxes do not fit
     if config.world.terrain.kind == "flat":
         return
     from hexgait.sim.model import robot_scale

@@ -20,6 +20,7 @@ from hexgait.gait.records import RecordFiles
 from hexgait.gait.sensors import SensorFaults
 from hexgait.gait.switching import gait_switches
 from hexgait.runs import atomic_write, open_run
+from hexgait.sim.worlds import world_obstacles
 from hexgait.study.rundata.motion import MOTION_FILE, write_motion
 
 if TYPE_CHECKING:
@@ -160,7 +161,7 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
         s = result.summary
         plots.write_run_figures(run.path, result.records, result.path, result.motion,
                                 turning=memory.turning, phase_s=config.simulation.phase_s,
-                                obstacles=config.world.obstacles,
+                                obstacles=world_obstacles(config),
                                 heading_deg=config.start.heading_deg,
                                 title=f"walked {s.distance_walked_m:.2f} m, collision: "
                                       f"{'yes' if s.collided else 'no'}, fall: "
