@@ -227,8 +227,7 @@ class TerrainConfig(FrozenModel):
     gap_depth_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
     path: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
     elevation_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
-    patches: Annotated[tuple[PatchConfig, ...],
-                       Field(min_length=1, max_length=MAX_PATCHES)] | None = None
+    patches: Annotated[tuple[PatchConfig, ...], Field(max_length=MAX_PATCHES)] | None = None
 
 
 #: Places in the path frame of the start (along the start heading, across it to the left),
@@ -755,11 +754,11 @@ def _terrain_problems(terrain: TerrainConfig) -> Problems:
     if terrain.path is not None and not terrain.path.lower().endswith((".npy", ".png")):
         problems.append(("world.terrain.path",
                          f"must end in .npy or .png, got {terrain.path!r}"))
-    if terrain.kind == "mixed" and terrain.patches is None:
+    if terrain.kind == "mixed" and not terrain.patches:
         problems.append(("world.terrain.patches", "kind mixed needs a list of patches, each "
                                                   "a mapping with kind and length_m"))
     for n, patch in enumerate(terrain.patches or ()):
-        problems += _patch_problems(f"world.terrain.patches.{n}", patch)
+        problems += _patch_problems(f"world.terrain.patches[{n}]", patch)
     return problems
 
 
@@ -794,9 +793,9 @@ def _world_problems(world: WorldConfig) -> Problems:
         length = ((wall.to_m[0] - wall.from_m[0]) ** 2 + (wall.to_m[1] - wall.from_m[1]) ** 2
                   ) ** 0.5
         if length == 0:
-            problems.append((f"world.walls.{n}.to_m", "must differ from from_m"))
+            problems.append((f"world.walls[{n}].to_m", "must differ from from_m"))
         elif wall.opening_m >= length:
-            problems.append((f"world.walls.{n}.opening_m",
+            problems.append((f"world.walls[{n}].opening_m",
                              f"{wall.opening_m:g} m must be shorter than the wall "
                              f"({length:g} m)"))
     corridor = world.corridor

@@ -451,7 +451,7 @@ def _mixed(t: TerrainConfig, start: StartConfig, heading: float, seed: int,
     fields: list[HeightGrid] = []
     samples = 0
     for n, patch, lo, hi, z0, p, rng in plans:
-        key = f"patches.{n}"
+        key = f"patches[{n}]"
         if patch.kind == "flat":
             boxes.append(frame.box(lo, hi, -width / 2, width / 2, floor, z0))
         elif patch.kind == "steps":
@@ -511,7 +511,7 @@ def _patch_step_count(n: int, patch: PatchConfig, p: dict) -> int:
     run = float(p["run_m"])
     count = patch.count if patch.count is not None else max(1, int(patch.length_m / run + 1e-9))
     if (count - 1) * run >= patch.length_m:
-        raise ConfigError([f"world.terrain.patches.{n}.count: {count} risers {run:g} m apart "
+        raise ConfigError([f"world.terrain.patches[{n}].count: {count} risers {run:g} m apart "
                            f"do not fit in the patch's length_m {patch.length_m:g} m"])
     return count
 
