@@ -13,8 +13,13 @@ import pytest
 
 from hexgait.config import config_from_mapping, default_config, with_overrides
 from hexgait.reading import ConfigError
-from hexgait.sim.model import OBSTACLE_PREFIX, TERRAIN_GROUP, build_model, model_sha256, \
-    robot_scale
+from hexgait.sim.model import (
+    OBSTACLE_PREFIX,
+    TERRAIN_GROUP,
+    build_model,
+    model_sha256,
+    robot_scale,
+)
 from hexgait.sim.terrain import RUN_OUT_M, generate
 from hexgait.sim.worlds import goal_point, world_obstacles
 from hexgait.study.engine.plan import Chunk

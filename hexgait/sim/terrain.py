@@ -400,7 +400,7 @@ def _gapped(f: _Frame, p: dict) -> tuple[Box, ...]:
     return tuple(b for b in boxes if b is not None)
 
 
-# -- mixed courses ----------------------------------------------------------------------------------
+# -- mixed courses -------------------------------------------------------------------------------
 
 def patch_terrain(course: TerrainConfig, patch: PatchConfig) -> TerrainConfig:
     """The patch as a terrain of its kind (its keys, its difficulty, else the course's), so

@@ -6,6 +6,7 @@ model builds and the episode checks (a touch sensor each: touching one is a coll
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -161,5 +162,5 @@ def corridor_boxes(corridor: CorridorConfig, frame: PathFrame) -> list[ObstacleC
                            line[1][1] + side * reach * math.cos(bisector)))
         points.append((line[-1][0] - side * half * math.sin(directions[-1]),
                        line[-1][1] + side * half * math.cos(directions[-1])))
-        boxes += [_segment(frame, p, q, t) for p, q in zip(points, points[1:])]
+        boxes += [_segment(frame, p, q, t) for p, q in itertools.pairwise(points)]
     return boxes
