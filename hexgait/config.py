@@ -422,6 +422,10 @@ class GridExperimentConfig(FrozenModel):
     #: x y, m; null: the point goal_m ahead of the torso's start along its start heading).
     goal_point: Pair | None = None
     goal_radius_m: Annotated[Float, Field(gt=0.0, le=10.0)] = 0.15
+    #: With touch faults, run each seed's fault-free twin in the same batch to measure
+    #: `deviation_m`; false halves a faulty point's cost (the benchmark compares controllers
+    #: seed by seed instead) and leaves deviation_m empty.
+    fault_reference: bool = True
 
 
 class ExperimentsConfig(FrozenModel):

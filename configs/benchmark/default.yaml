@@ -12,6 +12,7 @@ base:                       # every episode: no box but the world's, success at 
   world.obstacles: []
   experiments.grid.goal_m: 0.35
   world.terrain.seed: 1000  # held out: the tuning's terrains used seeds 0 and 1
+  experiments.grid.fault_reference: false   # compared seed by seed instead (no deviation_m)
 controllers:
   # the paper's 24-element memory, the robust 63-element one (docs/robustness.md) and the
   # rough-ground one that reads a lifted foot's touch (docs/rough.md)
@@ -25,6 +26,20 @@ controllers:
   cpg: {controller.kind: cpg, simulation.phase_s: 0.05}
 terrains:
   flat: {world.terrain.kind: flat}
+  mixed:                    # patches along the path, each at its own level (docs/terrain.md)
+    world.terrain.kind: mixed
+    world.terrain.patches:
+      - {kind: flat, length_m: 0.1}
+      - {kind: blocks, difficulty: 0.3, length_m: 0.15}
+      - {kind: heightfield, difficulty: 0.4, length_m: 0.2}
+      - {kind: steps, direction: up, rise_m: 0.015, run_m: 0.1, count: 2, length_m: 0.2}
+      - {kind: gapped, difficulty: 0.3, length_m: 0.4}
+  obstacle_field:           # 5 seeded boxes on the way, none by the start or the goal
+    world.obstacle_field: {count: 5, seed: 1000, along_m: [0.3, 1.0], across_m: [-0.4, 0.4],
+                           clear_start_m: 0.3, clear_goal_m: 0.15}
+    experiments.grid.goal_radius_m: 0.3
+  corridor:                 # walk straight between walls 0.5 m apart (the body is 0.23 m wide)
+    world.corridor: {width_m: 0.5, start_m: -0.2, length_m: 1.2}
 ladders:                    # levels = multiples of a limit measured on the model (sim/anchors)
   steps_up:                 # step rise against the paper gait's 27 mm foot clearance; the
     terrain: {world.terrain.kind: steps, world.terrain.direction: up}   # lift limit is 2.17x

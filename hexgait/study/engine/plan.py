@@ -77,8 +77,9 @@ def has_touch_faults(config: ExperimentConfig) -> bool:
 
 def episodes_per_seed(config: ExperimentConfig) -> int:
     """Episodes a seed costs in a grid: 2 with touch faults (the fault-free reference runs
-    beside it, `experiments.metrics.run_chunk`)."""
-    return 2 if has_touch_faults(config) else 1
+    beside it, `experiments.metrics.run_chunk`) unless experiments.grid.fault_reference is
+    false."""
+    return 2 if has_touch_faults(config) and config.experiments.grid.fault_reference else 1
 
 
 def physics_steps(config: ExperimentConfig, episodes: int) -> float:

@@ -62,7 +62,8 @@ LABELS = ("controller", "terrain", "fault")  # the label column of each axis
 # Cells
 
 CELL_FIELDS = ("controller", "terrain", "fault", "n", "successes", "success_rate",
-               "success_ci_low", "success_ci_high", "progress_mean_m", "progress_sd_m",
+               "success_ci_low", "success_ci_high", "goal_region_rate", "goal_region_ci_low",
+               "goal_region_ci_high", "progress_mean_m", "progress_sd_m",
                "progress_ci_low_m", "progress_ci_high_m", "speed_mean_m_s", "fell", "collided",
                "unstable", "cost_of_transport_median", "cost_of_transport_ci_low",
                "cost_of_transport_ci_high", "heading_drift_mean_deg",
@@ -82,9 +83,10 @@ def _values(rows: Rows, key: str) -> np.ndarray:
 
 
 def _cell_summary(sel: Rows) -> dict[str, Any]:
-    """One cell's own figures: success (Wilson), progress and deviation (t), CoT (median with
+    """One cell's own figures: success and reaching the goal region (Wilson), progress and deviation (t), CoT (median with
     a seeded BCa bootstrap interval), and the other means."""
     ok = proportion_ci(sum(r["success"] for r in sel), len(sel))
+    region = proportion_ci(sum(r["reached_goal"] for r in sel), len(sel))
     progress = mean_ci(_values(sel, "progress_m"))
     deviation = mean_ci(_values(sel, "deviation_m"))
     cot = _values(sel, "cost_of_transport")
@@ -94,6 +96,8 @@ def _cell_summary(sel: Rows) -> dict[str, Any]:
     return {
         "n": len(sel), "successes": ok.k, "success_rate": _r(ok.rate),
         "success_ci_low": _r(ok.ci_low), "success_ci_high": _r(ok.ci_high),
+        "goal_region_rate": _r(region.rate), "goal_region_ci_low": _r(region.ci_low),
+        "goal_region_ci_high": _r(region.ci_high),
         "progress_mean_m": _r(progress.mean), "progress_sd_m": _r(progress.sd),
         "progress_ci_low_m": _r(progress.ci_low), "progress_ci_high_m": _r(progress.ci_high),
         "speed_mean_m_s": _r(speed.mean()) if speed.size else None,

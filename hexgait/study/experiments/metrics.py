@@ -60,7 +60,7 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> ChunkOutput:
     randomize = config.randomization.in_experiments
     specs = [EpisodeSpec(seed=(config.seed, s), faults=faults, randomize=randomize)
              for s in chunk.seeds]
-    faulty = has_touch_faults(config)
+    faulty = has_touch_faults(config) and config.experiments.grid.fault_reference
     if faulty:  # the same seeds without touch faults, in the same batch
         clean = SensorFaults(TouchFaults(), faults.distance)
         specs += [EpisodeSpec(seed=(config.seed, s), faults=clean, randomize=randomize,

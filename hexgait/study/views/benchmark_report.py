@@ -118,15 +118,16 @@ def markdown(suite: Any, cells: Sequence[dict[str, Any]], levels: Sequence[dict[
     lines += _ladder_lines(suite, levels, verdicts)
     lines += _paired_lines(suite, cells)
     lines += ["", "## Every cell", "",
-              "| controller | terrain | faults | n | success % [CI] | progress m [CI] | fell "
-              "| CoT median [CI] | deviation m |",
-              "|---|---|---|---:|---|---|---:|---|---:|"]
+              "| controller | terrain | faults | n | success % [CI] | goal region % | progress m "
+              "[CI] | fell | collided | CoT median [CI] | deviation m |",
+              "|---|---|---|---:|---|---:|---|---:|---:|---|---:|"]
     for c in cells:
         lines.append(
             f"| {c['controller']} | {c['terrain']} | {c['fault']} | {c['n']} | "
             f"{_pct(c['success_rate'])} [{_pct(c['success_ci_low'])}, "
-            f"{_pct(c['success_ci_high'])}] | {_m(c['progress_mean_m'])} "
-            f"[{_m(c['progress_ci_low_m'])}, {_m(c['progress_ci_high_m'])}] | {c['fell']} | "
+            f"{_pct(c['success_ci_high'])}] | {_pct(c['goal_region_rate'])} | "
+            f"{_m(c['progress_mean_m'])} [{_m(c['progress_ci_low_m'])}, "
+            f"{_m(c['progress_ci_high_m'])}] | {c['fell']} | {c['collided']} | "
             f"{_m(c['cost_of_transport_median'])} [{_m(c['cost_of_transport_ci_low'])}, "
             f"{_m(c['cost_of_transport_ci_high'])}] | {_m(c['deviation_mean_m'])} |")
     if gaits:
