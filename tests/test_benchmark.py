@@ -231,7 +231,9 @@ def test_the_default_suite_is_the_documented_grid():
                                        "tripod_high", "cpg"]
     assert suite.reference == "tripod"
     assert set(suite.levels) == {"steps_up", "blocks", "gapped", "heightfield", "slope"}
-    assert len(suite.terrains) == 1 + sum(len(v) for v in suite.levels.values())
+    worlds = ["flat", "mixed", "obstacle_field", "corridor"]
+    assert list(suite.terrains)[:4] == worlds
+    assert len(suite.terrains) == len(worlds) + sum(len(v) for v in suite.levels.values())
     assert len(plan.points) == 6 * len(suite.terrains) * 2
     # every ladder level is its multiple of the anchor measured on the model
     measured = anchors().as_dict()
