@@ -346,7 +346,12 @@ class TripodControllerConfig(FrozenModel):
 class CpgControllerConfig(FrozenModel):
     """`cpg`: one phase oscillator a leg, coupled into the walking table's rhythm, with
     Walknet-style touch and position reflexes and the distance rule (docs/controllers.md).
-    Its control period is `simulation.phase_s`."""
+    It owns its control period, `control_period_s`: the loop's `simulation.phase_s` follows
+    it (`load_config`, `with_overrides`), and a config where they differ is refused."""
+
+    #: s between commands: the loop's phase_s for this controller. Its targets are ramps, so
+    #: it needs many commands a stride (docs/controllers.md), not the memory's 0.3 s poses.
+    control_period_s: Annotated[Float, Field(ge=0.001, le=10.0)] = 0.05
 
     # tuned once (scripts/tune_baselines.py, docs/controllers.md), then frozen:
     turn_below_m: TurnBelow = 0.35
@@ -414,7 +419,58 @@ def load_config(path: str | Path | None = None) -> ExperimentConfig:
         return default_config()
     data = read_yaml_mapping(path, empty="the file is empty; expected a mapping of config "
                                          "keys (start from `hexgait config`)")
-    return config_from_mapping(_merge(_default_mapping(), data), str(path))
+    default = _default_mapping()
+    merged = _merge(default, data)
+    _follow_control_period(merged, default, data)
+    return config_from_mapping(merged, str(path))
+
+
+def _given(tree: Any, dotted: str) -> bool:
+    """Whether the user's mapping (a file, or overrides nested by their dotted keys) sets
+    `dotted` itself."""
+    node = tree
+    for part in dotted.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def _get(tree: Any, dotted: str) -> Any:
+    node = tree
+    for part in dotted.split("."):
+        node = node.get(part) if isinstance(node, Mapping) else None
+    return node
+
+
+def _follow_control_period(merged: dict[str, Any], base: Mapping[str, Any],
+                           given: Mapping[str, Any]) -> None:
+    """A controller owns its control period: when the user's keys (`given`) make the
+    controller a CPG over a `base` that was not one, or set the CPG's
+    `control_period_s`, without setting `simulation.phase_s` themselves, the loop's phase
+    becomes that period, and `simulation.recall_steps` (unless given too) is scaled to keep
+    the base's episode length (the default's 120 x 0.3 s = 36 s: 720 x 0.05 s). A base that
+    is already a CPG keeps its timing. Edits `merged` in place; bad values are left for
+    validation to report."""
+    if _get(merged, "controller.kind") != "cpg" or _given(given, "simulation.phase_s"):
+        return
+    if _get(base, "controller.kind") == "cpg" and not _given(
+            given, "controller.cpg.control_period_s"):
+        return
+    period = _get(merged, "controller.cpg.control_period_s")
+    if period is None:  # the default's
+        period = CpgControllerConfig().control_period_s
+    sim = merged.get("simulation")
+    old_phase, old_steps = _get(base, "simulation.phase_s"), _get(base, "simulation.recall_steps")
+    if not isinstance(sim, dict) or not _number(period) or not _number(old_phase):
+        return
+    sim["phase_s"] = period
+    if not _given(given, "simulation.recall_steps") and _number(old_steps) and period > 0:
+        sim["recall_steps"] = max(1, round(old_steps * old_phase / period))
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def config_from_mapping(data: Mapping[str, Any], source: str) -> ExperimentConfig:
@@ -733,6 +789,12 @@ def _controller_problems(config: ExperimentConfig) -> Problems:
                          f"{kind!r} needs a walking gait and a turning gait (distance_m below "
                          f"{limit:g} m); got walking {walking}, turning {turning}"))
     cpg = config.controller.cpg
+    if kind == "cpg" and config.simulation.phase_s != cpg.control_period_s:
+        problems.append(("simulation.phase_s",
+                         f"{config.simulation.phase_s:g} differs from "
+                         f"controller.cpg.control_period_s = {cpg.control_period_s:g}: the CPG's "
+                         "control period is controller.cpg.control_period_s; set that "
+                         "and drop simulation.phase_s (or make them equal)"))
     if kind == "cpg" and cpg.search_limit_deg >= config.layout.angles.lift_down_deg:
         problems.append(("controller.cpg.search_limit_deg",
                          f"must be below layout.angles.lift_down_deg = "
@@ -810,8 +872,11 @@ def parse_override(text: str, source: str = "--set") -> tuple[str, Any]:
 def with_overrides(config: ExperimentConfig, overrides: Mapping[str, Any],
                    source: str = "--set") -> ExperimentConfig:
     """The config with each dotted key set to its value (list items by index, e.g.
-    `world.obstacles.0.center`), validated like a config file: ConfigError names the key."""
-    data = config.model_dump(mode="json")
+    `world.obstacles.0.center`), validated like a config file: ConfigError names the key.
+    The dump sets every key, so whether the loop's phase follows the CPG's control period
+    is decided on the override keys alone (`_follow_control_period`)."""
+    base = config.model_dump(mode="json")
+    data = copy.deepcopy(base)
     for key, value in overrides.items():
         node: Any = data
         parts = key.split(".")
@@ -838,6 +903,14 @@ def with_overrides(config: ExperimentConfig, overrides: Mapping[str, Any],
             else:
                 raise ConfigError([f"{source}: {where}: {'.'.join(parts[:depth])} is a value, "
                                    "not a section"])
+    given: dict[str, Any] = {}
+    for key, value in overrides.items():
+        *parents, last = key.split(".")
+        node = given
+        for part in parents:
+            node = node.setdefault(part, {}) if isinstance(node.get(part, {}), dict) else {}
+        node[last] = value
+    _follow_control_period(data, base, given)
     return config_from_mapping(data, source)
 # ---------------------------------------------------------------------------------------------
 # The example configs (configs/ in the checkout; hexgait/examples in the wheel)

@@ -291,3 +291,65 @@ def test_cli_simulate_the_cpg_config(tmp_path):
     assert (run_dir / "similarity.png").exists() and (run_dir / "trajectory.png").exists()
     rows = (run_dir / "trajectory.csv").read_text().splitlines()
     assert len(rows) == 1 + 720
+
+
+# -- the CPG owns its control period ----------------------------------------------------------
+
+
+def test_the_kind_alone_gives_the_cpg_its_control_period(tmp_path, cpg_config):
+    from hexgait.config import default_config, with_overrides
+
+    path = tmp_path / "c.yaml"
+    path.write_text("controller: {kind: cpg}\n")
+    alone = load_config(path)
+    # the period is the controller's; the episode keeps the default's 120 x 0.3 s = 36 s
+    assert alone.controller.cpg.control_period_s == 0.05
+    assert (alone.simulation.phase_s, alone.simulation.recall_steps) == (0.05, 720)
+    assert alone == cpg_config
+    # an override set decides on its own keys (the dump it edits sets every key)
+    assert with_overrides(default_config(), {"controller.kind": "cpg"}) == cpg_config
+    assert with_overrides(default_config(), {"controller": {"kind": "cpg"}}) == cpg_config
+    # a base that is already a CPG keeps its timing; a new period brings the phase along
+    assert with_overrides(cpg_config, {"simulation.recall_steps": 40}).simulation.phase_s == 0.05
+    slower = with_overrides(cpg_config, {"controller.cpg.control_period_s": 0.1})
+    assert (slower.simulation.phase_s, slower.simulation.recall_steps) == (0.1, 360)
+    # steps given by the user are kept; a run manifest's dump loads as it ran
+    steps = with_overrides(default_config(), {"controller.kind": "cpg",
+                                              "simulation.recall_steps": 100})
+    assert (steps.simulation.phase_s, steps.simulation.recall_steps) == (0.05, 100)
+    from hexgait.config import config_from_mapping
+    assert config_from_mapping(cpg_config.model_dump(mode="json"), "manifest") == cpg_config
+
+
+@pytest.mark.parametrize("how", ["file", "overrides"])
+def test_a_cpg_config_with_another_phase_is_refused_in_one_line(tmp_path, how):
+    from hexgait.config import default_config, with_overrides
+
+    path = tmp_path / "c.yaml"
+    path.write_text("controller: {kind: cpg}\nsimulation: {phase_s: 0.3}\n")
+    with pytest.raises(ConfigError) as info:
+        if how == "file":
+            load_config(path)
+        else:
+            with_overrides(default_config(), {"controller.kind": "cpg", "simulation.phase_s": 0.3})
+    (line,) = info.value.problems
+    assert "\n" not in line and "simulation.phase_s: 0.3 differs from " \
+        "controller.cpg.control_period_s = 0.05" in line and "set that" in line
+
+
+def test_the_kind_alone_walks_as_the_cpg_config(tmp_path, cpg_config):
+    from hexgait.config import with_overrides
+    from hexgait.gait.paths import net_displacement
+    from hexgait.sim.runner import run_episodes
+    from hexgait.sim.world import EpisodeSpec
+
+    path = tmp_path / "c.yaml"
+    path.write_text("controller: {kind: cpg}\n")
+    nets = []
+    for config in (load_config(path), cpg_config):
+        short = with_overrides(config, {"simulation.recall_steps": 300})  # 15 s of 36
+        run = run_episodes(short, [EpisodeSpec(seed=short.seed)], build_controller(short),
+                           nthread=1)
+        nets.append(net_displacement(run.world.path(0)[:, 1:3]))
+    # at the memory's 0.3 s a command it walked 0.03 m in 36 s (issue 21)
+    assert nets[0] > 0.5 and nets[0] == nets[1]

@@ -161,7 +161,8 @@ controller:                  # what chooses the next joint targets (docs/control
   # (scripts/tune_baselines.py) and frozen; the rest chosen by hand
   tripod:                     # the gait tables in fixed order, one pose a phase
     turn_below_m: 0.35        # turn (the turning gait) while the distance reads below this
-  cpg:                        # phase oscillators with touch reflexes; control period phase_s
+  cpg:                        # phase oscillators with touch reflexes
+    control_period_s: 0.05    # s between commands; kind cpg makes simulation.phase_s this
     turn_below_m: 0.35
     period_s: 0.45            # s, one step cycle
     duty: 0.5                 # stance share of the cycle

@@ -243,7 +243,7 @@ class CpgController(_Baseline):
         k0 = walk.patterns.index(config.start.pose) if config.start.pose in walk.patterns else 0
         return cls(codec, build_patterns(config.gaits, codec), turning,
                    params=config.controller.cpg, angles=config.layout.angles,
-                   dt=config.simulation.phase_s, psi=TWO_PI * stance_starts(walk) / n,
+                   dt=config.controller.cpg.control_period_s, psi=TWO_PI * stance_starts(walk) / n,
                    walk_dirs=stance_directions(walk), turn_dirs=stance_directions(turn),
                    first=np.array([offsets[walk.name], offsets[turn.name]]),
                    lengths=np.array([n, len(turn.patterns)]), theta0=TWO_PI * k0 / n)
