@@ -1,7 +1,8 @@
 """The library behind the docs' analysis tables (hexgait.study.experiments: fault_phase,
 switch_sequence, memory_recall, gait_speeds, rough_gaits, baseline_tuning, terrain_table)
 on tiny sizes, each number checked against a recount or a recomputation that does not go
-through the function under test; and the `tune-baseline` and `rough-gaits` commands."""
+through the function under test; and the `rough-gaits` command (`tune-baseline`:
+tests/test_tuning.py)."""
 
 from __future__ import annotations
 
@@ -429,35 +430,6 @@ def _table(path):
         return list(csv.DictReader(handle))
 
 
-def test_tune_baseline_writes_a_checked_run_folder(tmp_path):
-    from hexgait.cli import app
-    from hexgait.study.experiments.registry import check_run
-
-    out = CliRunner().invoke(app, ["tune-baseline", "tripod", "--seeds", "1", "--steps", "10",
-                                   "--out", str(tmp_path)])
-    assert out.exit_code == 0, out.output
-    run, manifest = _run_folder(tmp_path)
-    assert manifest["command"] == "tune-baseline" and manifest["status"] == "COMPLETED"
-    assert manifest["config"]["controller"]["kind"] == "tripod"
-    assert manifest["config"]["simulation"]["recall_steps"] == 10
-    assert "numpy" in manifest["versions"] and "seed" in manifest
-    rows = _table(run / "tuning.csv")
-    grid = baseline_tuning.GRIDS["tripod"]["turn_below_m"]
-    assert [float(r["turn_below_m"]) for r in rows] == list(grid)
-    scores = [float(r["score_m"]) for r in rows]
-    best = manifest["best"]
-    assert best["score_m"] == max(scores)
-    assert [float(r["turn_below_m"]) for r in rows if r["best"] == "1"] == [
-        best["params"]["turn_below_m"]]
-    assert [float(r["net_seed_100"]) for r in rows] == scores  # one seed: its net is the score
-    assert "| turn_below_m |" in (run / "tuning.md").read_text()
-    assert check_run(run) == (0, [])
-    inside = CliRunner().invoke(app, ["tune-baseline", "tripod", "--seeds", "1", "--steps", "10",
-                                      "--out", str(run)])
-    assert inside.exit_code == 2 and "--out" in inside.output, inside.output
-    assert "Traceback" not in inside.output and check_run(run) == (0, [])
-
-
 def test_rough_gaits_writes_shares_that_sum_to_one(tmp_path):
     from hexgait.cli import app
 
@@ -477,9 +449,7 @@ def test_rough_gaits_writes_shares_that_sum_to_one(tmp_path):
 
 
 @pytest.mark.parametrize(("argv", "names"), [
-    (["tune-baseline", "walk"], "KIND"),
-    (["tune-baseline", "cpg", str(examples_dir() / "controllers" / "tripod.yaml")], "FILE"),
-    (["tune-baseline", "tripod", "--seeds", "0"], "--seeds"),
+    (["tune-baseline", "--spec", "no/such.yaml"], "no/such.yaml"),
     (["rough-gaits", "--terrain", "lava"], "--terrain"),
     (["rough-gaits", "no/such.yaml"], "no/such.yaml"),
 ])

@@ -1,6 +1,6 @@
 """The analyses a user reruns, each into a run folder with its table as CSV and markdown:
 `tune-baseline` (docs/controllers.md) and `rough-gaits` (docs/rough.md). Thin: the
-computation is in hexgait.study.experiments.baseline_tuning and .rough_gaits."""
+computation is in hexgait.study.experiments.benchmark_tuning and .rough_gaits."""
 
 from __future__ import annotations
 
@@ -13,43 +13,28 @@ from hexgait.cli.common import OutOpt, fail, load_config, new_app
 
 app = new_app()
 
-#: What `tune-baseline` tunes (hexgait.study.experiments.baseline_tuning.GRIDS).
-KINDS = ("cpg", "tripod")
-
-
 @app.command("tune-baseline")
 def tune_baseline(
-    kind: Annotated[str, typer.Argument(metavar="KIND", help="tripod or cpg.",
-                                        show_default=False)],
-    config: Annotated[Path | None, typer.Argument(
-        metavar="FILE", help="Base config (its controller.kind must be KIND); none: "
-                               "configs/controllers/KIND.yaml.", show_default=False)] = None,
-    seeds: Annotated[int, typer.Option("--seeds", min=1, max=1000,
-                                       help="Episodes per parameter set.")] = 3,
-    first_seed: Annotated[int, typer.Option("--first-seed", min=0, max=2**31 - 1,
-                                            help="Seeds first-seed .. first-seed + seeds - 1 "
-                                                 "(randomized episodes).")] = 100,
-    steps: Annotated[int | None, typer.Option(
-        "--steps", min=1, max=100000, help="Recalls per episode; default: the config's "
-                                           "simulation.recall_steps.", show_default=False)] = None,
+    spec: Annotated[Path | None, typer.Option(
+        "--spec", metavar="FILE", help="Tuning spec; default: configs/benchmark/tuning.yaml.",
+        show_default=False)] = None,
     out: OutOpt = Path("results"),
 ) -> None:
-    """Score every parameter set of a baseline controller's grid on the basic-motion world
-    (mean net displacement, 0 for a collision or fall): tuning.csv, tuning.md, the best set
-    in the manifest (docs/controllers.md)."""
-    if kind not in KINDS:
-        raise fail(f"KIND {kind!r}: one of {', '.join(KINDS)}", 2)
-    from hexgait.study.experiments import baseline_tuning
+    """Tune every baseline of the spec with the same budget of episodes on its training
+    terrains and seeds (one grid tuner): tuning.csv, tuning.md and tuned.yaml (the record to
+    freeze as configs/benchmark/tuned.yaml) in a run folder; prints each best set
+    (docs/controllers.md)."""
+    from hexgait.reading import ConfigError
+    from hexgait.study.engine.plan import first_problem
+    from hexgait.study.experiments import benchmark_tuning
 
-    base = load_config(config if config is not None else baseline_tuning.config_path(kind))
-    if base.controller.kind != kind:
-        raise fail(f"FILE {config}: controller.kind is {base.controller.kind}, not {kind}", 2)
-    if steps is not None:
-        from hexgait.config import with_overrides
-
-        base = with_overrides(base, {"simulation.recall_steps": steps})
-    seed_list = list(range(first_seed, first_seed + seeds))
-    _run(lambda: baseline_tuning.run_tuning(kind, base, seed_list, out, echo=typer.echo))
+    path = spec if spec is not None else benchmark_tuning.default_spec_path()
+    try:
+        loaded = benchmark_tuning.load_spec(path)
+        benchmark_tuning.plan_tuning(loaded)  # a bad entry: one line, before any folder
+    except ConfigError as exc:
+        raise fail(first_problem(exc), 2) from None
+    _run(lambda: benchmark_tuning.run_tuning(loaded, out, path, echo=typer.echo))
 
 
 @app.command("rough-gaits")
