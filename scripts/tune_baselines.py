@@ -1,4 +1,4 @@
-"""The one tuning of the baseline controllers (docs/controllers.md): a small grid of each
+"""The first tuning of the baseline controllers (docs/controllers.md): a small grid of each
 baseline's parameters on the flat basic-motion world, each set run over a few seeds with the
 config's randomization, scored by the mean net displacement with a collided or fallen episode
 counting 0. The best set is printed; docs/controllers.md records it and the config defaults
@@ -6,8 +6,8 @@ freeze it (this script is not run again to retune).
 
     python scripts/tune_baselines.py tripod|cpg [--seeds 3] [--first-seed 100] [--json]
 
-The computation is `hexgait.study.experiments.baseline_tuning`; `hexgait tune-baseline`
-writes the same table into a run folder.
+The computation is `hexgait.study.experiments.baseline_tuning`. The tuning for the benchmark,
+on training terrains, is `hexgait tune-baseline` (configs/benchmark/tuning.yaml).
 """
 
 from __future__ import annotations

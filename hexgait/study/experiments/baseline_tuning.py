@@ -1,9 +1,10 @@
-"""The one tuning of the baseline controllers (docs/controllers.md; `hexgait tune-baseline`,
-`python scripts/tune_baselines.py`): a small grid of each baseline's parameters on the flat
-basic-motion world, each set run over a few seeds with the config's randomization, scored by
-the mean net displacement with a collided, fallen or unstable episode counting 0. The best
-set (the first of equal scores, in grid order) is what docs/controllers.md records and the
-config defaults freeze."""
+"""The first tuning of the baseline controllers (docs/controllers.md; `python
+scripts/tune_baselines.py`), the one the config defaults froze: a small grid of each
+baseline's parameters on the flat basic-motion world, each set run over a few seeds with the
+config's randomization, scored by the mean net displacement with a collided, fallen or
+unstable episode counting 0. The best set (the first of equal scores, in grid order) is what
+docs/controllers.md records and the config defaults freeze. The tuning for the benchmark
+(`hexgait tune-baseline`, on training terrains) is `benchmark_tuning`."""
 
 from __future__ import annotations
 
@@ -105,26 +106,3 @@ def markdown(data: dict[str, Any]) -> str:
     out.append("\nbest: " + ", ".join(f"{k} = {best['params'][k]:g}" for k in keys)
                + f" (score {best['score_m']:.3f} m)\n")
     return "\n".join(out)
-
-
-COMMAND = "tune-baseline"
-
-
-def run_tuning(kind: str, base: ExperimentConfig, seeds: list[int], out_dir: str | Path,
-               echo: Any = print) -> Path:
-    """`hexgait tune-baseline`: the tuning in a new run folder under `out_dir` (manifest with
-    the base config, the grid and seeds, then the best set; `tuning.csv`, `tuning.md`)."""
-    from hexgait.runs import open_run
-    from hexgait.study.experiments.table_files import write_table
-
-    grid = GRIDS[kind]
-    with open_run(out_dir, COMMAND, base, extra={"tuning": {
-            "kind": kind, "seeds": seeds, "grid": {k: list(v) for k, v in grid.items()}}}) as run:
-        data = tune(kind, seeds, base, grid)
-        written = write_table(run.path, "tuning", csv_rows(data), markdown(data))
-        run.update(best=data["best"], wall_s=data["wall_s"])
-    best = data["best"]
-    echo(f"best: {', '.join(f'{k} = {v:g}' for k, v in best['params'].items())} "
-         f"(score {best['score_m']:.3f} m over seeds {seeds})")
-    echo(f"run folder: {run.path} ({', '.join(written)})")
-    return run.path

@@ -329,15 +329,31 @@ def markdown(spec: TuningSpec, data: Mapping[str, Any]) -> str:
 def record(spec: TuningSpec, data: Mapping[str, Any], sha256: str, date: str,
            command: str) -> dict[str, Any]:
     """What configs/benchmark/tuned.yaml freezes: per baseline its best overrides (the
-    baseline's own and the best set, dotted keys), budget, score; the spec's digest, the date
-    and the command."""
-    return {"spec_sha256": sha256, "date": date, "command": command, "tuner": spec.tuner,
+    baseline's own and the best set, dotted keys), budget, score; the spec's digest, the date,
+    the command, its wall time and the machine's load average at the end (the wall time means
+    little without it on shared cores)."""
+    import os
+
+    load = [round(x, 2) for x in os.getloadavg()] if hasattr(os, "getloadavg") else None
+    return {"spec_sha256": sha256, "date": date, "command": command,
+            "wall_s": data["wall_s"], "load_average": load, "tuner": spec.tuner,
             "sets": spec.sets, "seeds": spec.seeds, "terrain_seeds": spec.terrain_seeds,
             "baselines": {b.name: {"overrides": {**b.overrides,
                                                  **data["best"][b.name]["params"]},
                                    "budget_episodes": data["budget"][b.name],
                                    "score": data["best"][b.name]["score"]}
                           for b in spec.baselines.values()}}
+
+
+def _shown(path: str | Path) -> str:
+    """The spec's path as the record shows it: relative to the working directory when inside
+    it (configs/benchmark/tuning.yaml from a checkout), so the command reads the same on any
+    machine."""
+    path = Path(path).resolve()
+    try:
+        return path.relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return str(path)
 
 
 def run_tuning(spec: TuningSpec, out_dir: str | Path, spec_path: str | Path | None = None,
@@ -361,7 +377,7 @@ def run_tuning(spec: TuningSpec, out_dir: str | Path, spec_path: str | Path | No
         text = markdown(spec, data)
         written = write_table(run.path, "tuning", csv_rows(data), text)
         date = datetime.date.today().isoformat()
-        command = f"hexgait tune-baseline --spec {spec_path or default_spec_path()}"
+        command = f"hexgait tune-baseline --spec {_shown(spec_path or default_spec_path())}"
         frozen = record(spec, data, sha, date, command)
         with atomic_write(run.path / "tuned.yaml") as handle:
             handle.write(yaml.safe_dump(frozen, sort_keys=False))
