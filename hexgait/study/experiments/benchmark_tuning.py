@@ -315,10 +315,12 @@ def markdown(spec: TuningSpec, data: Mapping[str, Any]) -> str:
                 "| " + " | ".join(keys) + " | success % | progress (m) | fell | score |",
                 "|" + "---:|" * (len(keys) + 4)]
         for r in (r for r in data["rows"] if r["baseline"] == b.name):
-            mark = " **" if data["best"][b.name] is r else ""
+            score = f"{r['score']:.3f}"
+            if data["best"][b.name] is r:  # the best in bold
+                score = f"**{score}**"
             out.append("| " + " | ".join(_value(r["params"][k]) for k in keys)
                        + f" | {100 * r['success_rate']:.0f} | {r['progress_m']:.3f} | "
-                       f"{r['fell']} | {r['score']:.3f}{mark} |")
+                       f"{r['fell']} | {score} |")
         out.append("")
     out.append("best: " + "; ".join(
         f"{b}: " + ", ".join(f"{k} = {_value(v)}" for k, v in r["params"].items())
