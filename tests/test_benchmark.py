@@ -246,10 +246,15 @@ def test_the_default_suite_is_the_documented_grid():
     top = suite.levels["steps_up"][-1]
     assert suite.ladder_levels["steps_up"]["levels"][top]["value"] > measured["max_clearance_m"]
     # one time limit for every controller, whatever its control period
-    steps = {lab["controller"]: p["simulation.recall_steps"]
-             for lab, p in zip(plan.labels, plan.points, strict=True)}
-    assert steps["associatron"] == steps["tripod"] == round(suite.duration_s / 0.3)
-    assert steps["cpg"] == round(suite.duration_s / 0.05)
+    from hexgait.config import with_overrides
+
+    phases = {}
+    for lab, point in zip(plan.labels, plan.points, strict=True):
+        if lab["terrain"] == "flat" and lab["fault"] == "none":
+            sim = with_overrides(plan.base, point).simulation
+            phases[lab["controller"]] = sim.phase_s
+            assert sim.recall_steps * sim.phase_s == pytest.approx(suite.duration_s, abs=1e-9)
+    assert phases["associatron"] == 0.3 and phases["cpg"] == 0.05
 
 
 @pytest.mark.parametrize(("change", "names"), [

@@ -40,6 +40,19 @@ def test_every_baseline_gets_the_same_budget_and_the_record_agrees():
         assert {k: frozen[k] for k in b.grid} in b.sets()
 
 
+def test_the_benchmark_runs_the_baselines_as_frozen_and_on_held_out_seeds():
+    from hexgait.study.experiments.benchmark_suite import load_suite
+
+    record = yaml.safe_load(bt.tuned_path().read_text())
+    suite = load_suite()
+    for name, entry in record["baselines"].items():
+        assert suite.controllers[name] == entry["overrides"]
+    spec = bt.load_spec()
+    # held out: other episode seeds and another terrain seed than the tuning's
+    assert not set(range(suite.seeds)) & set(spec.seeds)
+    assert suite.base["world.terrain.seed"] not in spec.terrain_seeds
+
+
 TINY = """\
 name: tiny
 tuner: grid

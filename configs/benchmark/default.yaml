@@ -5,7 +5,7 @@
 name: default
 seeds: 16                   # episodes per cell: seeds 0..15 (held out: tuning used 100..)
 chunk_size: 16              # episodes per chunk (one lockstep batch of one model)
-duration_s: 8               # each episode's time limit: recall_steps = duration_s / phase_s
+duration_s: 7.5             # each episode's time limit, a whole number of every controller's periods (0.3, 0.25, 0.05 s)
 pass_rate: 0.8              # a ladder level is passed at this success rate or above
 reference: tripod           # every controller is compared with it, seed by seed
 base:                       # every episode: no box but the world's, success at 0.35 m
@@ -20,10 +20,12 @@ controllers:
   walsh63: {config_file: ../robust/walsh63.yaml}
   walsh_high: {config_file: ../rough/walsh_high.yaml}
   # the blind baselines, their free parameters tuned with equal budgets and frozen
-  # (configs/benchmark/tuned.yaml, `hexgait tune-baseline`)
-  tripod: {controller.kind: tripod}
-  tripod_high: {controller.kind: tripod, layout.angles.lift_up_deg: 40.0}
-  cpg: {controller.kind: cpg, simulation.phase_s: 0.05}
+  # (configs/benchmark/tuned.yaml, `hexgait tune-baseline`; tests/test_tuning.py checks that
+  # these entries are the record's)
+  tripod: {controller.kind: tripod, simulation.phase_s: 0.25, controller.tripod.turn_below_m: 0.35}
+  tripod_high: {controller.kind: tripod, layout.angles.lift_up_deg: 41, simulation.phase_s: 0.3}
+  cpg: {controller.kind: cpg, controller.cpg.min_support: 2, controller.cpg.period_s: 0.45,
+        controller.cpg.duty: 0.5}
 terrains:
   flat: {world.terrain.kind: flat}
   mixed:                    # patches along the path, each at its own level (docs/terrain.md)
