@@ -83,8 +83,8 @@ def _values(rows: Rows, key: str) -> np.ndarray:
 
 
 def _cell_summary(sel: Rows) -> dict[str, Any]:
-    """One cell's own figures: success and reaching the goal region (Wilson), progress and deviation (t), CoT (median with
-    a seeded BCa bootstrap interval), and the other means."""
+    """One cell's own figures: success and reaching the goal region (Wilson), progress and
+    deviation (t), CoT (median with a seeded BCa bootstrap interval), the other means."""
     ok = proportion_ci(sum(r["success"] for r in sel), len(sel))
     region = proportion_ci(sum(r["reached_goal"] for r in sel), len(sel))
     progress = mean_ci(_values(sel, "progress_m"))
