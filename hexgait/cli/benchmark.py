@@ -46,9 +46,9 @@ def benchmark(
                                                                  "benchmark in this run "
                                                                  "folder.")] = None,
 ) -> None:
-    """Controllers x terrains x sensor faults x seeds on open ground: success rates and
-    progress with 95 % intervals, per cell (benchmark.csv, cells.csv, benchmark.md, bar
-    charts)."""
+    """Controllers x terrain ladders and worlds x sensor faults x seeds: success rates and
+    progress with 95 % intervals per cell, and each cell against the reference controller
+    seed by seed (benchmark.csv, cells.csv, benchmark.md, bar, paired and Pareto figures)."""
     from dataclasses import replace
 
     from hexgait.reading import ConfigError
