@@ -383,3 +383,47 @@ def test_the_manifest_records_the_suite_as_run(tmp_path):
     manifest = json.loads((run_dir / "manifest.json").read_text())
     assert bench.parse_suite(manifest["suite"], "m").as_json() == suite.as_json()
     assert bench.resume_suite(run_dir).as_json() == suite.as_json()
+
+
+def test_levels_and_verdicts_say_where_each_controller_fails_and_whether_a_ladder_spans():
+    suite = bench.parse_suite({**TINY, "controllers": {"a": {}, "b": {}},
+                               "terrains": {"l1": {}, "l2": {}, "l3": {}},
+                               "faults": {"none": {}},
+                               "levels": {"ladder": ["l1", "l2", "l3"]}}, "tiny.yaml")
+    rates = {("a", "l1"): 1.0, ("a", "l2"): 0.75, ("a", "l3"): 0.0,
+             ("b", "l1"): 0.8, ("b", "l2"): 0.9, ("b", "l3"): 0.79}
+    cells = [{"controller": c, "terrain": t, "fault": "none", "success_rate": r}
+             for (c, t), r in rates.items()]
+    levels = bench.level_rows(cells, suite)
+    by = {r["controller"]: r for r in levels}
+    assert (by["a"]["highest_passed"], by["a"]["first_failed"]) == ("l1", "l2")
+    assert (by["b"]["highest_passed"], by["b"]["first_failed"]) == ("l2", "l3")
+    assert by["b"]["rates"] == [0.8, 0.9, 0.79] and by["b"]["all_easier_passed"]
+    (verdict,) = bench.ladder_verdicts(levels, suite)
+    # 0.8 passes (pass_rate is inclusive), 0.79 does not: every controller passes the bottom
+    # and none the top
+    assert verdict["bottom_passed_by_all"] and verdict["top_defeats_all"] and verdict["spans"]
+    cells[2]["success_rate"] = 0.8  # a passes the top: the ladder no longer defeats everyone
+    (verdict,) = bench.ladder_verdicts(bench.level_rows(cells, suite), suite)
+    assert not verdict["top_defeats_all"] and not verdict["spans"]
+
+
+def test_without_fault_references_a_faulty_point_costs_one_episode_a_seed():
+    from hexgait.config import with_overrides
+    from hexgait.study.engine.plan import episodes_per_seed
+
+    faulty = with_overrides(default_config(), {**OPEN, **FAULTS})
+    assert episodes_per_seed(faulty) == 2
+    alone = with_overrides(faulty, {"experiments.grid.fault_reference": False})
+    assert episodes_per_seed(alone) == 1
+    (with_twin,) = plan_chunks(default_config(), [{**OPEN, **FAULTS}], 2, 2)
+    (without,) = plan_chunks(default_config(), [{**OPEN, **FAULTS,
+                                                  "experiments.grid.fault_reference": False}],
+                             2, 2)
+    twin_rows, rows = run_chunk(with_twin).rows, run_chunk(without).rows
+    assert all(r["deviation_m"] is not None for r in twin_rows)
+    assert all(r["deviation_m"] is None for r in rows)
+    # the faulty episodes themselves do not depend on whether their twins ran beside them
+    for a, b in zip(twin_rows, rows, strict=True):
+        assert {k: v for k, v in a.items() if k != "deviation_m"} == \
+            {k: v for k, v in b.items() if k != "deviation_m"}
