@@ -800,14 +800,7 @@ def _start_problems(config: ExperimentConfig) -> Problems:
 
 def _terrain_problems(terrain: TerrainConfig) -> Problems:
     """Only the kind's own keys are set; a file terrain names its file."""
-    problems: Problems = []
-    own = TERRAIN_KEYS[terrain.kind]
-    for key in dict.fromkeys(k for keys in TERRAIN_KEYS.values() for k in keys):
-        if key not in own and getattr(terrain, key) is not None:
-            users = [k for k, keys in TERRAIN_KEYS.items() if key in keys]
-            problems.append((f"world.terrain.{key}",
-                             f"applies to kind {' or '.join(users)}, not {terrain.kind}; "
-                             f"{terrain.kind} takes: {', '.join(own) or 'no feature keys'}"))
+    problems = _misplaced_keys(terrain, terrain.kind, TERRAIN_KEYS, "world.terrain", "kind")
     if terrain.kind == "file" and terrain.path is None:
         problems.append(("world.terrain.path", "kind file needs the path of a .npy or "
                                                "grayscale .png height map"))
@@ -827,15 +820,21 @@ def _patch_problems(key: str, patch: PatchConfig) -> Problems:
     if patch.kind not in PATCH_KEYS:
         return [(f"{key}.kind", f"{patch.kind!r} cannot be a patch of a mixed course; allowed: "
                                 f"{', '.join(PATCH_KEYS)}")]
+    return _misplaced_keys(patch, patch.kind, PATCH_KEYS, key, "a patch of kind")
+
+
+def _misplaced_keys(section: Any, kind: str, keys_of: Mapping[str, tuple[str, ...]],
+                    where: str, what: str) -> Problems:
+    """Each key that some other kind reads but this `kind` does not, left set (not null): an
+    error, so that a misplaced key is never silently ignored."""
+    own = keys_of[kind]
     problems: Problems = []
-    own = PATCH_KEYS[patch.kind]
-    for name in dict.fromkeys(k for keys in PATCH_KEYS.values() for k in keys):
-        if name not in own and getattr(patch, name) is not None:
-            users = [k for k, keys in PATCH_KEYS.items() if name in keys]
-            problems.append((f"{key}.{name}",
-                             f"applies to a patch of kind {' or '.join(users)}, not "
-                             f"{patch.kind}; {patch.kind} takes: "
-                             f"{', '.join(own) or 'no feature keys'}"))
+    for name in dict.fromkeys(k for keys in keys_of.values() for k in keys):
+        if name not in own and getattr(section, name) is not None:
+            users = [k for k, keys in keys_of.items() if name in keys]
+            problems.append((f"{where}.{name}",
+                             f"applies to {what} {' or '.join(users)}, not {kind}; {kind} "
+                             f"takes: {', '.join(own) or 'no feature keys'}"))
     return problems
 
 

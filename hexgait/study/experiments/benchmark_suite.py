@@ -25,6 +25,9 @@ from hexgait.config import ExperimentConfig, default_config, examples_dir, with_
 from hexgait.reading import ConfigError, read_yaml_mapping
 from hexgait.study.engine.plan import first_problem
 from hexgait.study.engine.records import one_line
+from hexgait.study.experiments.spec_fields import bad as _bad
+from hexgait.study.experiments.spec_fields import number as _number
+from hexgait.study.experiments.spec_fields import overrides as _overrides
 
 AXES = ("controllers", "terrains", "faults")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}$")
@@ -65,33 +68,6 @@ class Suite:
         out = asdict(self)
         out.pop("source")
         return out
-
-
-def _bad(source: str, key: str, message: str) -> ConfigError:
-    return ConfigError([one_line(f"{source}: {key}: {message}", 400)])
-
-
-def _number(data: Mapping[str, Any], key: str, source: str, default: Any, *, integer: bool,
-            low: float, high: float, where: str = "") -> Any:
-    value = data.get(key, default)
-    if value is None and default is None:
-        return None
-    kind = int if integer else (int, float)
-    if isinstance(value, bool) or not isinstance(value, kind) or not math.isfinite(value) \
-            or not low <= value <= high:
-        what = "an integer" if integer else "a number"
-        raise _bad(source, where + key, f"must be {what} in {low:g}..{high:g}, got "
-                                        f"{one_line(repr(value), 60)}")
-    return value
-
-
-def _overrides(value: Any, source: str, key: str) -> dict[str, Any]:
-    if value is None:
-        return {}
-    if not isinstance(value, Mapping) or not all(isinstance(k, str) for k in value):
-        raise _bad(source, key, "must be a mapping of dotted config keys to values, e.g. "
-                                "{world.terrain.kind: steps}")
-    return dict(value)
 
 
 def _check_name(name: Any, source: str, key: str) -> str:

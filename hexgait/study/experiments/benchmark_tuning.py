@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import itertools
-import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -26,6 +25,9 @@ from hexgait.config import ExperimentConfig, default_config, examples_dir
 from hexgait.reading import ConfigError, read_yaml_mapping
 from hexgait.study.engine.plan import Chunk, first_problem, plan_chunks, point_config
 from hexgait.study.engine.records import one_line
+from hexgait.study.experiments.spec_fields import bad as _bad
+from hexgait.study.experiments.spec_fields import number as _number
+from hexgait.study.experiments.spec_fields import overrides as _mapping
 
 COMMAND = "tune-baseline"
 _KEYS = {"name", "tuner", "sets", "duration_s", "progress_weight", "base", "terrains",
@@ -79,31 +81,6 @@ class TuningSpec:
         return out
 
 
-def _bad(source: str, key: str, message: str) -> ConfigError:
-    return ConfigError([one_line(f"{source}: {key}: {message}", 400)])
-
-
-def _mapping(value: Any, source: str, key: str) -> dict[str, Any]:
-    if value is None:
-        return {}
-    if not isinstance(value, Mapping) or not all(isinstance(k, str) for k in value):
-        raise _bad(source, key, "must be a mapping of dotted config keys to values, e.g. "
-                                "{world.terrain.kind: steps}")
-    return dict(value)
-
-
-def _number(data: Mapping[str, Any], key: str, source: str, default: Any, low: float,
-            high: float, integer: bool = False) -> Any:
-    value = data.get(key, default)
-    kind = int if integer else (int, float)
-    if isinstance(value, bool) or not isinstance(value, kind) or not math.isfinite(value) \
-            or not low <= value <= high:
-        what = "an integer" if integer else "a number"
-        raise _bad(source, key, f"must be {what} in {low:g}..{high:g}, got "
-                                f"{one_line(repr(value), 60)}")
-    return value
-
-
 def _seeds(data: Mapping[str, Any], key: str, source: str) -> list[int]:
     value = data.get(key)
     if (not isinstance(value, list) or not value or len(set(value)) != len(value)
@@ -124,7 +101,8 @@ def parse_spec(data: Mapping[str, Any], source: str) -> TuningSpec:
     tuner = data.get("tuner", "grid")
     if tuner not in TUNERS:
         raise _bad(source, "tuner", f"must be one of {', '.join(TUNERS)}, got {tuner!r}")
-    sets = _number(data, "sets", source, None, 1, MAX_SETS, integer=True)
+    sets = _number(data, "sets", source, None, low=1, high=MAX_SETS, integer=True,
+                   required=True)
     terrains = _mapping(data.get("terrains"), source, "terrains")
     if not terrains:
         raise _bad(source, "terrains", "must be a non-empty mapping of names to overrides")
@@ -156,8 +134,9 @@ def parse_spec(data: Mapping[str, Any], source: str) -> TuningSpec:
         baselines[str(name)] = baseline
     return TuningSpec(
         name=str(data.get("name", "tuning")), tuner=tuner, sets=sets,
-        duration_s=_number(data, "duration_s", source, None, 0.01, 3600),
-        progress_weight=_number(data, "progress_weight", source, 0.1, 0, 100),
+        duration_s=_number(data, "duration_s", source, None, low=0.01, high=3600,
+                           required=True),
+        progress_weight=_number(data, "progress_weight", source, 0.1, low=0, high=100),
         base=_mapping(data.get("base"), source, "base"), terrains=terrains,
         terrain_seeds=_seeds(data, "terrain_seeds", source),
         seeds=_seeds(data, "seeds", source), baselines=baselines, source=source)
