@@ -26,6 +26,7 @@ from hexgait.reading import ConfigError, read_yaml_mapping
 from hexgait.study.engine.plan import first_problem
 from hexgait.study.engine.records import one_line
 from hexgait.study.experiments.spec_fields import bad as _bad
+from hexgait.study.experiments.spec_fields import entry as _entry
 from hexgait.study.experiments.spec_fields import number as _number
 from hexgait.study.experiments.spec_fields import overrides as _overrides
 
@@ -124,12 +125,7 @@ def _ladders(data: Any, source: str) -> tuple[dict[str, dict[str, Any]],
     info: dict[str, dict[str, Any]] = {}
     for name, spec in data.items():
         where = f"ladders.{_check_name(name, source, f'ladders.{name}')}"
-        if not isinstance(spec, Mapping):
-            raise _bad(source, where, "must be a mapping with keys terrain, key, anchor, levels")
-        unknown = sorted(str(k) for k in spec if k not in _LADDER_KEYS)
-        if unknown:
-            raise _bad(source, f"{where}.{unknown[0]}", "not a ladder key (allowed: "
-                                                        f"{', '.join(sorted(_LADDER_KEYS))})")
+        spec = _entry(spec, source, where, _LADDER_KEYS, "ladder")
         terrain = _overrides(spec.get("terrain"), source, f"{where}.terrain")
         key = spec.get("key")
         if not isinstance(key, str) or not key.startswith("world.terrain."):

@@ -26,6 +26,7 @@ from hexgait.reading import ConfigError, read_yaml_mapping
 from hexgait.study.engine.plan import Chunk, first_problem, plan_chunks, point_config
 from hexgait.study.engine.records import one_line
 from hexgait.study.experiments.spec_fields import bad as _bad
+from hexgait.study.experiments.spec_fields import entry as _entry
 from hexgait.study.experiments.spec_fields import number as _number
 from hexgait.study.experiments.spec_fields import overrides as _mapping
 
@@ -114,12 +115,7 @@ def parse_spec(data: Mapping[str, Any], source: str) -> TuningSpec:
     baselines = {}
     for name, entry in raw.items():
         where = f"baselines.{name}"
-        if not isinstance(entry, Mapping):
-            raise _bad(source, where, "must be a mapping with overrides and grid")
-        extra = sorted(str(k) for k in entry if k not in _BASELINE_KEYS)
-        if extra:
-            raise _bad(source, f"{where}.{extra[0]}", "not a baseline key (allowed: "
-                                                      f"{', '.join(sorted(_BASELINE_KEYS))})")
+        entry = _entry(entry, source, where, _BASELINE_KEYS, "baseline")
         grid = _mapping(entry.get("grid"), source, f"{where}.grid")
         for key, values in grid.items():
             if not isinstance(values, list) or not values:

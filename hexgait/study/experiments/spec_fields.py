@@ -42,3 +42,14 @@ def overrides(value: Any, source: str, key: str) -> dict[str, Any]:
         raise bad(source, key, "must be a mapping of dotted config keys to values, e.g. "
                                "{world.terrain.kind: steps}")
     return dict(value)
+
+
+def entry(value: Any, source: str, where: str, allowed: set[str], kind: str) -> Mapping[str, Any]:
+    """A spec's named entry: a mapping whose keys are all `allowed` (a `kind` key)."""
+    if not isinstance(value, Mapping):
+        raise bad(source, where, f"must be a mapping with keys {', '.join(sorted(allowed))}")
+    unknown = sorted(str(k) for k in value if k not in allowed)
+    if unknown:
+        raise bad(source, f"{where}.{unknown[0]}", f"not a {kind} key (allowed: "
+                                                   f"{', '.join(sorted(allowed))})")
+    return value
