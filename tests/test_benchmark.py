@@ -427,3 +427,16 @@ def test_without_fault_references_a_faulty_point_costs_one_episode_a_seed():
     for a, b in zip(twin_rows, rows, strict=True):
         assert {k: v for k, v in a.items() if k != "deviation_m"} == \
             {k: v for k, v in b.items() if k != "deviation_m"}
+
+
+def test_terrain_keeps_only_the_named_terrains_and_a_wrong_name_is_one_line(tmp_path):
+    suite = bench.only_terrains(bench.load_suite(), ["steps_up_1x", "flat"])
+    assert list(suite.terrains) == ["flat", "steps_up_1x"]  # the suite's order
+    assert suite.levels == {"steps_up": ["steps_up_1x"]}
+    assert list(suite.ladder_levels["steps_up"]["levels"]) == ["steps_up_1x"]
+    result = CliRunner().invoke(app, ["benchmark", "--terrain", "moon", "--out",
+                                      str(tmp_path / "r")])
+    assert result.exit_code == 2
+    (line,) = [x for x in result.output.splitlines() if x.strip()]
+    assert line.startswith("error: --terrain: 'moon' is not a terrain of ") and "flat" in line
+    assert not (tmp_path / "r").exists()

@@ -36,6 +36,11 @@ FIELD = {"count": 12, "along_m": [0.3, 1.5], "across_m": [-0.4, 0.4], "size_m": 
          "clear_start_m": 0.35, "clear_goal_m": 0.2}
 
 
+def _boxes(config):
+    """Every obstacle the config's world builds (world_obstacles takes the config's parts)."""
+    return world_obstacles(config.world, config.start, config.seed, config.experiments.grid)
+
+
 def _config(**overrides):
     return with_overrides(default_config(), {"world.obstacles": [], **overrides})
 
@@ -175,9 +180,9 @@ def _corners(box):
 
 def test_obstacle_field_is_seeded_inside_its_region_and_off_the_clear_discs():
     config = _config(**{"world.obstacle_field": FIELD, "start.position": [0.5, -0.2]})
-    boxes = world_obstacles(config)
-    assert boxes == world_obstacles(config) and len(boxes) == FIELD["count"]
-    goal = goal_point(config)
+    boxes = _boxes(config)
+    assert boxes == _boxes(config) and len(boxes) == FIELD["count"]
+    goal = goal_point(config.start, config.experiments.grid)
     h = math.radians(config.start.heading_deg)
     for box in boxes:
         dx, dy = box.center[0] - 0.5, box.center[1] + 0.2
@@ -187,17 +192,17 @@ def test_obstacle_field_is_seeded_inside_its_region_and_off_the_clear_discs():
         x, y = _corners(box)
         assert (np.hypot(x - 0.5, y + 0.2) >= 0.35).all()
         assert (np.hypot(x - goal[0], y - goal[1]) >= 0.2).all()
-    other = world_obstacles(_config(**{"world.obstacle_field": FIELD, "seed": 1}))
+    other = _boxes(_config(**{"world.obstacle_field": FIELD, "seed": 1}))
     assert [b.center for b in other] != [b.center for b in boxes]
     fixed = {**FIELD, "seed": 7}
-    assert (world_obstacles(_config(**{"world.obstacle_field": fixed, "seed": 1}))
-            == world_obstacles(_config(**{"world.obstacle_field": fixed, "seed": 2})))
+    assert (_boxes(_config(**{"world.obstacle_field": fixed, "seed": 1}))
+            == _boxes(_config(**{"world.obstacle_field": fixed, "seed": 2})))
 
 
 def test_generated_obstacles_are_built_standing_on_the_ground_with_touch_sensors():
     config = _config(**{"world.terrain": COURSE, "world.obstacle_field": FIELD,
                         "world.obstacles": [{"center": [-2.0, 0.5], "size": [0.1, 0.1]}]})
-    boxes = world_obstacles(config)
+    boxes = _boxes(config)
     assert boxes[0].center == (-2.0, 0.5) and len(boxes) == 1 + FIELD["count"]
     model = build_model(config)
     data = mujoco.MjData(model)
@@ -221,7 +226,7 @@ def test_walls_and_corridor_are_the_configured_boxes():
                                          "opening_m": 0.4, "opening_at": 0.25}],
                         "world.corridor": {"width_m": 0.5, "start_m": 0.0, "length_m": 2.0,
                                            "thickness_m": 0.02}})
-    first, second, left, right = world_obstacles(config)
+    first, second, left, right = _boxes(config)
     # heading 180: along the path is -x, left of it is -y; the opening spans w -0.7 .. -0.3
     assert first.center == pytest.approx((-1.0, 0.85)) and first.size == pytest.approx(
         (0.3, 0.02))
@@ -229,7 +234,7 @@ def test_walls_and_corridor_are_the_configured_boxes():
     assert left.center == pytest.approx((-1.0, -0.26)) and right.center == pytest.approx(
         (-1.0, 0.26))
     assert left.size == pytest.approx((2.0, 0.02))
-    bent = world_obstacles(_config(**{"world.corridor": {"bend_at_m": 1.0, "bend_deg": 90,
+    bent = _boxes(_config(**{"world.corridor": {"bend_at_m": 1.0, "bend_deg": 90,
                                                          "width_m": 0.4}}))
     assert len(bent) == 4
     # the mitred corner: each side's two pieces meet at one point
@@ -263,14 +268,14 @@ def test_a_field_that_cannot_fit_is_an_error_naming_the_count():
     config = _config(**{"world.obstacle_field": {"count": 5, "along_m": [0.0, 0.1],
                                                  "across_m": [0.0, 0.1]}})
     with pytest.raises(ConfigError) as exc:
-        world_obstacles(config)
+        _boxes(config)
     (line,) = exc.value.problems
     assert line.startswith("world.obstacle_field.count: only 0 of 5 boxes fit")
 
 
 def test_the_plain_world_is_unchanged():
     config = default_config()
-    assert world_obstacles(config) is config.world.obstacles
+    assert _boxes(config) is config.world.obstacles
 
 
 # -- episodes and the goal-region columns --------------------------------------------------------

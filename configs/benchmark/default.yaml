@@ -39,7 +39,6 @@ terrains:
   obstacle_field:           # 5 seeded boxes on the way, none by the start or the goal
     world.obstacle_field: {count: 5, seed: 1000, along_m: [0.3, 1.0], across_m: [-0.4, 0.4],
                            clear_start_m: 0.3, clear_goal_m: 0.15}
-    experiments.grid.goal_radius_m: 0.3
   corridor:                 # walk straight between walls 0.5 m apart (the body is 0.23 m wide)
     world.corridor: {width_m: 0.5, start_m: -0.2, length_m: 1.2}
 ladders:                    # levels = multiples of a limit measured on the model (sim/anchors)

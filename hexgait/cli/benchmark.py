@@ -39,6 +39,9 @@ def benchmark(
                                                     "heading; default: the suite's "
                                                     "experiments.grid.goal_m.",
                                                show_default=False)] = None,
+    terrain: Annotated[list[str] | None, typer.Option(
+        "--terrain", help="Run only this terrain of the suite (repeat for more); default: "
+                          "all.", show_default=False)] = None,
     executor: ExecutorOpt = "local", scheduler: SchedulerOpt = None,
     workers: WorkersOpt = None, timeout: TimeoutOpt = None,
     out: OutOpt = Path("results"), threads: ThreadsOpt = 0, quiet: QuietOpt = False,
@@ -57,12 +60,15 @@ def benchmark(
     from hexgait.study.experiments import benchmark as bench
 
     try:
-        if resume is not None and suite_file is None and not (quick or seeds or goal):
+        if resume is not None and suite_file is None and not (quick or seeds or goal
+                                                               or terrain):
             suite = bench.resume_suite(resume)
         else:
             suite = bench.load_suite(suite_file)
             if quick:
                 suite = bench.quick_suite(suite)
+            if terrain:
+                suite = bench.only_terrains(suite, terrain)
             if seeds is not None:
                 suite = replace(suite, seeds=seeds)
             if goal is not None:

@@ -107,7 +107,7 @@ def load_config(path: Path | None):
 
         try:
             generate(config.world.terrain, config.start, config.seed, robot_scale())
-            world_obstacles(config)
+            world_obstacles(config.world, config.start, config.seed, config.experiments.grid)
         except ConfigError as exc:
             source = str(path) if path is not None else "<embedded default>"
             raise problems(ConfigError([f"{source}: {line}" for line in exc.problems])) from None

@@ -94,7 +94,8 @@ def build_spec(config: ExperimentConfig) -> mujoco.MjSpec:
     if ground is not None:
         _add_ground(spec, ground)
     height = config.simulation.obstacle_height_m
-    for i, obstacle in enumerate(world_obstacles(config)):
+    boxes = world_obstacles(config.world, config.start, config.seed, config.experiments.grid)
+    for i, obstacle in enumerate(boxes):
         yaw = math.radians(obstacle.yaw_deg)
         base = 0.0 if ground is None else _lowest_under(ground, obstacle.center,
                                                         obstacle.size, yaw)

@@ -112,7 +112,9 @@ class BatchWorld:
         self.robot_geoms = np.array([g for g in range(m.ngeom)
                                      if m.body_rootid[m.geom_bodyid[g]] == torso], dtype=int)
         self.robot_geom_radius = m.geom_rbound[self.robot_geoms]
-        self.obstacles = world_obstacles(config)  # the built boxes, generated ones too
+        # the built boxes, generated ones too
+        self.obstacles = world_obstacles(config.world, config.start, config.seed,
+                                         config.experiments.grid)
 
         sim = config.simulation
         self.dt = float(m.opt.timestep)

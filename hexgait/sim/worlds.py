@@ -13,10 +13,12 @@ import numpy as np
 
 from hexgait.config import (
     CorridorConfig,
-    ExperimentConfig,
+    GridExperimentConfig,
     ObstacleConfig,
     ObstacleFieldConfig,
+    StartConfig,
     WallConfig,
+    WorldConfig,
 )
 from hexgait.reading import ConfigError
 
@@ -27,16 +29,17 @@ FIELD_STREAM = 202
 TRIES_PER_BOX = 100
 
 
-def world_obstacles(config: ExperimentConfig) -> tuple[ObstacleConfig, ...]:
-    """world.obstacles, then the field's boxes, the walls' and the corridor's, in that order.
-    Same config, same boxes."""
-    world = config.world
+def world_obstacles(world: WorldConfig, start: StartConfig, seed: int,
+                    grid: GridExperimentConfig) -> tuple[ObstacleConfig, ...]:
+    """world.obstacles, then the field's boxes, the walls' and the corridor's, in that order,
+    laid out from the start; `seed` (the config's) seeds a field without its own, `grid` gives
+    the goal a field keeps clear. Same config, same boxes."""
     if world.obstacle_field is None and not world.walls and world.corridor is None:
         return world.obstacles  # the config's own tuple: nothing else changes
-    frame = PathFrame.of(config)
+    frame = PathFrame.of(start)
     boxes = list(world.obstacles)
     if world.obstacle_field is not None:
-        boxes += field_boxes(world.obstacle_field, frame, config.seed, goal_point(config))
+        boxes += field_boxes(world.obstacle_field, frame, seed, goal_point(start, grid))
     for wall in world.walls:
         boxes += wall_boxes(wall, frame)
     if world.corridor is not None:
@@ -44,13 +47,12 @@ def world_obstacles(config: ExperimentConfig) -> tuple[ObstacleConfig, ...]:
     return tuple(boxes)
 
 
-def goal_point(config: ExperimentConfig) -> tuple[float, float]:
+def goal_point(start: StartConfig, grid: GridExperimentConfig) -> tuple[float, float]:
     """experiments.grid.goal_point, else the point goal_m ahead of the start position along
     the start heading (the config's; an episode measures from its settled torso)."""
-    grid = config.experiments.grid
     if grid.goal_point is not None:
         return (float(grid.goal_point[0]), float(grid.goal_point[1]))
-    return PathFrame.of(config).point(grid.goal_m, 0.0)
+    return PathFrame.of(start).point(grid.goal_m, 0.0)
 
 
 class PathFrame:
@@ -61,9 +63,9 @@ class PathFrame:
         self.heading = heading
 
     @classmethod
-    def of(cls, config: ExperimentConfig) -> PathFrame:
-        return cls((float(config.start.position[0]), float(config.start.position[1])),
-                   math.radians(config.start.heading_deg))
+    def of(cls, start: StartConfig) -> PathFrame:
+        return cls((float(start.position[0]), float(start.position[1])),
+                   math.radians(start.heading_deg))
 
     def point(self, s: float, w: float) -> tuple[float, float]:
         c, sn = math.cos(self.heading), math.sin(self.heading)

@@ -29,6 +29,7 @@ from hexgait.study.experiments.benchmark_suite import (  # noqa: F401 - the suit
     Suite,
     default_suite_path,
     load_suite,
+    only_terrains,
     parse_suite,
     plan_suite,
     quick_suite,

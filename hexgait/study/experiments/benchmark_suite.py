@@ -262,6 +262,22 @@ def quick_suite(suite: Suite) -> Suite:
                    name=f"{suite.name}-quick", quick={})
 
 
+def only_terrains(suite: Suite, names: list[str]) -> Suite:
+    """The suite cut to these terrains (`--terrain`), its levels and ladders to what is left
+    of them; ConfigError of one line for a name the suite does not have."""
+    for name in names:
+        if name not in suite.terrains:
+            known = ", ".join(suite.terrains)
+            raise ConfigError([one_line(f"--terrain: {name!r} is not a terrain of "
+                                        f"{suite.source} (terrains: {known})", 400)])
+    keep = {n: suite.terrains[n] for n in suite.terrains if n in names}
+    levels = {g: [n for n in v if n in keep] for g, v in suite.levels.items()}
+    ladders = {g: {**info, "levels": {n: v for n, v in info["levels"].items() if n in keep}}
+               for g, info in suite.ladder_levels.items()}
+    return replace(suite, terrains=keep, levels={g: v for g, v in levels.items() if v},
+                   ladder_levels={g: i for g, i in ladders.items() if i["levels"]})
+
+
 def total_episodes(suite: Suite) -> int:
     return len(suite.controllers) * len(suite.terrains) * len(suite.faults) * suite.seeds
 

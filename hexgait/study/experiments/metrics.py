@@ -153,7 +153,8 @@ def check_world(config: ExperimentConfig) -> None:
     many samples or boxes), as a ConfigError: every grid point passes it before a run."""
     from hexgait.sim.worlds import world_obstacles
 
-    world_obstacles(config)  # an obstacle field whose boxes do not fit
+    # an obstacle field whose boxes do not fit
+    world_obstacles(config.world, config.start, config.seed, config.experiments.grid)
     if config.world.terrain.kind == "flat":
         return
     from hexgait.sim.model import robot_scale

@@ -159,9 +159,11 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
         if result.motion is not None:
             write_motion(run.path / MOTION_FILE, result.motion)
         s = result.summary
+        obstacles = world_obstacles(config.world, config.start, config.seed,
+                                    config.experiments.grid)
         plots.write_run_figures(run.path, result.records, result.path, result.motion,
                                 turning=memory.turning, phase_s=config.simulation.phase_s,
-                                obstacles=world_obstacles(config),
+                                obstacles=obstacles,
                                 heading_deg=config.start.heading_deg,
                                 title=f"walked {s.distance_walked_m:.2f} m, collision: "
                                       f"{'yes' if s.collided else 'no'}, fall: "
