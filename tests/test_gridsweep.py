@@ -163,7 +163,7 @@ def test_benchmark_runs_on_dask_with_the_same_numbers(tmp_path):
     """`hexgait benchmark` is a preset of the same engine: its quick suite on a 2-worker
     LocalCluster writes the benchmark.csv the local executor writes."""
     runner = CliRunner()
-    common = ["benchmark", "--quick", "--seeds", "2", "--quiet"]
+    common = ["benchmark", "--quick", "--seeds", "2", "--terrain", "flat", "--quiet"]
     local = runner.invoke(app, [*common, "--out", str(tmp_path / "local")])
     dask = runner.invoke(app, [*common, "--out", str(tmp_path / "dask"), "--executor", "dask",
                                "--workers", "2"])
@@ -176,7 +176,7 @@ def test_benchmark_runs_on_dask_with_the_same_numbers(tmp_path):
                                                                  int(r["seed"])))
 
     a, b = rows(tmp_path / "local"), rows(tmp_path / "dask")
-    assert len(a) >= 12 and a == b
+    assert len(a) >= 12 and a == b and {r["terrain"] for r in a} == {"flat"}
     # and the files themselves, byte for byte: written in plan order whatever finished first
     (run_a,) = sorted((tmp_path / "local").glob("benchmark-*"))
     (run_b,) = sorted((tmp_path / "dask").glob("benchmark-*"))
