@@ -162,6 +162,11 @@ TERRAIN_KEYS: dict[str, tuple[str, ...]] = {
     "mixed": ("heading_deg", "start_m", "patches"),
 }
 Length = Annotated[Float, Field(ge=0.0, le=10.0)]
+#: The bounds of the terrain sizes that patches and whole terrains share (docs/terrain.md).
+Resolution = Annotated[Float, Field(ge=0.002, le=0.1)]  # hfield sample spacing, m
+Span = Annotated[Float, Field(gt=0.0, le=10.0)]  # a positive size, m: relief feature, run, depth
+StepCount = Annotated[Int, Field(ge=1, le=100)]
+Tile = Annotated[Float, Field(ge=0.01, le=10.0)]  # a block's or tile's side, m
 #: The most patches of a mixed course.
 MAX_PATCHES = 20
 #: The kinds a patch of a mixed course may be, and the keys each reads besides kind,
@@ -184,19 +189,19 @@ class PatchConfig(FrozenModel):
     kind: TerrainKind
     length_m: Annotated[Float, Field(gt=0.0, le=20.0)]
     difficulty: Annotated[Float, Field(ge=0.0, le=1.0)] | None = None
-    resolution_m: Annotated[Float, Field(ge=0.002, le=0.1)] | None = None
+    resolution_m: Resolution | None = None
     amplitude_m: Length | None = None
-    feature_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+    feature_m: Span | None = None
     bump_m: Length | None = None
     rise_m: Length | None = None
-    run_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
-    count: Annotated[Int, Field(ge=1, le=100)] | None = None
+    run_m: Span | None = None
+    count: StepCount | None = None
     direction: Literal["up", "down"] | None = None
-    block_m: Annotated[Float, Field(ge=0.01, le=10.0)] | None = None
+    block_m: Tile | None = None
     block_height_m: Length | None = None
     gap_m: Length | None = None
-    tile_m: Annotated[Float, Field(ge=0.01, le=10.0)] | None = None
-    gap_depth_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+    tile_m: Tile | None = None
+    gap_depth_m: Span | None = None
 
 
 class TerrainConfig(FrozenModel):
@@ -211,22 +216,22 @@ class TerrainConfig(FrozenModel):
                   Annotated[Float, Field(gt=0.0, le=40.0)]] = (4.0, 4.0)
     heading_deg: Heading | None = None  # the features' direction; null: start.heading_deg
     start_m: Annotated[Float, Field(ge=-20.0, le=20.0)] | None = None
-    resolution_m: Annotated[Float, Field(ge=0.002, le=0.1)] | None = None
+    resolution_m: Resolution | None = None
     amplitude_m: Length | None = None
-    feature_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+    feature_m: Span | None = None
     bump_m: Length | None = None
     rise_m: Length | None = None
-    run_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
-    count: Annotated[Int, Field(ge=1, le=100)] | None = None
+    run_m: Span | None = None
+    count: StepCount | None = None
     direction: Literal["up", "down"] | None = None
     slope_deg: Annotated[Float, Field(ge=-45.0, le=45.0)] | None = None
-    block_m: Annotated[Float, Field(ge=0.01, le=10.0)] | None = None
+    block_m: Tile | None = None
     block_height_m: Length | None = None
     gap_m: Length | None = None
-    tile_m: Annotated[Float, Field(ge=0.01, le=10.0)] | None = None
-    gap_depth_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+    tile_m: Tile | None = None
+    gap_depth_m: Span | None = None
     path: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
-    elevation_m: Annotated[Float, Field(gt=0.0, le=10.0)] | None = None
+    elevation_m: Span | None = None
     patches: Annotated[tuple[PatchConfig, ...], Field(max_length=MAX_PATCHES)] | None = None
 
 
@@ -569,7 +574,7 @@ def _follow_control_period(merged: dict[str, Any], base: Mapping[str, Any],
         return
     sim["phase_s"] = period
     if not _given(given, "simulation.recall_steps") and _number(old_steps) and period > 0:
-        sim["recall_steps"] = max(1, round(old_steps * old_phase / period))
+        sim["recall_steps"] = steps_lasting(old_steps * old_phase, period)
 
 
 def _number(value: Any) -> bool:
@@ -957,6 +962,12 @@ def _controller_problems(config: ExperimentConfig) -> Problems:
                          f"{config.layout.angles.lift_down_deg:g} (a searching leg extends), "
                          f"got {cpg.search_limit_deg:g}"))
     return problems
+
+
+def steps_lasting(duration_s: float, phase_s: float) -> int:
+    """The control steps (`recall_steps`) of `phase_s` that last `duration_s`, at least one:
+    how a grid gives every controller the same time whatever its control period."""
+    return max(1, round(duration_s / phase_s))
 
 
 def episode_seconds(sim: SimulationConfig, recall_steps: int) -> float:

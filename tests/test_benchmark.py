@@ -179,6 +179,11 @@ def test_the_quick_benchmark_end_to_end_through_the_cli(tmp_path):
                 f"{100 * float(c['success_rate']):.0f} [") in report
     assert "## Highest level passed" in report
     assert "| steps_up | associatron | none |" in report
+    # whether the ladder spans the controllers is said per fault condition, as the table is
+    verdicts = read_manifest(run_dir)["ladders"]
+    for fault in suite.faults:
+        names = [v["levels"] for v in verdicts if v["fault"] == fault and v["spans"]]
+        assert f"{fault}: {', '.join(names) or 'none'}" in report
     assert "## Which gait the Associatron recalled where" in report
     for stem in ("benchmark_success", "benchmark_progress", "benchmark_paired_success",
                  "benchmark_paired_progress", *(f"pareto/{t}" for t in suite.terrains)):

@@ -21,7 +21,13 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from hexgait.config import ExperimentConfig, default_config, examples_dir, with_overrides
+from hexgait.config import (
+    ExperimentConfig,
+    default_config,
+    examples_dir,
+    steps_lasting,
+    with_overrides,
+)
 from hexgait.reading import ConfigError, read_yaml_mapping
 from hexgait.study.engine.plan import first_problem
 from hexgait.study.engine.records import one_line
@@ -314,8 +320,8 @@ def plan_suite(suite: Suite) -> Plan:
                 except ConfigError as exc:
                     raise ConfigError([first_problem(exc)]) from None
                 if suite.duration_s is not None:
-                    steps = max(1, round(suite.duration_s / config.simulation.phase_s))
-                    point["simulation.recall_steps"] = steps
+                    point["simulation.recall_steps"] = steps_lasting(
+                        suite.duration_s, config.simulation.phase_s)
                 points.append(point)
                 labels.append({"controller": c, "terrain": t, "fault": f})
                 kinds.append(config.controller.kind)

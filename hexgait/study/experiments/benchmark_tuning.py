@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig, default_config, examples_dir
+from hexgait.config import ExperimentConfig, default_config, examples_dir, steps_lasting
 from hexgait.reading import ConfigError, read_yaml_mapping
 from hexgait.study.engine.plan import Chunk, first_problem, plan_chunks, point_config
 from hexgait.study.engine.records import one_line
@@ -195,8 +195,8 @@ def plan_tuning(spec: TuningSpec, base: ExperimentConfig | None = None
                 point = {**b.overrides, **params, **terrain}
                 config = point_config(root, point, f"{spec.source}: {label}")
                 # every controller gets the same time, whatever its control period
-                point["simulation.recall_steps"] = max(
-                    1, round(spec.duration_s / config.simulation.phase_s))
+                point["simulation.recall_steps"] = steps_lasting(
+                    spec.duration_s, config.simulation.phase_s)
                 points.append(point)
                 labels.append(label)
                 evaluations.append(Evaluation(b.name, i, t, ts))

@@ -57,11 +57,16 @@ def _ladder_lines(suite: Any, levels: Sequence[dict[str, Any]],
                          f"{r['first_failed'] or 'none'} | "
                          + ", ".join(_pct(v) for v in r["rates"]) + " |")
     if verdicts:
-        spans = sorted({v["levels"] for v in verdicts if v["spans"]})
+        spanning: dict[str, list[str]] = {}
+        for v in verdicts:
+            spanning.setdefault(v["fault"], [])
+            if v["spans"]:
+                spanning[v["fault"]].append(v["levels"])
+        spans = [f"{f}: {', '.join(names) or 'none'}" for f, names in spanning.items()]
         lines += ["", "## Do the ladders span the controllers?", "",
-                  f"A ladder spans them when every controller passes its bottom level and "
-                  f"none passes its top one. Spanning ({len(spans)}): "
-                  f"{', '.join(spans) or 'none'}.", "",
+                  "A ladder spans them when every controller passes its bottom level and "
+                  f"none passes its top one. Spanning, per fault condition: {'; '.join(spans)}.",
+                  "",
                   "| ladder | faults | bottom passed by all | top defeats all |",
                   "|---|---|---|---|"]
         for v in verdicts:
