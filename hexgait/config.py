@@ -484,6 +484,29 @@ class ControllerConfig(FrozenModel):
     cpg: CpgControllerConfig = CpgControllerConfig()
 
 
+class TouchTrustConfig(FrozenModel):
+    """How the sensing front end trusts the touch switches (docs/irregular.md): a reversed
+    switch reads as an inconsistency (against the contact the memory expects, over time,
+    across a tripod) rather than as a cue. Off: the cue takes the switches as sensed."""
+
+    enabled: Flag = False
+
+
+class TurnSenseConfig(FrozenModel):
+    """How the sensing front end chooses the turn's side and length from the distance
+    readings (docs/irregular.md). Off: the gait table's turn, held `sensors.distance.hold_s`."""
+
+    enabled: Flag = False
+
+
+class SensingConfig(FrozenModel):
+    """The sensing front end between the sensors and the memory's cue (`gait.sensing`): each
+    part is off by default, so the paper's memory reads its sensors directly."""
+
+    touch: TouchTrustConfig = TouchTrustConfig()
+    turn: TurnSenseConfig = TurnSenseConfig()
+
+
 class ExperimentConfig(FrozenModel):
     seed: Annotated[Int, Field(ge=0, le=2**32 - 1)] = 0
     memory: MemoryConfig
@@ -496,6 +519,7 @@ class ExperimentConfig(FrozenModel):
     randomization: RandomizationConfig = RandomizationConfig()
     experiments: ExperimentsConfig = ExperimentsConfig()
     controller: ControllerConfig = ControllerConfig()
+    sensing: SensingConfig = SensingConfig()
 
 
 def default_config_text() -> str:

@@ -10,6 +10,7 @@ import numpy as np
 from hexgait.config import ExperimentConfig, GaitConfig, MemoryConfig
 from hexgait.gait import associatron
 from hexgait.gait.patterns import PatternCodec, RobotState, StoredPatterns, build_patterns
+from hexgait.gait.sensing import SensingStage, stages_of
 from hexgait.gait.switching import turning_gaits
 
 
@@ -68,6 +69,9 @@ class GaitMemory:
     patterns: StoredPatterns
     matrix: np.ndarray  # (N, N) float64
     turning: frozenset[str]  # the gait table's turning gaits (`switching.turning_gaits`)
+    #: The sensing front end's stages (`gait.sensing`, config `sensing`); () for the
+    #: paper's memory, whose recall depends on the sensed state alone.
+    stages: tuple[SensingStage, ...] = ()
 
     @classmethod
     def from_config(cls, config: ExperimentConfig) -> GaitMemory:
@@ -76,14 +80,17 @@ class GaitMemory:
         matrix = associatron.learn(patterns.matrix, config.memory.learning,
                                    zero_diagonal=config.memory.zero_diagonal)
         return cls(config.memory, codec, tuple(config.gaits), patterns, matrix,
-                   turning_gaits(config.gaits, config.layout))
+                   turning_gaits(config.gaits, config.layout), stages_of(config, codec))
 
     @property
     def size(self) -> int:
         return self.codec.size
 
     def reset(self, batch: int) -> None:
-        """Nothing to reset: a recall depends on the sensed state alone."""
+        """Start `batch` episodes: the front end's stages forget what they sensed (the
+        memory itself has no state: a recall depends on its cue alone)."""
+        for stage in self.stages:
+            stage.reset(batch)
 
     def recall_batch(self, cues: np.ndarray) -> Completions:
         """Iterated recall of B cues (rows; unknown elements 0), each to a fixed point or the
@@ -114,8 +121,21 @@ class GaitMemory:
     def complete_batch(self, angles: np.ndarray, touch: np.ndarray, distance_m: np.ndarray
                        ) -> Completions:
         """What the memory recalls for B sensed states: angles (B, 12) rad, touch (B, 6),
-        distance (B,) m."""
-        return self.recall_batch(self.codec.encode_states(angles, touch, distance_m))
+        distance (B,) m. The front end's stages, if any, rewrite the cues first and see
+        what was recalled after."""
+        cues = self.codec.encode_states(angles, touch, distance_m)
+        if not self.stages:
+            return self.recall_batch(cues)
+        angles = np.asarray(angles, dtype=float)
+        touch = np.asarray(touch, dtype=bool)
+        distance_m = np.asarray(distance_m, dtype=float)
+        for stage in self.stages:
+            cues = stage.cue(cues, angles, touch, distance_m)
+        done = self.recall_batch(cues)
+        gaits = [self.patterns.gait_of[i] for i in done.nearest]
+        for stage in self.stages:
+            stage.observe(done, gaits)
+        return done
 
     def complete(self, state: RobotState) -> Completion:
         """What the memory recalls for one sensed robot state: a batch of one, so a robot
