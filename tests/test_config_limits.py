@@ -479,6 +479,8 @@ def _mutated_default(draw):
             parent[path[-1]]
         except (KeyError, IndexError, TypeError):
             continue
+        if not isinstance(parent, dict | list):  # a string read by index: nothing to set
+            continue
         choice = draw(st.integers(0, 4))
         if choice == 0:
             value = draw(_values)
