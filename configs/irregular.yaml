@@ -1,0 +1,87 @@
+# Issue 22, sensing that pays (docs/irregular.md): the memory laid over the default for
+# irregular ground and obstacle fields. Built on walsh_high (configs/rough/walsh_high.yaml:
+# the degree-3 Walsh angle code, a tripod-vote touch element, 12 distance bits, 8 mismatch
+# bits, gaits forward / turn_left / rough, orthogonal method), with the sensing front end
+# (`sensing`, hexgait/gait/sensing.py) that reads the touch switches against the contact the
+# memory expects and chooses the turn's side and length from the distance readings.
+layout:
+  angles:
+    lift_high_deg: 40.0
+  variables:
+    a_high: {joint: lift_high, legs: {L1: 1, L3: 1, R2: 1}}
+    b_high: {joint: lift_high, legs: {L2: 1, R1: 1, R3: 1}}
+  angle_code:
+    - [tripod_lift]
+    - [a_left_swing]
+    - [a_right_swing]
+    - [b_left_swing]
+    - [b_right_swing]
+    - [tripod_lift, a_left_swing]
+    - [tripod_lift, a_right_swing]
+    - [tripod_lift, b_left_swing]
+    - [tripod_lift, b_right_swing]
+    - [a_left_swing, a_right_swing]
+    - [a_left_swing, b_left_swing]
+    - [a_left_swing, b_right_swing]
+    - [a_right_swing, b_left_swing]
+    - [a_right_swing, b_right_swing]
+    - [b_left_swing, b_right_swing]
+    - [tripod_lift, a_left_swing, a_right_swing]
+    - [tripod_lift, a_left_swing, b_left_swing]
+    - [tripod_lift, a_left_swing, b_right_swing]
+    - [tripod_lift, a_right_swing, b_left_swing]
+    - [tripod_lift, a_right_swing, b_right_swing]
+    - [tripod_lift, b_left_swing, b_right_swing]
+    - [a_left_swing, a_right_swing, b_left_swing]
+    - [a_left_swing, a_right_swing, b_right_swing]
+    - [a_left_swing, b_left_swing, b_right_swing]
+    - [a_right_swing, b_left_swing, b_right_swing]
+    - [a_high]
+    - [b_high]
+    - [a_high, tripod_lift]
+    - [b_high, tripod_lift]
+    - [a_high, a_left_swing]
+    - [b_high, b_left_swing]
+  segments:
+    - {kind: angles, name: current_angles, time: current}
+    - {groups: [{L1: 1, L2: -1, L3: 1, R1: -1, R2: 1, R3: -1}], kind: touch, name: touch}
+    - {kind: distance, name: distance, thresholds_m: [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.1, 0.1, 0.1]}
+    - {at_least: [1, 1, 1, 1, 1, 1, 1, 1], feet: lifted, kind: mismatch, name: mismatch}
+    - {kind: angles, name: next_angles, time: next}
+gaits:
+  - name: forward
+    patterns: [F1, F2, F3, F4]
+    distance_m: 0.8
+    legs:
+      L1: [UB, UF, DF, DB]
+      R2: [UB, UF, DF, DB]
+      L3: [UB, UF, DF, DB]
+      R1: [DF, DB, UB, UF]
+      L2: [DF, DB, UB, UF]
+      R3: [DF, DB, UB, UF]
+  - name: turn_left
+    patterns: [T1, T2, T3, T4]
+    distance_m: 0.2
+    legs:
+      L1: [DB, DF, UF, UB]
+      R2: [DB, DB, UB, UF]
+      L3: [DB, DF, UF, UB]
+      R1: [UF, UF, DF, DB]
+      L2: [UF, UB, DB, DF]
+      R3: [UF, UF, DF, DB]
+  - name: rough
+    patterns: [R1, R2, R3, R4]
+    distance_m: 0.8
+    mismatch_feet: 1   # one lifted foot touching: the commonest rough reading
+    legs:
+      L1: [HB, HF, DF, DB]
+      R2: [HB, HF, DF, DB]
+      L3: [HB, HF, DF, DB]
+      R1: [DF, DB, HB, HF]
+      L2: [DF, DB, HB, HF]
+      R3: [DF, DB, HB, HF]
+sensing:
+  touch:
+    enabled: false
+  turn:
+    enabled: false
