@@ -42,6 +42,12 @@ def benchmark(
     terrain: Annotated[list[str] | None, typer.Option(
         "--terrain", help="Run only this terrain of the suite (repeat for more); default: "
                           "all.", show_default=False)] = None,
+    controller: Annotated[list[str] | None, typer.Option(
+        "--controller", help="Run only this controller of the suite (repeat for more); "
+                             "default: all.", show_default=False)] = None,
+    fault: Annotated[list[str] | None, typer.Option(
+        "--fault", help="Run only this fault condition of the suite (repeat for more); "
+                        "default: all.", show_default=False)] = None,
     executor: ExecutorOpt = "local", scheduler: SchedulerOpt = None,
     workers: WorkersOpt = None, timeout: TimeoutOpt = None,
     out: OutOpt = Path("results"), threads: ThreadsOpt = 0, quiet: QuietOpt = False,
@@ -60,8 +66,8 @@ def benchmark(
     from hexgait.study.experiments import benchmark as bench
 
     try:
-        if resume is not None and suite_file is None and not (quick or seeds or goal
-                                                               or terrain):
+        if resume is not None and suite_file is None and not (
+                quick or seeds or goal or terrain or controller or fault):
             suite = bench.resume_suite(resume)
         else:
             suite = bench.load_suite(suite_file)
@@ -69,6 +75,10 @@ def benchmark(
                 suite = bench.quick_suite(suite)
             if terrain:
                 suite = bench.only_terrains(suite, terrain)
+            if controller:
+                suite = bench.only_controllers(suite, controller)
+            if fault:
+                suite = bench.only_faults(suite, fault)
             if seeds is not None:
                 suite = replace(suite, seeds=seeds)
             if goal is not None:

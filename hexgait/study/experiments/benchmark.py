@@ -29,6 +29,8 @@ from hexgait.study.experiments.benchmark_suite import (  # noqa: F401 - the suit
     Suite,
     default_suite_path,
     load_suite,
+    only_controllers,
+    only_faults,
     only_terrains,
     parse_suite,
     plan_suite,
@@ -242,7 +244,7 @@ def benchmark_experiment(suite: Suite, *, threads: int | None = None) -> Experim
     """The suite as an engine experiment: a chunk per cell and `chunk_size` seeds, the
     standard metrics a row (benchmark.csv), the cells, levels, report and figures derived."""
     plan = plan_suite(suite)
-    chunks = plan_chunks(plan.base, plan.points, suite.seeds, suite.chunk_size,
+    chunks = plan_chunks(plan.base, plan.points, suite.seed_list, suite.chunk_size,
                          source=suite.source, labels=[" x ".join(lab.values())
                                                       for lab in plan.labels],
                          check=check_world)

@@ -38,8 +38,8 @@ from hexgait.study.experiments.spec_fields import overrides as _overrides
 
 AXES = ("controllers", "terrains", "faults")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}$")
-_KEYS = {"name", "seeds", "chunk_size", "duration_s", "pass_rate", "base", *AXES, "levels",
-         "quick", "ladders", "reference", "ladder_levels", "controller_files"}
+_KEYS = {"name", "seeds", "first_seed", "chunk_size", "duration_s", "pass_rate", "base", *AXES,
+         "levels", "quick", "ladders", "reference", "ladder_levels", "controller_files"}
 _QUICK_KEYS = {"seeds", "chunk_size", "duration_s", "base", *AXES}
 _LADDER_KEYS = {"terrain", "key", "anchor", "levels"}
 MAX_SEEDS = 10000
@@ -69,7 +69,14 @@ class Suite:
     #: per ladder: its key, anchor, the anchor's measured value and each level's value
     ladder_levels: dict[str, dict[str, Any]] = field(default_factory=dict)
     controller_files: dict[str, str] = field(default_factory=dict)  # where each came from
+    #: the first seed of every cell: seeds first_seed .. first_seed + seeds - 1 (a suite
+    #: held out from a study that chose its controller on seeds 0..)
+    first_seed: int = 0
     source: str = "suite"
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(range(self.first_seed, self.first_seed + self.seeds))
 
     def as_json(self) -> dict[str, Any]:
         out = asdict(self)
@@ -239,6 +246,8 @@ def parse_suite(data: Mapping[str, Any], source: str, folder: Path | None = None
     return Suite(
         name=name,
         seeds=number(data, "seeds", default=30, integer=True, low=1, high=MAX_SEEDS),
+        first_seed=number(data, "first_seed", default=0, integer=True, low=0,
+                          high=2**31 - MAX_SEEDS),
         chunk_size=number(data, "chunk_size", default=30, integer=True, low=1, high=1000),
         duration_s=number(data, "duration_s", default=None, integer=False, low=0.01,
                           high=3600),
@@ -271,17 +280,36 @@ def quick_suite(suite: Suite) -> Suite:
 def only_terrains(suite: Suite, names: list[str]) -> Suite:
     """The suite cut to these terrains (`--terrain`), its levels and ladders to what is left
     of them; ConfigError of one line for a name the suite does not have."""
-    for name in names:
-        if name not in suite.terrains:
-            known = ", ".join(suite.terrains)
-            raise ConfigError([one_line(f"--terrain: {name!r} is not a terrain of "
-                                        f"{suite.source} (terrains: {known})", 400)])
+    _check_names(suite, "terrains", "--terrain", names)
     keep = {n: suite.terrains[n] for n in suite.terrains if n in names}
     levels = {g: [n for n in v if n in keep] for g, v in suite.levels.items()}
     ladders = {g: {**info, "levels": {n: v for n, v in info["levels"].items() if n in keep}}
                for g, info in suite.ladder_levels.items()}
     return replace(suite, terrains=keep, levels={g: v for g, v in levels.items() if v},
                    ladder_levels={g: i for g, i in ladders.items() if i["levels"]})
+
+
+def only_controllers(suite: Suite, names: list[str]) -> Suite:
+    """The suite cut to these controllers (`--controller`). Without the reference a run has
+    no paired columns; runs of one suite cut differently pair up afterwards by seed (the
+    same seed of the same cell is the same episode: `hexgait.study.experiments.targets`)."""
+    _check_names(suite, "controllers", "--controller", names)
+    return replace(suite, controllers={n: e for n, e in suite.controllers.items()
+                                       if n in names})
+
+
+def only_faults(suite: Suite, names: list[str]) -> Suite:
+    """The suite cut to these fault conditions (`--fault`)."""
+    _check_names(suite, "faults", "--fault", names)
+    return replace(suite, faults={n: e for n, e in suite.faults.items() if n in names})
+
+
+def _check_names(suite: Suite, axis: str, option: str, names: list[str]) -> None:
+    for name in names:
+        if name not in getattr(suite, axis):
+            known = ", ".join(getattr(suite, axis))
+            raise ConfigError([one_line(f"{option}: {name!r} is not a {axis[:-1]} of "
+                                        f"{suite.source} ({axis}: {known})", 400)])
 
 
 def total_episodes(suite: Suite) -> int:
