@@ -445,3 +445,18 @@ def test_terrain_keeps_only_the_named_terrains_and_a_wrong_name_is_one_line(tmp_
     (line,) = [x for x in result.output.splitlines() if x.strip()]
     assert line.startswith("error: --terrain: 'moon' is not a terrain of ") and "flat" in line
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("option, name, axis", [("--controller", "hal", "controller"),
+                                                 ("--fault", "gremlin", "fault")])
+def test_controller_and_fault_cut_the_suite_and_a_wrong_name_is_one_line(tmp_path, option,
+                                                                         name, axis):
+    suite = bench.only_controllers(bench.load_suite(), ["cpg", "walsh63"])
+    assert list(suite.controllers) == ["walsh63", "cpg"]  # the suite's order
+    assert suite.reference == "walsh63"  # the reference was cut: the first kept one
+    assert list(bench.only_faults(bench.load_suite(), ["none"]).faults) == ["none"]
+    result = CliRunner().invoke(app, ["benchmark", option, name, "--out", str(tmp_path / "r")])
+    assert result.exit_code == 2
+    (line,) = [x for x in result.output.splitlines() if x.strip()]
+    assert line.startswith(f"error: {option}: {name!r} is not a {axis} of ")
+    assert not (tmp_path / "r").exists()

@@ -290,12 +290,16 @@ def only_terrains(suite: Suite, names: list[str]) -> Suite:
 
 
 def only_controllers(suite: Suite, names: list[str]) -> Suite:
-    """The suite cut to these controllers (`--controller`). Without the reference a run has
-    no paired columns; runs of one suite cut differently pair up afterwards by seed (the
-    same seed of the same cell is the same episode: `hexgait.study.experiments.targets`)."""
+    """The suite cut to these controllers (`--controller`). A cut without the reference
+    compares with its first controller (cells.csv's `reference` column says which); runs of
+    one suite cut differently pair up afterwards by seed (the same seed of the same cell is
+    the same episode: `hexgait.study.experiments.targets`)."""
     _check_names(suite, "controllers", "--controller", names)
-    return replace(suite, controllers={n: e for n, e in suite.controllers.items()
-                                       if n in names})
+    keep = {n: e for n, e in suite.controllers.items() if n in names}
+    reference = suite.reference if suite.reference in keep else next(iter(keep))
+    return replace(suite, controllers=keep, reference=reference,
+                   controller_files={n: f for n, f in suite.controller_files.items()
+                                     if n in keep})
 
 
 def only_faults(suite: Suite, names: list[str]) -> Suite:
