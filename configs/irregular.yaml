@@ -81,7 +81,8 @@ gaits:
       L2: [DF, DB, HB, HF]
       R3: [DF, DB, HB, HF]
 sensing:
-  touch:
-    enabled: false
+  touch:                    # touch trust (hexgait/gait/touch_trust.py, docs/irregular_touch.md)
+    enabled: true
+    lifted_max: 1           # two lifted feet touching at once: two reversed switches, mostly
   turn:
     enabled: false

@@ -21,6 +21,7 @@ from pydantic import (
     Field,
     Strict,
     StrictBool,
+    model_validator,
 )
 
 from hexgait.names import JOINT_KINDS, LEGS, LegName, LegState, leg_state_signs
@@ -487,9 +488,46 @@ class ControllerConfig(FrozenModel):
 class TouchTrustConfig(FrozenModel):
     """How the sensing front end trusts the touch switches (docs/irregular.md): a reversed
     switch reads as an inconsistency (against the contact the memory expects, over time,
-    across a tripod) rather than as a cue. Off: the cue takes the switches as sensed."""
+    across a tripod) rather than as a cue. Off: the cue takes the switches as sensed.
+
+    Each foot's expected contact is its lift joint's sign (down: touching, up: free); a
+    foot that reads otherwise disagrees. Rates are exponential averages over a window of
+    recalls (weight 1 / window each recall)."""
 
     enabled: Flag = False
+    #: window (recalls) of each foot's disagreement rate; a foot whose rate reaches
+    #: distrust_above is masked (read as expected) until it falls to trust_below: a switch
+    #: reversed for good disagrees in both phases, every cycle
+    leg_window: Annotated[Int, Field(ge=1, le=100)] = 8
+    distrust_above: Annotated[Float, Field(gt=0.0, le=1.0)] = 0.75
+    trust_below: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.5
+    #: window (recalls) of the disagreements per recall of the trusted feet; above
+    #: noise_above the switches are noise (reversals drawn afresh each recall disagree on
+    #: about two feet a recall, rough ground on about one) and nothing passes
+    noise_window: Annotated[Int, Field(ge=1, le=100)] = 4
+    noise_above: Annotated[Float, Field(gt=0.0, le=6.0)] = 1.6
+    #: its value at the start of an episode: above noise_above, the switches are trusted
+    #: only once they have read consistently for a few recalls
+    noise_start: Annotated[Float, Field(ge=0.0, le=6.0)] = 2.0
+    #: a recall is evidence of ground higher than the step when 1..lifted_max trusted lifted
+    #: feet touch while at most stance_free_max trusted standing feet read free
+    lifted_max: Annotated[Int, Field(ge=1, le=6)] = 2
+    stance_free_max: Annotated[Int, Field(ge=0, le=6)] = 1
+    #: the mismatch passes once confirm_count of the last confirm_window recalls were
+    #: evidence (a real contact recurs over swings, a random reversal seldom does) ...
+    confirm_window: Annotated[Int, Field(ge=1, le=32)] = 4
+    confirm_count: Annotated[Int, Field(ge=1, le=32)] = 2
+    #: ... and keeps passing (mismatch code of one foot) for hold recalls after the last
+    #: confirmed one: the rough gait's hysteresis, which the linear memory lacks
+    hold: Annotated[Int, Field(ge=1, le=64)] = 4
+
+    @model_validator(mode="after")
+    def _ordered(self) -> TouchTrustConfig:
+        if self.trust_below > self.distrust_above:
+            raise ValueError("sensing.touch: trust_below must be <= distrust_above")
+        if self.confirm_count > self.confirm_window:
+            raise ValueError("sensing.touch: confirm_count must be <= confirm_window")
+        return self
 
 
 class TurnSenseConfig(FrozenModel):
