@@ -509,6 +509,9 @@ class TouchTrustConfig(FrozenModel):
     #: its value at the start of an episode: above noise_above, the switches are trusted
     #: only once they have read consistently for a few recalls
     noise_start: Annotated[Float, Field(ge=0.0, le=6.0)] = 2.0
+    #: what the cue says while the switches are noise: `blind`, no mismatch (the walking
+    #: gait); `rough`, the mismatch of one foot (the high step: ground unknown, lift high)
+    when_noisy: Literal["blind", "rough"] = "blind"
     #: a recall is evidence of ground higher than the step when 1..lifted_max trusted lifted
     #: feet touch while at most stance_free_max trusted standing feet read free
     lifted_max: Annotated[Int, Field(ge=1, le=6)] = 2

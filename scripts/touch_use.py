@@ -36,7 +36,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--config", nargs="+", default=["walsh_high", "irregular", "tripod"],
                     choices=list(CONFIGS))
-    ap.add_argument("--terrain", nargs="+", default=list(touch_use.TERRAINS),
+    ap.add_argument("--terrain", nargs="+", default=["flat", "steps_up_1.5x"],
                     choices=list(touch_use.TERRAINS))
     ap.add_argument("--fault", nargs="+", default=["none", "touch2_random", "touch2_every"],
                     choices=list(touch_use.FAULTS))

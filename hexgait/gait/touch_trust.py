@@ -15,6 +15,8 @@ of state, numbers from `sensing.touch` (`TouchTrustConfig`):
 3. the evidence of higher ground (1..`lifted_max` lifted feet touching, at most
    `stance_free_max` standing feet free): the mismatch passes once `confirm_count` of the
    last `confirm_window` recalls were evidence, and holds for `hold` recalls after.
+   While the switches are noise, `when_noisy` says: `blind` (no mismatch) or `rough` (the
+   mismatch of one foot: the ground is unknown, so the high step).
 
 The stage writes the mismatch segment (one foot while passing, none otherwise) and the touch
 segment (the switches of the trusted feet while passing, the expected contact otherwise)."""
@@ -89,15 +91,16 @@ class TouchTrust:
         trusted = ~self.distrusted
         count = (disagree & trusted).sum(axis=1)
         self.noise += (count - self.noise) / s.noise_window
+        noisy = self.noise > s.noise_above
         lifted = ((lift > 0) & touch & trusted).sum(axis=1)
         free = ((lift < 0) & ~touch & trusted).sum(axis=1)
-        evidence = ((self.noise <= s.noise_above) & (lifted >= 1) & (lifted <= s.lifted_max)
+        evidence = (~noisy & (lifted >= 1) & (lifted <= s.lifted_max)
                     & (free <= s.stance_free_max))
         self.evidence = np.concatenate([self.evidence[:, 1:], evidence[:, None]], axis=1)
         confirmed = evidence & (self.evidence.sum(axis=1) >= s.confirm_count)
         self.since = np.where(confirmed, 0, self.since + 1)
-        self.passing = self.since < s.hold
-        use = self.passing[:, None] & trusted & known
+        self.passing = (self.since < s.hold) | (noisy & (s.when_noisy == "rough"))
+        use = ((self.since < s.hold) & ~noisy)[:, None] & trusted & known
         return self.passing.copy(), np.where(use, touch, expect | (~known & touch))
 
     def cue(self, cues: np.ndarray, angles: np.ndarray, touch: np.ndarray,

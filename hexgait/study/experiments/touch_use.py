@@ -32,11 +32,16 @@ FLIPS = {"touch reversed": ("touch", "flip"), "touch 0": ("touch", 0),
          "touch +1": ("touch", 1), "touch -1": ("touch", -1),
          "mismatch on": ("mismatch", 1), "mismatch off": ("mismatch", -1)}
 
-#: label -> world.terrain; steps_up at 1.5x the paper gait's 27 mm clearance (0.0407 m)
+#: label -> config overrides (the benchmark's cells, configs/benchmark/default.yaml):
+#: steps_up at 1.5x the paper gait's 27 mm foot clearance (0.0407 m), blocks at 3x
 TERRAINS: dict[str, dict[str, Any]] = {
-    "flat": {"kind": "flat"},
-    "steps_up_1.5x": {"kind": "steps", "direction": "up", "rise_m": 0.0407, "seed": 1000},
-    "blocks_3x": {"kind": "blocks", "block_height_m": 0.0814, "seed": 1000},
+    "flat": {"world.terrain": {"kind": "flat"}},
+    "corridor": {"world.terrain": {"kind": "flat"},
+                 "world.corridor": {"width_m": 0.5, "start_m": -0.2, "length_m": 1.2}},
+    "steps_up_1.5x": {"world.terrain": {"kind": "steps", "direction": "up", "rise_m": 0.0407,
+                                        "seed": 1000}},
+    "blocks_3x": {"world.terrain": {"kind": "blocks", "block_height_m": 0.0814,
+                                    "seed": 1000}},
 }
 #: label -> sensors.touch_faults
 FAULTS: dict[str, dict[str, Any]] = {
@@ -135,7 +140,7 @@ def loop_row(config: ExperimentConfig, label: str, terrain: str, fault: str, see
     from hexgait.sim.runner import run_episodes
     from hexgait.sim.world import EpisodeSpec
 
-    cfg = with_overrides(config, {"world.obstacles": [], "world.terrain": TERRAINS[terrain],
+    cfg = with_overrides(config, {"world.obstacles": [], **TERRAINS[terrain],
                                   "sensors.touch_faults": FAULTS[fault]})
     faults = SensorFaults.from_config(cfg.sensors)
     specs = [EpisodeSpec(seed=(cfg.seed, s), faults=faults, randomize=True)

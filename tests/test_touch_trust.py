@@ -1,0 +1,143 @@
+"""Issue 22 targets 2 and 3 (docs/irregular_touch.md): the touch-trust stage of
+configs/irregular.yaml on synthetic sequences (a real contact passes, reversed switches
+mostly do not, a switch reversed for good is masked), the cue-flip table of the memory alone,
+and one short closed loop on steps and on flat ground with faults."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexgait.config import load_config, with_overrides
+from hexgait.gait.memory import GaitMemory
+from hexgait.gait.sensors import SensorFaults, TouchFaults
+from hexgait.gait.touch_trust import TouchTrust, neutral_cues
+from hexgait.names import LEGS
+from hexgait.reading import ConfigError
+from hexgait.study.experiments import touch_use
+
+IRREGULAR = Path(__file__).resolve().parents[1] / "configs" / "irregular.yaml"
+
+
+@pytest.fixture(scope="module")
+def config():
+    return load_config(IRREGULAR)
+
+
+@pytest.fixture(scope="module")
+def memory(config) -> GaitMemory:
+    return GaitMemory.from_config(config)
+
+
+def _poses(config, memory) -> list[np.ndarray]:
+    forward = next(g for g in config.gaits if g.name == "forward")
+    return [memory.codec.pose_angles({leg: forward.legs[leg][k] for leg in LEGS})
+            for k in range(4)]
+
+
+def _unloaded_rear(t: int, expected: np.ndarray) -> np.ndarray:
+    """Flat ground as measured (docs/rough.md): the rear standing foot reads free every
+    other recall (R3 at F2, L3 at F4)."""
+    touch = expected.copy()
+    if t % 2 == 1:
+        touch[:, LEGS.index("R3" if t % 4 == 1 else "L3")] = False
+    return touch
+
+
+def _front_stumbles(t: int, expected: np.ndarray) -> np.ndarray:
+    """Stairs: the lifted front foot (L1 or R1) touches the riser at every swing."""
+    touch = _unloaded_rear(t, expected)
+    for leg in ("L1", "R1"):
+        i = LEGS.index(leg)
+        touch[:, i] |= ~expected[:, i]
+    return touch
+
+
+def _run(config, memory, batch, recalls, sensed, faults=None, seed=0):
+    """(passing (T, B), distrusted (T, B, 6)) of the stage over a forward walk."""
+    stage = TouchTrust.from_config(config, memory.codec)
+    stage.reset(batch)
+    procs = ([SensorFaults(touch=faults).start(np.random.default_rng([seed, b]))
+              for b in range(batch)] if faults else None)
+    poses = _poses(config, memory)
+    passing, distrusted = [], []
+    for t in range(recalls):
+        angles = np.repeat(poses[t % 4][None], batch, axis=0)
+        touch = sensed(t, stage.expected(angles)[1])
+        if procs:
+            touch = np.array([p.touch(t, x) for p, x in zip(procs, touch, strict=True)])
+        p, _ = stage.step(angles, touch)
+        passing.append(p)
+        distrusted.append(stage.distrusted.copy())
+    return np.array(passing), np.array(distrusted)
+
+
+def test_flat_ground_never_passes(config, memory):
+    passing, distrusted = _run(config, memory, 2, 40, _unloaded_rear)
+    assert not passing.any() and not distrusted.any()
+
+
+def test_a_recurring_contact_passes_and_holds(config, memory):
+    # from recall 6 (measured): the noise level starts above noise_above (noise_start) and
+    # stairs with an unloaded rear foot read 1.5 disagreements a recall
+    passing, _ = _run(config, memory, 2, 40, _front_stumbles)
+    assert passing[8:].all() and not passing[:2].any()
+
+
+def test_two_switches_reversed_at_every_recall_rarely_pass(config, memory):
+    # 400 episodes x 40 recalls, legs drawn afresh at every recall: measured 0.7 %
+    every = TouchFaults(2, 1, None, "periodic")
+    passing, _ = _run(config, memory, 400, 40, _unloaded_rear, every)
+    assert passing.mean() < 0.02
+    # at a random third of the recalls the reversals look like stairs more often (10 %)
+    random3 = TouchFaults(2, 3, None, "random")
+    passing, _ = _run(config, memory, 400, 40, _unloaded_rear, random3)
+    assert passing.mean() < 0.15
+
+
+def test_a_switch_reversed_for_good_is_masked(config, memory):
+    fixed = TouchFaults(1, 1, ("L1",), "periodic")
+    _, distrusted = _run(config, memory, 4, 40, _unloaded_rear, fixed)
+    first = [int(np.flatnonzero(distrusted[:, b, 0])[0]) for b in range(4)]
+    assert max(first) <= 12  # two and a half cycles
+    assert distrusted[12:, :, 0].all() and not distrusted[:, :, 1:].any()
+    # a real contact still passes on the five trusted switches (after L2 is masked)
+    fixed2 = TouchFaults(1, 1, ("L2",), "periodic")
+    passing, distrusted = _run(config, memory, 4, 40, _front_stumbles, fixed2)
+    # (measured: masked at recall 10, passing from 18 once the noise level has decayed)
+    assert distrusted[-1, :, LEGS.index("L2")].all() and passing[24:].all()
+
+
+def test_config_bounds():
+    base = load_config(IRREGULAR)
+    with pytest.raises(ConfigError):
+        with_overrides(base, {"sensing.touch.trust_below": 0.9})  # above distrust_above
+    with pytest.raises(ConfigError):
+        with_overrides(base, {"sensing.touch.confirm_count": 5})  # above confirm_window
+
+
+def test_cue_flip_table(memory):
+    """The memory alone: the touch element changes no recalled next pose (as in walsh63),
+    the mismatch segment changes 11 of 12: on at F1..F3 and T1..T4, off at R1..R4."""
+    table = touch_use.cue_flip_table(memory)["variants"]
+    for name in ("touch reversed", "touch 0", "touch +1", "touch -1"):
+        assert table[name]["changed"] == 0
+    assert table["mismatch off"]["which"] == ["R1", "R2", "R3", "R4"]
+    assert table["mismatch on"]["changed"] == 7 and table["mismatch on"]["changed_gait"] >= 4
+    # the neutral cue of a rough pattern is its forward neighbour's: the pose changes
+    cue = memory.cue_of(8)
+    angles = memory.codec.decode_angles(cue[memory.codec.current_angles.slice])
+    blind = memory.recall(neutral_cues(memory.codec, cue[None], angles[None])[0])
+    assert memory.gait_name(blind.nearest) != "rough"
+
+
+def test_closed_loop_steps_and_faulty_flat(config):
+    """Stairs at 1.5x the foot clearance without faults: touch changes the recalled pose in
+    a fifth of the recalls or more (measured 0.28 over 8 seeds); flat ground with 2
+    switches reversed at every recall: no turning, no fall."""
+    steps = touch_use.loop_row(config, "irregular", "steps_up_1.5x", "none", seeds=3)
+    assert steps["touch_changed"] >= 0.15 and steps["rough_share"] >= 0.15
+    flat = touch_use.loop_row(config, "irregular", "flat", "touch2_every", seeds=3)
+    assert flat["turn_share"] < 0.05 and flat["falls"] == 0 and flat["success"] == 1.0
