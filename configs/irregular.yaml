@@ -84,5 +84,7 @@ sensing:
   touch:                    # touch trust (hexgait/gait/touch_trust.py, docs/irregular_touch.md)
     enabled: true
     lifted_max: 1           # two lifted feet touching at once: two reversed switches, mostly
+    confirm_count: 3        # of the last 6 recalls (docs/irregular_touch.md: a random third
+    confirm_window: 6       # of reversals confirms spuriously at 2 of 4, in the corridor too)
   turn:
     enabled: false

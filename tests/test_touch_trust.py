@@ -87,14 +87,16 @@ def test_a_recurring_contact_passes_and_holds(config, memory):
 
 
 def test_two_switches_reversed_at_every_recall_rarely_pass(config, memory):
-    # 400 episodes x 40 recalls, legs drawn afresh at every recall: measured 0.7 %
+    # 400 episodes x 40 recalls, legs drawn afresh at every recall: measured 0.25 % (the
+    # noise gate); confirming at 2 of 4 recalls instead of 3 of 6: 0.7 %
     every = TouchFaults(2, 1, None, "periodic")
     passing, _ = _run(config, memory, 400, 40, _unloaded_rear, every)
-    assert passing.mean() < 0.02
-    # at a random third of the recalls the reversals look like stairs more often (10 %)
+    assert passing.mean() < 0.01
+    # at a random third of the recalls the noise level stays low and the reversals look
+    # like stairs more often: measured 3.4 % (at 2 of 4: 10 %)
     random3 = TouchFaults(2, 3, None, "random")
     passing, _ = _run(config, memory, 400, 40, _unloaded_rear, random3)
-    assert passing.mean() < 0.15
+    assert passing.mean() < 0.06
 
 
 def test_a_switch_reversed_for_good_is_masked(config, memory):
@@ -115,7 +117,7 @@ def test_config_bounds():
     with pytest.raises(ConfigError):
         with_overrides(base, {"sensing.touch.trust_below": 0.9})  # above distrust_above
     with pytest.raises(ConfigError):
-        with_overrides(base, {"sensing.touch.confirm_count": 5})  # above confirm_window
+        with_overrides(base, {"sensing.touch.confirm_count": 7})  # above confirm_window (6)
 
 
 def test_cue_flip_table(memory):
