@@ -42,6 +42,14 @@ TERRAINS: dict[str, dict[str, Any]] = {
                                         "seed": 1000}},
     "blocks_3x": {"world.terrain": {"kind": "blocks", "block_height_m": 0.0814,
                                     "seed": 1000}},
+    "steps_up_1x": {"world.terrain": {"kind": "steps", "direction": "up", "rise_m": 0.0271,
+                                      "seed": 1000}},
+    "steps_up_2x": {"world.terrain": {"kind": "steps", "direction": "up", "rise_m": 0.0542,
+                                      "seed": 1000}},
+    "blocks_4x": {"world.terrain": {"kind": "blocks", "block_height_m": 0.1085,
+                                    "seed": 1000}},
+    "heightfield_2x": {"world.terrain": {"kind": "heightfield", "amplitude_m": 0.0542,
+                                         "seed": 1000}},
 }
 #: label -> sensors.touch_faults
 FAULTS: dict[str, dict[str, Any]] = {
