@@ -523,6 +523,10 @@ class TouchTrustConfig(FrozenModel):
     #: ... and keeps passing (mismatch code of one foot) for hold recalls after the last
     #: confirmed one: the rough gait's hysteresis, which the linear memory lacks
     hold: Annotated[Int, Field(ge=1, le=64)] = 4
+    #: a recall where at least strong_count trusted feet disagree confirms alone, noise or
+    #: not: with at most two switches reversed, two or more feet then really disagree, and
+    #: flat ground shows at most one (the unloaded rear foot); 7: off
+    strong_count: Annotated[Int, Field(ge=1, le=7)] = 4
 
     @model_validator(mode="after")
     def _ordered(self) -> TouchTrustConfig:

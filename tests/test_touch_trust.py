@@ -87,8 +87,8 @@ def test_a_recurring_contact_passes_and_holds(config, memory):
 
 
 def test_two_switches_reversed_at_every_recall_rarely_pass(config, memory):
-    # 400 episodes x 40 recalls, legs drawn afresh at every recall: measured 0.25 % (the
-    # noise gate); confirming at 2 of 4 recalls instead of 3 of 6: 0.7 %
+    # 400 episodes x 40 recalls, legs drawn afresh at every recall: measured 0.1 to 0.25 %
+    # (the noise gate); confirming at 2 of 4 recalls instead of 3 of 6: 0.7 %
     every = TouchFaults(2, 1, None, "periodic")
     passing, _ = _run(config, memory, 400, 40, _unloaded_rear, every)
     assert passing.mean() < 0.01
@@ -143,3 +143,18 @@ def test_closed_loop_steps_and_faulty_flat(config):
     assert steps["touch_changed"] >= 0.15 and steps["rough_share"] >= 0.15
     flat = touch_use.loop_row(config, "irregular", "flat", "touch2_every", seeds=3)
     assert flat["turn_share"] < 0.05 and flat["falls"] == 0 and flat["success"] == 1.0
+
+
+def test_more_disagreements_than_two_reversals_can_make_confirm(config, memory):
+    """Two switches reversed at every recall: on flat ground (at most one foot really
+    disagrees) nothing passes, on stairs (a lifted foot touching while the rear one is
+    unloaded: two) a recall with four disagreeing feet confirms alone (strong_count)."""
+    every = TouchFaults(2, 1, None, "periodic")
+    passing, _ = _run(config, memory, 200, 40, _front_stumbles, every)
+    off = with_overrides(config, {"sensing.touch.strong_count": 7})
+    passing_off, _ = _run(off, memory, 200, 40, _front_stumbles, every)
+    # measured: 0.57 of the recalls pass with the rule, 0.002 without (the noise gate
+    # closes); flat ground under the same faults: 0.001 either way
+    assert passing.mean() > 0.4 and passing_off.mean() < 0.02
+    flat, _ = _run(config, memory, 200, 40, _unloaded_rear, every)
+    assert flat.mean() < 0.01

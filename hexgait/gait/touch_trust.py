@@ -15,7 +15,9 @@ of state, numbers from `sensing.touch` (`TouchTrustConfig`):
 3. the evidence of higher ground (1..`lifted_max` lifted feet touching, at most
    `stance_free_max` standing feet free): the mismatch passes once `confirm_count` of the
    last `confirm_window` recalls were evidence, and holds for `hold` recalls after.
-   While the switches are noise, `when_noisy` says: `blind` (no mismatch) or `rough` (the
+   A recall where `strong_count` trusted feet or more disagree confirms alone (more
+   disagreements than reversed switches can make). While the switches are noise,
+   `when_noisy` says: `blind` (no mismatch) or `rough` (the
    mismatch of one foot: the ground is unknown, so the high step).
 
 The stage writes the mismatch segment (one foot while passing, none otherwise) and the touch
@@ -97,7 +99,8 @@ class TouchTrust:
         evidence = (~noisy & (lifted >= 1) & (lifted <= s.lifted_max)
                     & (free <= s.stance_free_max))
         self.evidence = np.concatenate([self.evidence[:, 1:], evidence[:, None]], axis=1)
-        confirmed = evidence & (self.evidence.sum(axis=1) >= s.confirm_count)
+        confirmed = ((evidence & (self.evidence.sum(axis=1) >= s.confirm_count))
+                     | (count >= s.strong_count))
         self.since = np.where(confirmed, 0, self.since + 1)
         self.passing = (self.since < s.hold) | (noisy & (s.when_noisy == "rough"))
         use = ((self.since < s.hold) & ~noisy)[:, None] & trusted & known
