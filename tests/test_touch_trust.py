@@ -158,3 +158,18 @@ def test_more_disagreements_than_two_reversals_can_make_confirm(config, memory):
     assert passing.mean() > 0.4 and passing_off.mean() < 0.02
     flat, _ = _run(config, memory, 200, 40, _unloaded_rear, every)
     assert flat.mean() < 0.01
+
+
+def test_the_counterfactual_does_not_change_the_walk(config):
+    from hexgait.gait.sensors import SensorFaults
+    from hexgait.sim.runner import run_episodes
+    from hexgait.sim.world import EpisodeSpec
+
+    cfg = with_overrides(config, {"world.obstacles": [], **touch_use.TERRAINS["steps_up_1.5x"],
+                                  "sensors.touch_faults": touch_use.FAULTS["touch2_every"]})
+    faults = SensorFaults.from_config(cfg.sensors)
+    specs = [EpisodeSpec(seed=(cfg.seed, s), faults=faults, randomize=True) for s in range(2)]
+    plain = run_episodes(cfg, specs, GaitMemory.from_config(cfg), steps=12, nthread=1)
+    beside = run_episodes(cfg, specs, touch_use.Counterfactual(GaitMemory.from_config(cfg)),
+                          steps=12, nthread=1)
+    assert all(np.array_equal(plain.world.path(i), beside.world.path(i)) for i in range(2))
