@@ -1,27 +1,27 @@
-"""Touch trust (docs/irregular.md): the sensing stage that reads the touch switches against
-the contact the memory expects, so that a reversed switch reads as an inconsistency rather
-than as a cue.
+"""Touch trust (docs/irregular_touch.md): the sensing stage that reads the touch switches
+against the contact the memory expects, so that a reversed switch reads as an inconsistency
+rather than as a cue.
 
 Each foot's expected contact is given by its lift joint's sign in the cue's own code (down:
-touching, up: free); a foot that reads otherwise disagrees. Per episode, three small pieces
-of state, numbers from `sensing.touch` (`TouchTrustConfig`):
+touching, up: free, dead band: nothing expected); a foot that reads otherwise disagrees.
+Per episode, a little state, its numbers from `sensing.touch` (`TouchTrustConfig`):
 
 1. per foot, the rate of its disagreements: a switch reversed for good disagrees in both
    phases, every cycle; past `distrust_above` the foot is masked (read as expected) until
    its rate falls to `trust_below`;
-2. the disagreements per recall of the trusted feet: sensors reversed afresh each recall
-   disagree on about two feet a recall, rough ground on about one; past `noise_above`
-   nothing passes;
-3. the evidence of higher ground (1..`lifted_max` lifted feet touching, at most
-   `stance_free_max` standing feet free): the mismatch passes once `confirm_count` of the
-   last `confirm_window` recalls were evidence, and holds for `hold` recalls after.
-   A recall where `strong_count` trusted feet or more disagree confirms alone (more
-   disagreements than reversed switches can make). While the switches are noise,
-   `when_noisy` says: `blind` (no mismatch) or `rough` (the
-   mismatch of one foot: the ground is unknown, so the high step).
+2. the disagreements per recall of the trusted feet (the noise level): switches reversed
+   afresh each recall disagree on about two feet a recall, stairs on about one; past
+   `noise_above` no weak evidence passes;
+3. weak evidence of higher ground (1..`lifted_max` lifted feet touching, at most
+   `stance_free_max` standing feet free) confirms once `confirm_count` of the last
+   `confirm_window` recalls were evidence; a recall where `strong_count` trusted feet or
+   more disagree (more than the reversed switches can make) confirms alone;
+4. a confirmation holds for `hold` recalls. While the switches are noise, `when_noisy`
+   says: `blind` (no mismatch) or `rough` (the mismatch of one foot: the high step).
 
-The stage writes the mismatch segment (one foot while passing, none otherwise) and the touch
-segment (the switches of the trusted feet while passing, the expected contact otherwise)."""
+The stage writes the mismatch segment (one foot while a confirmation holds, none otherwise)
+and the touch segment (the switches of the trusted feet then, the expected contact
+otherwise)."""
 
 from __future__ import annotations
 
