@@ -516,6 +516,13 @@ class TouchTrustConfig(FrozenModel):
     #: feet touch while at most stance_free_max trusted standing feet read free
     lifted_max: Annotated[Int, Field(ge=1, le=6)] = 2
     stance_free_max: Annotated[Int, Field(ge=0, le=6)] = 1
+    #: a confirmation needs, among its recalls of evidence, one where at least
+    #: stance_free_min standing feet other than unloaded_feet read free: on flat ground the
+    #: rear standing foot carries no load and reads free half the time (docs/rough.md), so
+    #: only another free foot beside the touching lifted one says what one reversed switch
+    #: cannot
+    stance_free_min: Annotated[Int, Field(ge=0, le=6)] = 0
+    unloaded_feet: Annotated[tuple[LegName, ...], Field(max_length=6)] = ("L3", "R3")
     #: the mismatch passes once confirm_count of the last confirm_window recalls were
     #: evidence (a real contact recurs over swings, a random reversal seldom does) ...
     confirm_window: Annotated[Int, Field(ge=1, le=32)] = 4

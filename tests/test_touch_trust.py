@@ -173,3 +173,19 @@ def test_the_counterfactual_does_not_change_the_walk(config):
     beside = run_episodes(cfg, specs, touch_use.Counterfactual(GaitMemory.from_config(cfg)),
                           steps=12, nthread=1)
     assert all(np.array_equal(plain.world.path(i), beside.world.path(i)) for i in range(2))
+
+
+def test_one_switch_reversed_at_every_recall_and_the_across_rule(config, memory):
+    """The shipped rule's known weakness (docs/irregular_touch.md): one switch reversed at
+    every recall looks like stairs (a lifted foot touching, the standing feet as on flat
+    ground), measured 0.59 of the recalls passing on flat ground. stance_free_min 1 (a
+    confirmation needs a loaded standing foot free beside it) closes that, measured 0.000,
+    but it also rejects stairs whose only free standing foot is the rear one (these
+    synthetic ones: 0.000), and in the loop it halves the use of touch on stairs (0.073 of
+    the recalls against 0.149), so it is not shipped."""
+    one = TouchFaults(1, 1, None, "periodic")
+    passing, _ = _run(config, memory, 200, 40, _unloaded_rear, one)
+    assert passing.mean() > 0.3
+    across = with_overrides(config, {"sensing.touch.stance_free_min": 1})
+    passing, _ = _run(across, memory, 200, 40, _unloaded_rear, one)
+    assert passing.mean() < 0.01

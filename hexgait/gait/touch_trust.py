@@ -51,6 +51,7 @@ class TouchTrust:
     distrusted: np.ndarray = field(default_factory=lambda: np.zeros((0, len(LEGS)), bool))
     noise: np.ndarray = field(default_factory=lambda: np.zeros(0))
     evidence: np.ndarray = field(default_factory=lambda: np.zeros((0, 1), bool))
+    across: np.ndarray = field(default_factory=lambda: np.zeros((0, 1), bool))
     since: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     #: what the last `cue` decided, per episode: passing the mismatch, and the masked feet
     passing: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
@@ -69,6 +70,7 @@ class TouchTrust:
         self.distrusted = np.zeros((batch, len(LEGS)), dtype=bool)
         self.noise = np.full(batch, s.noise_start)
         self.evidence = np.zeros((batch, s.confirm_window), dtype=bool)
+        self.across = np.zeros((batch, s.confirm_window), dtype=bool)
         self.since = np.full(batch, s.hold, dtype=np.int64)  # not passing
         self.passing = np.zeros(batch, dtype=bool)
 
@@ -96,10 +98,15 @@ class TouchTrust:
         noisy = self.noise > s.noise_above
         lifted = ((lift > 0) & touch & trusted).sum(axis=1)
         free = ((lift < 0) & ~touch & trusted).sum(axis=1)
+        loaded = ~np.isin(np.arange(len(LEGS)), [LEGS.index(g) for g in s.unloaded_feet])
+        free_loaded = ((lift < 0) & ~touch & trusted & loaded).sum(axis=1)
         evidence = (~noisy & (lifted >= 1) & (lifted <= s.lifted_max)
                     & (free <= s.stance_free_max))
+        across = evidence & (free_loaded >= s.stance_free_min)
         self.evidence = np.concatenate([self.evidence[:, 1:], evidence[:, None]], axis=1)
-        confirmed = ((evidence & (self.evidence.sum(axis=1) >= s.confirm_count))
+        self.across = np.concatenate([self.across[:, 1:], across[:, None]], axis=1)
+        confirmed = ((evidence & (self.evidence.sum(axis=1) >= s.confirm_count)
+                      & self.across.any(axis=1))
                      | (count >= s.strong_count))
         self.since = np.where(confirmed, 0, self.since + 1)
         self.passing = (self.since < s.hold) | (noisy & (s.when_noisy == "rough"))

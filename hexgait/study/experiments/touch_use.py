@@ -58,6 +58,9 @@ FAULTS: dict[str, dict[str, Any]] = {
     "touch2_every": {"reversed": 2, "model": "periodic", "interval_steps": 1},
     "touch2_fixed": {"reversed": 2, "model": "periodic", "interval_steps": 1,
                      "legs": ["L1", "R2"]},
+    "touch1_random": {"reversed": 1, "model": "random", "interval_steps": 3},
+    "touch1_every": {"reversed": 1, "model": "periodic", "interval_steps": 1},
+    "touch1_fixed": {"reversed": 1, "model": "periodic", "interval_steps": 1, "legs": ["R1"]},
 }
 GOAL_M = 0.35
 DURATION_S = 7.5
