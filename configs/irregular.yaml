@@ -47,6 +47,9 @@ layout:
     - {groups: [{L1: 1, L2: -1, L3: 1, R1: -1, R2: 1, R3: -1}], kind: touch, name: touch}
     - {kind: distance, name: distance, thresholds_m: [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.1, 0.1, 0.1]}
     - {at_least: [1, 1, 1, 1, 1, 1, 1, 1], feet: lifted, kind: mismatch, name: mismatch}
+    # the turn's side (+1 left, -1 right, 0 none) times the angle code: sensing.turn writes
+    # it, each gait stores its own
+    - {elements: 31, kind: side, name: side}
     - {kind: angles, name: next_angles, time: next}
 gaits:
   - name: forward
@@ -62,6 +65,7 @@ gaits:
   - name: turn_left
     patterns: [T1, T2, T3, T4]
     distance_m: 0.2
+    side: 1
     legs:
       L1: [DB, DF, UF, UB]
       R2: [DB, DB, UB, UF]
@@ -69,6 +73,19 @@ gaits:
       R1: [UF, UF, DF, DB]
       L2: [UF, UB, DB, DF]
       R3: [UF, UF, DF, DB]
+  - name: turn_right
+    # the mirror of turn_left (each leg takes its mirror leg's states): T1R starts from the
+    # F2 pose (the mirror of F4), which the forward gait shares
+    patterns: [T1R, T2R, T3R, T4R]
+    distance_m: 0.2
+    side: -1
+    legs:
+      R1: [DB, DF, UF, UB]
+      L2: [DB, DB, UB, UF]
+      R3: [DB, DF, UF, UB]
+      L1: [UF, UF, DF, DB]
+      R2: [UF, UB, DB, DF]
+      L3: [UF, UF, DF, DB]
   - name: rough
     patterns: [R1, R2, R3, R4]
     distance_m: 0.8
@@ -80,8 +97,11 @@ gaits:
       R1: [DF, DB, HB, HF]
       L2: [DF, DB, HB, HF]
       R3: [DF, DB, HB, HF]
+sensors:
+  distance:
+    hold_s: 0.0   # the turn stage holds the turn (sensing.turn), not the sensor
 sensing:
   touch:
     enabled: false
   turn:
-    enabled: false
+    enabled: true

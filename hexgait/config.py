@@ -98,7 +98,7 @@ class VariableConfig(FrozenModel):
 
 class SegmentConfig(FrozenModel):
     name: Identifier
-    kind: Literal["angles", "touch", "distance", "mismatch"]
+    kind: Literal["angles", "touch", "distance", "mismatch", "side"]
     time: Literal["current", "next"] = "current"
     thresholds_m: Annotated[tuple[Annotated[Float, Field(gt=0.0, le=10.0)], ...],
                             Field(max_length=64)] | None = None
@@ -114,6 +114,11 @@ class SegmentConfig(FrozenModel):
     #: lifted: a foot whose lift reads up but touches; lowered: a foot whose lift reads down
     #: but does not touch; both. Mismatch only; null there means lifted.
     feet: Literal["lifted", "lowered", "both"] | None = None
+    #: Side only, needed there: how many elements carry the turn's side, the side (+1 left,
+    #: -1 right, 0 no turn) times each of the first `elements` current angle-code elements.
+    #: The codec leaves them 0; the turn stage (`sensing.turn`) writes the side it chose, and
+    #: each gait stores its own (`gaits[].side`).
+    elements: Annotated[Int, Field(ge=1, le=64)] | None = None
 
 
 class LayoutConfig(FrozenModel):
@@ -133,6 +138,9 @@ class GaitConfig(FrozenModel):
     #: Mismatched feet stored with this gait (the mismatch segment's count): 0 on flat
     #: ground; a rough-ground gait stores what the sensors report there (docs/rough.md).
     mismatch_feet: Annotated[Int, Field(ge=0, le=6)] = 0
+    #: The side segment's value stored with this gait: +1 a turn to the left, -1 to the
+    #: right, 0 neither (walking); nonzero needs a segment of kind side.
+    side: Annotated[Int, Field(ge=-1, le=1)] = 0
 
 
 class ObstacleConfig(FrozenModel):
@@ -494,9 +502,33 @@ class TouchTrustConfig(FrozenModel):
 
 class TurnSenseConfig(FrozenModel):
     """How the sensing front end chooses the turn's side and length from the distance
-    readings (docs/irregular.md). Off: the gait table's turn, held `sensors.distance.hold_s`."""
+    readings (docs/irregular.md). Off: the gait table's turn, held `sensors.distance.hold_s`.
+    On (needs a `side` segment and gaits storing side +1 and -1): a scan per episode
+    (`gait.turn_sense.TurnSense`): a near reading starts a turn to one side; if the beam
+    is still blocked after `scan_steps` turning recalls the turn flips to the other side;
+    once the beam is clear it keeps turning for the recalls that swing the body's half width
+    past the nearest point seen, then walks. The stage writes the side and the distance code
+    into the cue: the memory recalls the gait."""
 
     enabled: Flag = False
+    #: A reading nearer than this (m) starts a turn, or keeps the turn from ending.
+    near_m: Annotated[Float, Field(gt=0.0, le=5.0)] = 0.30
+    #: The side a first turn tries (later turns: the side that cleared last, `keep_steps`).
+    first_side: Literal["left", "right"] = "left"
+    #: Turning recalls on the first side before, the beam still blocked, the turn flips
+    #: (once a turn: the other side then turns until clear).
+    scan_steps: Annotated[Int, Field(ge=1, le=200)] = 6
+    #: The turning gait's yaw per turning recall (deg), measured on flat ground; it converts
+    #: the angle still to turn after the beam cleared into recalls.
+    turn_deg_per_step: Annotated[Float, Field(gt=0.0, le=90.0)] = 7.5
+    #: The half width (m) the body must clear past the nearest point seen (legs, margin).
+    half_width_m: Annotated[Float, Field(gt=0.0, le=2.0)] = 0.20
+    #: Turning recalls after the beam cleared: at least this many, at most max_margin_steps.
+    min_margin_steps: Annotated[Int, Field(ge=0, le=200)] = 1
+    max_margin_steps: Annotated[Int, Field(ge=0, le=200)] = 12
+    #: Recalls after a turn in which a new near reading turns to the same side again (the
+    #: obstacle is still being passed: no dithering). 0: every turn starts at first_side.
+    keep_steps: Annotated[Int, Field(ge=0, le=10000)] = 20
 
 
 class SensingConfig(FrozenModel):
@@ -649,8 +681,31 @@ def semantic_problems(config: ExperimentConfig) -> Problems:
         *_gait_problems(config.gaits),
         *_rough_gait_problems(config),
         *_controller_problems(config),
+        *_turn_sense_problems(config),
         *_run_size_problems(config),
     ]
+
+
+def _turn_sense_problems(config: ExperimentConfig) -> Problems:
+    """The sensed turn writes a side: it needs a side segment and a turning gait stored
+    for each side; its margin bounds are ordered."""
+    turn = config.sensing.turn
+    if not turn.enabled:
+        return []
+    problems: Problems = []
+    if not any(s.kind == "side" for s in config.layout.segments):
+        problems.append(("sensing.turn.enabled", "needs a segment of kind side in "
+                                                 "layout.segments (the side it chooses)"))
+    sides = {g.side for g in config.gaits}
+    if not {1, -1} <= sides:
+        problems.append(("sensing.turn.enabled",
+                         "needs a gait with side 1 (left) and one with side -1 (right); got "
+                         f"sides {sorted(sides)}"))
+    if turn.min_margin_steps > turn.max_margin_steps:
+        problems.append(("sensing.turn.min_margin_steps",
+                         f"must be at most max_margin_steps = {turn.max_margin_steps}, got "
+                         f"{turn.min_margin_steps}"))
+    return problems
 
 
 def _angle_problems(angles: AngleTable) -> Problems:
@@ -769,6 +824,16 @@ def _segment_problems(segments: tuple[SegmentConfig, ...]) -> Problems:
         k != ("angles", "next") for k in kinds[kinds.index(("angles", "next")) + 1:]
     ):
         problems.append(("layout.segments", "the next-angles segment must come last"))
+    for i, seg in enumerate(segments):
+        if seg.kind == "side" and seg.elements is None:
+            problems.append((f"layout.segments[{i}].elements",
+                             "a side segment needs elements (1..64)"))
+        elif seg.kind != "side" and seg.elements is not None:
+            problems.append((f"layout.segments[{i}].elements",
+                             f"only a side segment takes elements, not {seg.kind}"))
+    if kinds.count(("side", "current")) > 1:
+        problems.append(("layout.segments", "takes at most one side segment, found "
+                                            f"{kinds.count(('side', 'current'))}"))
     if kinds.count(("mismatch", "current")) > 1:
         problems.append(("layout.segments", "takes at most one mismatch segment, found "
                                             f"{kinds.count(('mismatch', 'current'))}"))
@@ -950,6 +1015,10 @@ def _rough_gait_problems(config: ExperimentConfig) -> Problems:
             elif leg not in high_legs:
                 problems.append((f"gaits[{g}].legs.{leg}", "states HF, HB need a "
                                  f"layout.variables entry of joint lift_high carrying {leg}"))
+        if gait.side and not any(s.kind == "side" for s in layout.segments):
+            problems.append((f"gaits[{g}].side",
+                             f"{gait.side} needs a segment of kind side in layout.segments "
+                             "(or 0)"))
         if gait.mismatch_feet and not has_mismatch:
             problems.append((f"gaits[{g}].mismatch_feet",
                              f"{gait.mismatch_feet} needs a segment of kind mismatch in "

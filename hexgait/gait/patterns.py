@@ -21,7 +21,7 @@ from hexgait.names import JOINTS, LEGS, joint_index, leg_state_high, leg_state_s
 @dataclass(frozen=True)
 class Segment:
     name: str
-    kind: str  # angles | touch | distance | mismatch
+    kind: str  # angles | touch | distance | mismatch | side
     time: str  # current | next
     start: int
     stop: int
@@ -100,6 +100,8 @@ class PatternCodec:
                 size = len(LEGS) if groups is None else len(groups)
             elif seg.kind == "mismatch":
                 size = len(seg.at_least or ())
+            elif seg.kind == "side":
+                size = seg.elements or 0
             else:
                 size = len(seg.thresholds_m or ())
             segments.append(Segment(seg.name, seg.kind, seg.time, start, start + size))
@@ -137,6 +139,24 @@ class PatternCodec:
     def mismatch(self) -> Segment | None:
         """The touch-against-lift segment, None when the layout has none (the default)."""
         return next((s for s in self.segments if s.kind == "mismatch"), None)
+
+    @property
+    def side(self) -> Segment | None:
+        """The turn-side segment, None when the layout has none (the default). The codec
+        leaves it 0 (a sensed state says nothing of a side); the turn stage fills it."""
+        return next((s for s in self.segments if s.kind == "side"), None)
+
+    def side_code(self, side: int | np.ndarray, angle_code: np.ndarray) -> np.ndarray:
+        """The side segment of a side (+1 left, -1 right, 0 none) at a pose: the side times
+        the first `elements` elements of the current angle code, (n,) or (B, n) for a
+        scalar side and (A,) code or (B,) sides and (B, A) codes. A product with the pose,
+        not the side repeated: a repeated side would make the current parts of the two turns'
+        shared poses and the forward gait linearly dependent (T2 - T3R = F2 - T1R - F4 + T1
+        on the cue), and the projector could not tell their next poses apart."""
+        seg = self.side
+        size = 0 if seg is None else seg.size
+        code = np.asarray(angle_code, dtype=np.int8)[..., :size]
+        return (np.sign(np.asarray(side))[..., None] * code).astype(np.int8)
 
     @property
     def cue_size(self) -> int:
@@ -381,6 +401,9 @@ def build_patterns(gaits: Sequence[GaitConfig], codec: PatternCodec) -> StoredPa
             if codec.mismatch is not None:
                 # the count the gait is stored with: what its ground makes the sensors say
                 x[codec.mismatch.slice] = codec.mismatch_code(gait.mismatch_feet)
+            if codec.side is not None:
+                # the gait's own side, at its pose
+                x[codec.side.slice] = codec.side_code(gait.side, x[codec.current_angles.slice])
             next_pose = poses[(k + 1) % n]
             x[codec.next_angles.slice] = codec.code_from_joint_signs(*_pose_signs(next_pose))
             names.append(name)

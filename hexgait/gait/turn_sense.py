@@ -1,0 +1,149 @@
+"""The sensed turn (docs/irregular.md, issue 22 target 4): a sensing stage that chooses the
+turn's side and length from the one front PSD's readings, and writes them into the cue so the
+memory recalls the stored gait of that side (`turn_left`, side +1, or `turn_right`, side -1).
+
+Per episode a small state machine (`TurnScan`), one step a recall:
+
+- walking: a reading nearer than `near_m` starts a turn, to the side that last cleared if
+  that turn ended less than `keep_steps` recalls ago (the obstacle is still being passed: no
+  dithering), else to `first_side`;
+- turning: while the beam is blocked the turn goes on; if it is still blocked after
+  `scan_steps` recalls of the turning gait, the turn flips to the other side once (the first
+  side swept the beam along the obstacle instead of off it), and that side turns until clear;
+- clearing: once the beam is clear the turn keeps on for the recalls that swing the body's
+  half width past the last point seen, asin(half_width / d_last) / turn_deg_per_step
+  (bounded by min/max_margin_steps): a nearer edge needs a longer turn; then it walks.
+
+The stage writes the side segment (the side times the current angle code, +1 left, -1 right,
+0 walking) and, while turning with the beam clear, the distance code of the stored turning
+gait. What is walked stays the recall's choice: after a flip the memory leaves the old side's
+turn at a pose it shares with the other turn (T2 = T3R, T3 = T2R) or with the forward gait;
+the stage only senses and remembers."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+
+from hexgait.config import ExperimentConfig, TurnSenseConfig
+
+if TYPE_CHECKING:
+    from hexgait.gait.memory import Completions
+    from hexgait.gait.patterns import PatternCodec
+
+#: What the stage writes into the distance segment: the codec's encoding of the reading, or
+#: the stored turning gait's code (clear but still turning).
+DistanceWrite = Literal["sensed", "turn"]
+WALK, TURN = "walk", "turn"
+
+
+@dataclass
+class TurnScan:
+    """One episode's scan. `sense` takes the reading before a recall and says which side the
+    cue carries and what its distance segment holds; `recalled` takes the side of the gait
+    the memory recalled (+1, -1, 0 walking)."""
+
+    settings: TurnSenseConfig
+    mode: str = WALK
+    side: int = 0  # the side being turned, 0 walking
+    flipped: bool = False  # this turn flipped once already
+    turned: int = 0  # recalls of this side's turning gait since the turn (or flip) started
+    last_near_m: float = math.inf  # the last blocked reading of this turn
+    margin: int | None = None  # turning recalls still to go once clear; None: blocked
+    last_side: int = 0  # the side the last turn ended on
+    since_turn: int = 1 << 30  # recalls since the last turn ended
+    recalled_side: int = 0  # the side of the gait the memory recalled last
+    turns: list[int] = field(default_factory=list)  # side of each turn ended (for studies)
+
+    @property
+    def first(self) -> int:
+        return 1 if self.settings.first_side == "left" else -1
+
+    def margin_steps(self, distance_m: float) -> int:
+        """Turning recalls once clear: the angle that puts the body's half width beside the
+        last point seen at `distance_m`, in recalls of the turning gait."""
+        s = self.settings
+        ratio = min(1.0, s.half_width_m / max(distance_m, 1e-6))
+        steps = math.ceil(math.degrees(math.asin(ratio)) / s.turn_deg_per_step)
+        return int(min(max(steps, s.min_margin_steps), s.max_margin_steps))
+
+    def sense(self, distance_m: float) -> tuple[int, DistanceWrite]:
+        s = self.settings
+        near = bool(distance_m < s.near_m)  # nan, inf: nothing near
+        if self.mode == WALK:
+            self.since_turn += 1
+            if not near:
+                return 0, "sensed"
+            self.mode = TURN
+            kept = self.last_side != 0 and self.since_turn <= s.keep_steps
+            self.side = self.last_side if kept else self.first
+            self.flipped, self.turned, self.margin = False, 0, None
+        if near:
+            self.last_near_m = float(distance_m)
+            self.margin = None
+            if not self.flipped and self.turned >= s.scan_steps:
+                self.side, self.flipped, self.turned = -self.side, True, 0
+        elif self.margin is None:
+            self.margin = self.margin_steps(self.last_near_m)
+        if self.margin is not None and self.margin <= 0:
+            self.mode, self.last_side, self.since_turn = WALK, self.side, 0
+            self.turns.append(self.side)
+            self.side = 0
+            return 0, "sensed"
+        return self.side, ("sensed" if near else "turn")
+
+    def recalled(self, side: int) -> None:
+        self.recalled_side = side
+        if self.mode == TURN and side == self.side:
+            self.turned += 1
+            if self.margin is not None:
+                self.margin -= 1
+
+
+class TurnSense:
+    """The sensing stage (`gait.sensing.SensingStage`) of `sensing.turn`: a `TurnScan` per
+    episode, writing the side and distance segments of each cue."""
+
+    def __init__(self, settings: TurnSenseConfig, codec: PatternCodec,
+                 gait_sides: dict[str, int], turn_distance_m: float) -> None:
+        if codec.side is None:
+            raise ValueError("sensing.turn needs a side segment in layout.segments")
+        self.settings = settings
+        self.codec = codec
+        self.gait_sides = gait_sides
+        self.turn_code = codec.encode_distance(turn_distance_m)
+        self.scans: list[TurnScan] = []
+
+    @classmethod
+    def from_config(cls, config: ExperimentConfig, codec: PatternCodec) -> TurnSense:
+        sides = {g.name: int(g.side) for g in config.gaits}
+        turning = [g.distance_m for g in config.gaits if g.side != 0]
+        return cls(config.sensing.turn, codec, sides, min(turning))
+
+    def reset(self, batch: int) -> None:
+        self.scans = [TurnScan(self.settings) for _ in range(batch)]
+
+    def cue(self, cues: np.ndarray, angles: np.ndarray, touch: np.ndarray,
+            distance_m: np.ndarray) -> np.ndarray:
+        if len(self.scans) != len(cues):
+            self.reset(len(cues))
+        side_seg, dist_seg = self.codec.side, self.codec.distance
+        angle_seg = self.codec.current_angles
+        assert side_seg is not None
+        for i, scan in enumerate(self.scans):
+            side, write = scan.sense(float(distance_m[i]))
+            cues[i, side_seg.slice] = self.codec.side_code(side, cues[i, angle_seg.slice])
+            if write == "turn":
+                cues[i, dist_seg.slice] = self.turn_code
+        return cues
+
+    def observe(self, done: Completions, gaits: Sequence[str]) -> None:
+        for scan, gait in zip(self.scans, gaits, strict=True):
+            scan.recalled(self.gait_sides.get(gait, 0))
+
+
+__all__ = ["TurnScan", "TurnSense"]
