@@ -513,6 +513,10 @@ class TurnSenseConfig(FrozenModel):
     enabled: Flag = False
     #: A reading nearer than this (m) starts a turn, or keeps the turn from ending.
     near_m: Annotated[Float, Field(gt=0.0, le=5.0)] = 0.30
+    #: While turning, a reading nearer than this (m) still blocks the beam; clear is at or
+    #: beyond it (0.8: nothing in the PSD's window). A box seen farther along its face as the
+    #: turn sweeps along it stays blocking, so the scan flips instead of leaving early.
+    clear_m: Annotated[Float, Field(gt=0.0, le=5.0)] = 0.6
     #: The side a first turn tries (later turns: the side that cleared last, `keep_steps`).
     first_side: Literal["left", "right"] = "left"
     #: Turning recalls on the first side before, the beam still blocked, the turn flips
@@ -701,6 +705,9 @@ def _turn_sense_problems(config: ExperimentConfig) -> Problems:
         problems.append(("sensing.turn.enabled",
                          "needs a gait with side 1 (left) and one with side -1 (right); got "
                          f"sides {sorted(sides)}"))
+    if turn.clear_m < turn.near_m:
+        problems.append(("sensing.turn.clear_m", f"must be at least near_m = {turn.near_m:g}, "
+                                                 f"got {turn.clear_m:g}"))
     if turn.min_margin_steps > turn.max_margin_steps:
         problems.append(("sensing.turn.min_margin_steps",
                          f"must be at most max_margin_steps = {turn.max_margin_steps}, got "

@@ -7,9 +7,10 @@ Per episode a small state machine (`TurnScan`), one step a recall:
 - walking: a reading nearer than `near_m` starts a turn, to the side that last cleared if
   that turn ended less than `keep_steps` recalls ago (the obstacle is still being passed: no
   dithering), else to `first_side`;
-- turning: while the beam is blocked the turn goes on; if it is still blocked after
-  `scan_steps` recalls of the turning gait, the turn flips to the other side once (the first
-  side swept the beam along the obstacle instead of off it), and that side turns until clear;
+- turning: while the beam is blocked (a reading nearer than `clear_m`) the turn goes on; if
+  it is still blocked after `scan_steps` recalls of the turning gait, the turn flips to the
+  other side once (the first side swept the beam along the obstacle instead of off it), and
+  that side turns until clear;
 - clearing: once the beam is clear the turn keeps on for the recalls that swing the body's
   half width past the last point seen, asin(half_width / d_last) / turn_deg_per_step
   (bounded by min/max_margin_steps): a nearer edge needs a longer turn; then it walks.
@@ -68,7 +69,7 @@ class TurnScan:
         last point seen at `distance_m`, in recalls of the turning gait."""
         s = self.settings
         ratio = min(1.0, s.half_width_m / max(distance_m, 1e-6))
-        steps = math.ceil(math.degrees(math.asin(ratio)) / s.turn_deg_per_step)
+        steps = math.ceil(math.degrees(math.asin(ratio)) / s.turn_deg_per_step - 1e-9)
         return int(min(max(steps, s.min_margin_steps), s.max_margin_steps))
 
     def sense(self, distance_m: float) -> tuple[int, DistanceWrite]:
@@ -82,7 +83,8 @@ class TurnScan:
             kept = self.last_side != 0 and self.since_turn <= s.keep_steps
             self.side = self.last_side if kept else self.first
             self.flipped, self.turned, self.margin = False, 0, None
-        if near:
+        blocked = bool(distance_m < s.clear_m)
+        if blocked:
             self.last_near_m = float(distance_m)
             self.margin = None
             if not self.flipped and self.turned >= s.scan_steps:
@@ -94,7 +96,7 @@ class TurnScan:
             self.turns.append(self.side)
             self.side = 0
             return 0, "sensed"
-        return self.side, ("sensed" if near else "turn")
+        return self.side, ("sensed" if near else "turn")  # blocked farther: still turning
 
     def recalled(self, side: int) -> None:
         self.recalled_side = side

@@ -90,6 +90,13 @@ class AvoidRow:
     collided: bool
     fell: bool
     turns: int  # recalls of a turning gait
+    #: The nearest distance the front PSD read (inf: it never saw a box in its window).
+    nearest_m: float = float("inf")
+
+    @property
+    def unseen(self) -> bool:
+        """The beam never read a box nearer than 0.3 m (the turn's near reading)."""
+        return not self.nearest_m < 0.3
 
 
 def run_avoidance(config: ExperimentConfig, seeds: Sequence[int],
@@ -105,14 +112,18 @@ def run_avoidance(config: ExperimentConfig, seeds: Sequence[int],
                              label=pose) for k, pose in enumerate(poses)]
         turning = np.array([g in memory.turning for g in memory.patterns.gait_of])
         turns = np.zeros(len(specs), dtype=int)
+        nearest = np.full(len(specs), np.inf)
 
-        def count(step, turns=turns, turning=turning) -> None:
+        def count(step, turns=turns, turning=turning, nearest=nearest) -> None:
             turns[:] += turning[step.patterns] & step.active
+            seen = np.where(step.active, step.distance_m, np.inf)
+            np.minimum(nearest, np.nan_to_num(seen, nan=np.inf), out=nearest)
 
         run = run_episodes(cfg, specs, memory, steps=steps, on_step=count)
         for k, pose in enumerate(poses):
             rows.append(AvoidRow(seed, p.kind, p.near, pose, bool(run.world.collided[k]),
-                                 bool(run.world.fell[k]), int(turns[k])))
+                                 bool(run.world.fell[k]), int(turns[k]),
+                                 float(nearest[k])))
     return rows
 
 
@@ -121,9 +132,11 @@ def markdown(label: str, rows: Sequence[AvoidRow], wall_s: float | None = None) 
     seeds = sorted({r.seed for r in rows})
     poses = list(dict.fromkeys(r.pose for r in rows))
     hits = sum(r.collided for r in rows)
+    unseen = sum(r.collided and r.unseen for r in rows)
     head = (f"### {label}: {hits} collisions in {len(rows)} episodes ({len(seeds)} seeds x "
             f"{len(poses)} poses; falls {sum(r.fell for r in rows)}"
-            + (f"; {wall_s:.0f} s" if wall_s is not None else "") + ")\n")
+            + (f"; {wall_s:.0f} s" if wall_s is not None else "") + f"); {unseen} of the "
+            f"collisions with the beam never reading a box nearer than 0.3 m\n")
     lines = [head, "| placement | seeds | " + " | ".join(poses) + " | all |",
              "|---|---:|" + "---:|" * (len(poses) + 1)]
     groups = [(f"{k} {d}", [r for r in rows if r.kind == k and r.near == (d == "near")])
