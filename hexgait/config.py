@@ -533,6 +533,10 @@ class TurnSenseConfig(FrozenModel):
     #: Recalls after a turn in which a new near reading turns to the same side again (the
     #: obstacle is still being passed: no dithering). 0: every turn starts at first_side.
     keep_steps: Annotated[Int, Field(ge=0, le=10000)] = 20
+    #: A sweep after this many recalls of walking (0: never): the one beam looks beside the
+    #: path, `sweep_steps` turning recalls to the left, twice that to the right, and back.
+    sweep_every: Annotated[Int, Field(ge=0, le=10000)] = 0
+    sweep_steps: Annotated[Int, Field(ge=1, le=50)] = 3
 
 
 class SensingConfig(FrozenModel):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from hexgait.config import load_config
+from hexgait.config import load_config, parse_override, with_overrides
 from hexgait.study.experiments.avoidance import POSES, study
 
 
@@ -22,12 +22,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--poses", default=",".join(POSES),
                         help="comma-separated start poses (home, stored patterns)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="set a dotted config key in every config")
     parser.add_argument("--steps", type=int, default=None, help="recalls (default: config's)")
     args = parser.parse_args(argv)
     poses = [p.strip() for p in args.poses.split(",") if p.strip()]
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     for path in args.config:
-        _, table = study(load_config(path), path, seeds, poses, args.steps)
+        config = load_config(path)
+        if args.set:
+            config = with_overrides(config, dict(parse_override(o) for o in args.set))
+        label = path + "".join(f" {o}" for o in args.set)
+        _, table = study(config, label, seeds, poses, args.steps)
         print(table, flush=True)
     return 0
 

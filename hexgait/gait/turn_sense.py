@@ -13,7 +13,11 @@ Per episode a small state machine (`TurnScan`), one step a recall:
   that side turns until clear;
 - clearing: once the beam is clear the turn keeps on for the recalls that swing the body's
   half width past the last point seen, asin(half_width / d_last) / turn_deg_per_step
-  (bounded by min/max_margin_steps): a nearer edge needs a longer turn; then it walks.
+  (bounded by min/max_margin_steps): a nearer edge needs a longer turn; then it walks;
+- sweeping (`sweep_every` > 0, off by default): after that many recalls of walking, the
+  scan turns `sweep_steps` recalls left, twice that right and back, so the narrow beam looks
+  beside the path; a near reading there turns away from the side it looked to, a blocked one
+  (nearer than `clear_m`) on one side only turns away from it for the margin of its distance.
 
 The stage writes the side segment (the side times the current angle code, +1 left, -1 right,
 0 walking) and, while turning with the beam clear, the distance code of the stored turning
@@ -39,7 +43,7 @@ if TYPE_CHECKING:
 #: What the stage writes into the distance segment: the codec's encoding of the reading, or
 #: the stored turning gait's code (clear but still turning).
 DistanceWrite = Literal["sensed", "turn"]
-WALK, TURN = "walk", "turn"
+WALK, TURN, SWEEP = "walk", "turn", "sweep"
 
 
 @dataclass
@@ -59,6 +63,11 @@ class TurnScan:
     since_turn: int = 1 << 30  # recalls since the last turn ended
     recalled_side: int = 0  # the side of the gait the memory recalled last
     turns: list[int] = field(default_factory=list)  # side of each turn ended (for studies)
+    walked: int = 0  # recalls walking since the last turn or sweep
+    plan: list[int] = field(default_factory=list)  # a sweep's turning recalls still to go
+    offset: int = 0  # a sweep's turning recalls so far, signed: where the beam looks
+    seen: dict[int, float] = field(default_factory=dict)  # a sweep's blocked readings by side
+    sweeps: int = 0  # sweeps started (for studies)
 
     @property
     def first(self) -> int:
@@ -77,12 +86,37 @@ class TurnScan:
         near = bool(distance_m < s.near_m)  # nan, inf: nothing near
         if self.mode == WALK:
             self.since_turn += 1
+            self.walked += 1
             if not near:
-                return 0, "sensed"
-            self.mode = TURN
-            kept = self.last_side != 0 and self.since_turn <= s.keep_steps
-            self.side = self.last_side if kept else self.first
-            self.flipped, self.turned, self.margin = False, 0, None
+                if not s.sweep_every or self.walked < s.sweep_every:
+                    return 0, "sensed"
+                k = s.sweep_steps
+                self.mode, self.offset, self.seen = SWEEP, 0, {}
+                self.plan = [1] * k + [-1] * (2 * k) + [1] * k
+                self.sweeps += 1
+            else:
+                self.mode = TURN
+                kept = self.last_side != 0 and self.since_turn <= s.keep_steps
+                self.side = self.last_side if kept else self.first
+                self.flipped, self.turned, self.margin = False, 0, None
+        if self.mode == SWEEP:
+            look = int(np.sign(self.offset))
+            if near:  # seen looking to one side: turn away from it (no flip needed)
+                self.mode, self.turned, self.margin = TURN, 0, None
+                self.side, self.flipped = (-look, True) if look else (self.first, False)
+            else:
+                if look and distance_m < s.clear_m:
+                    self.seen[look] = min(self.seen.get(look, math.inf), float(distance_m))
+                if self.plan:
+                    return self.plan[0], "turn"
+                self.mode, self.walked = WALK, 0
+                if len(self.seen) != 1:
+                    return 0, "sensed"
+                # a box beside the path, seen on one side only: turn away from it
+                ((look, seen_m),) = self.seen.items()
+                self.mode, self.side, self.flipped, self.turned = TURN, -look, True, 0
+                self.last_near_m, self.margin = seen_m, self.margin_steps(seen_m)
+                return self.side, "turn"
         blocked = bool(distance_m < s.clear_m)
         if blocked:
             self.last_near_m = float(distance_m)
@@ -92,7 +126,7 @@ class TurnScan:
         elif self.margin is None:
             self.margin = self.margin_steps(self.last_near_m)
         if self.margin is not None and self.margin <= 0:
-            self.mode, self.last_side, self.since_turn = WALK, self.side, 0
+            self.mode, self.last_side, self.since_turn, self.walked = WALK, self.side, 0, 0
             self.turns.append(self.side)
             self.side = 0
             return 0, "sensed"
@@ -100,6 +134,9 @@ class TurnScan:
 
     def recalled(self, side: int) -> None:
         self.recalled_side = side
+        if self.mode == SWEEP and self.plan and side == self.plan[0]:
+            self.plan.pop(0)
+            self.offset += side
         if self.mode == TURN and side == self.side:
             self.turned += 1
             if self.margin is not None:

@@ -92,6 +92,9 @@ class AvoidRow:
     turns: int  # recalls of a turning gait
     #: The nearest distance the front PSD read (inf: it never saw a box in its window).
     nearest_m: float = float("inf")
+    #: The torso's displacement (m) along the path (the config's start heading, before the
+    #: placement's offset): a robot that avoids by not walking makes none.
+    progress_m: float = 0.0
 
     @property
     def unseen(self) -> bool:
@@ -120,10 +123,14 @@ def run_avoidance(config: ExperimentConfig, seeds: Sequence[int],
             np.minimum(nearest, np.nan_to_num(seen, nan=np.inf), out=nearest)
 
         run = run_episodes(cfg, specs, memory, steps=steps, on_step=count)
+        heading = math.radians(config.start.heading_deg)
+        direction = np.array([math.cos(heading), math.sin(heading)])
         for k, pose in enumerate(poses):
+            path = run.world.path(k)
+            progress = float((path[-1, 1:3] - path[0, 1:3]) @ direction)
             rows.append(AvoidRow(seed, p.kind, p.near, pose, bool(run.world.collided[k]),
                                  bool(run.world.fell[k]), int(turns[k]),
-                                 float(nearest[k])))
+                                 float(nearest[k]), progress))
     return rows
 
 
@@ -136,7 +143,9 @@ def markdown(label: str, rows: Sequence[AvoidRow], wall_s: float | None = None) 
     head = (f"### {label}: {hits} collisions in {len(rows)} episodes ({len(seeds)} seeds x "
             f"{len(poses)} poses; falls {sum(r.fell for r in rows)}"
             + (f"; {wall_s:.0f} s" if wall_s is not None else "") + f"); {unseen} of the "
-            f"collisions with the beam never reading a box nearer than 0.3 m\n")
+            f"collisions with the beam never reading a box nearer than 0.3 m; progress along "
+            f"the path {np.mean([r.progress_m for r in rows]):.2f} m mean, "
+            f"{min(r.progress_m for r in rows):.2f} m least\n")
     lines = [head, "| placement | seeds | " + " | ".join(poses) + " | all |",
              "|---|---:|" + "---:|" * (len(poses) + 1)]
     groups = [(f"{k} {d}", [r for r in rows if r.kind == k and r.near == (d == "near")])
