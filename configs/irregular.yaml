@@ -104,4 +104,8 @@ sensing:
   touch:
     enabled: false
   turn:
-    enabled: true
+    enabled: true   # the scan (hexgait/gait/turn_sense.py, docs/irregular_turn.md)
+    # 8: sweep the one beam beside the path at the start and every 8 walking recalls (4 of
+    # 270 -> 0 collisions measured, but 60 % turning recalls and a third of the progress on
+    # open ground); 0: no sweep (the turning share stays 0 on open ground)
+    sweep_every: 0

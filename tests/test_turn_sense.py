@@ -130,19 +130,20 @@ def test_placements_are_seeded_and_cover_the_kinds():
 
 def test_a_sweep_looks_both_ways_and_turns_away_from_what_it_saw():
     s = TurnSenseConfig(enabled=True, sweep_every=4, sweep_steps=2, max_margin_steps=30)
-    scan = TurnScan(s)
+    assert drive(TurnScan(s), [FAR] * 9) == [1, 1, -1, -1, -1, -1, 1, 1, 0]  # at the start
+    scan = TurnScan(s, walked=0)
     sides = drive(scan, [FAR] * 12)
     assert sides[:3] == [0, 0, 0]  # walking ...
     assert sides[3:11] == [1, 1, -1, -1, -1, -1, 1, 1]  # ... then 2 left, 4 right, 2 back
     assert scan.sweeps == 1 and sides[11] == 0
     # a box seen at 0.5 m while the beam looks left (nothing to the right): turn right
-    scan = TurnScan(s)
+    scan = TurnScan(s, walked=0)
     sides = drive(scan, [FAR] * 4 + [0.5] + [FAR] * 12)
     assert sides[3:11] == [1, 1, -1, -1, -1, -1, 1, 1]
     margin = scan.margin_steps(0.5)
     assert margin == 4 and sides[11:11 + margin] == [-1] * margin and scan.turns == [-1]
     # a near reading while the beam looks right: the turn goes left at once, no flip
-    scan = TurnScan(s)
+    scan = TurnScan(s, walked=0)
     sides = drive(scan, [FAR] * 8 + [NEAR] * 10 + [FAR] * 30)
     assert sides[3:8] == [1, 1, -1, -1, -1]  # the beam looks right at the 9th reading
     assert set(sides[8:18]) == {1} and scan.turns == [1]

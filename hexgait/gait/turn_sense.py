@@ -14,7 +14,8 @@ Per episode a small state machine (`TurnScan`), one step a recall:
 - clearing: once the beam is clear the turn keeps on for the recalls that swing the body's
   half width past the last point seen, asin(half_width / d_last) / turn_deg_per_step
   (bounded by min/max_margin_steps): a nearer edge needs a longer turn; then it walks;
-- sweeping (`sweep_every` > 0, off by default): after that many recalls of walking, the
+- sweeping (`sweep_every` > 0, off by default): at the start and after that many recalls
+  of walking, the
   scan turns `sweep_steps` recalls left, twice that right and back, so the narrow beam looks
   beside the path; a near reading there turns away from the side it looked to, a blocked one
   (nearer than `clear_m`) on one side only turns away from it for the margin of its distance.
@@ -63,7 +64,9 @@ class TurnScan:
     since_turn: int = 1 << 30  # recalls since the last turn ended
     recalled_side: int = 0  # the side of the gait the memory recalled last
     turns: list[int] = field(default_factory=list)  # side of each turn ended (for studies)
-    walked: int = 0  # recalls walking since the last turn or sweep
+    #: Recalls walking since the last turn or sweep; an episode starts with a sweep (it has
+    #: not looked beside the path yet).
+    walked: int = 1 << 30
     plan: list[int] = field(default_factory=list)  # a sweep's turning recalls still to go
     offset: int = 0  # a sweep's turning recalls so far, signed: where the beam looks
     seen: dict[int, float] = field(default_factory=dict)  # a sweep's blocked readings by side
