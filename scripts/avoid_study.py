@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 
 from hexgait.config import load_config, parse_override, with_overrides
-from hexgait.study.experiments.avoidance import POSES, study
+from hexgait.study.experiments.avoidance import POSES, open_ground, study
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,6 +24,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="comma-separated start poses (home, stored patterns)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="set a dotted config key in every config")
+    parser.add_argument("--open-ground", action="store_true",
+                        help="instead: the turning share and progress on open ground")
     parser.add_argument("--steps", type=int, default=None, help="recalls (default: config's)")
     args = parser.parse_args(argv)
     poses = [p.strip() for p in args.poses.split(",") if p.strip()]
@@ -33,6 +35,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.set:
             config = with_overrides(config, dict(parse_override(o) for o in args.set))
         label = path + "".join(f" {o}" for o in args.set)
+        if args.open_ground:
+            rows = open_ground(config, list(seeds), args.steps)
+            print(f"### {label}: open ground\n\n| seed | turning share | progress (m) |\n"
+                  "|---:|---:|---:|\n" + "".join(f"| {s} | {t:.3f} | {p:.2f} |\n"
+                                                 for s, t, p in rows), flush=True)
+            continue
         _, table = study(config, label, seeds, poses, args.steps)
         print(table, flush=True)
     return 0

@@ -134,6 +134,33 @@ def run_avoidance(config: ExperimentConfig, seeds: Sequence[int],
     return rows
 
 
+def open_ground(config: ExperimentConfig, seeds: Sequence[int], steps: int | None = None
+                ) -> list[tuple[int, float, float]]:
+    """The cost of looking: (seed, turning share of recalls, progress along the start
+    heading in m) of randomized episodes on open ground (no obstacles) from the config's
+    start."""
+    cfg = with_overrides(config, {"world.obstacles": [], "world.obstacle_field": None,
+                                  "world.walls": [], "world.corridor": None})
+    memory = GaitMemory.from_config(cfg)
+    turning = np.array([g in memory.turning for g in memory.patterns.gait_of])
+    count, total = np.zeros(len(seeds)), np.zeros(len(seeds))
+
+    def on_step(step) -> None:
+        count[:] += turning[step.patterns] & step.active
+        total[:] += step.active
+
+    specs = [EpisodeSpec(seed=(cfg.seed, s), randomize=True) for s in seeds]
+    run = run_episodes(cfg, specs, memory, steps=steps, on_step=on_step)
+    heading = math.radians(cfg.start.heading_deg)
+    direction = np.array([math.cos(heading), math.sin(heading)])
+    out = []
+    for i, s in enumerate(seeds):
+        path = run.world.path(i)
+        out.append((s, float(count[i] / max(total[i], 1)),
+                    float((path[-1, 1:3] - path[0, 1:3]) @ direction)))
+    return out
+
+
 def markdown(label: str, rows: Sequence[AvoidRow], wall_s: float | None = None) -> str:
     """Collisions per start pose and per placement kind (near / far), of all episodes."""
     seeds = sorted({r.seed for r in rows})
@@ -167,5 +194,5 @@ def study(config: ExperimentConfig, label: str, seeds: Sequence[int],
     return rows, markdown(label, rows, time.perf_counter() - started)
 
 
-__all__ = ["KINDS", "POSES", "AvoidRow", "Placement", "markdown", "placement",
+__all__ = ["KINDS", "POSES", "AvoidRow", "Placement", "markdown", "open_ground", "placement",
            "placement_config", "run_avoidance", "study"]
