@@ -38,7 +38,6 @@ import numpy as np
 from hexgait.config import ExperimentConfig, TurnSenseConfig
 
 if TYPE_CHECKING:
-    from hexgait.gait.memory import Completions
     from hexgait.gait.patterns import PatternCodec
 
 #: What the stage writes into the distance segment: the codec's encoding of the reading, or
@@ -183,7 +182,8 @@ class TurnSense:
                 cues[i, dist_seg.slice] = self.turn_code
         return cues
 
-    def observe(self, done: Completions, gaits: Sequence[str]) -> None:
+    def observe(self, done: object, gaits: Sequence[str]) -> None:
+        """`done`: the recall's Completions (unused: the gait names say the side)."""
         for scan, gait in zip(self.scans, gaits, strict=True):
             scan.recalled(self.gait_sides.get(gait, 0))
 
