@@ -105,7 +105,8 @@ sensing:
     enabled: false
   turn:
     enabled: true   # the scan (hexgait/gait/turn_sense.py, docs/irregular_turn.md)
-    # 8: sweep the one beam beside the path at the start and every 8 walking recalls (4 of
-    # 270 -> 0 collisions measured, but 60 % turning recalls and a third of the progress on
-    # open ground); 0: no sweep (the turning share stays 0 on open ground)
+    # 8: sweep the one beam beside the path at the start and every 8 walking recalls
+    # (measured, docs/irregular_turn.md: 53 -> 1 collisions of 270 on the target-4 fields,
+    # 17/17 start poses in the basic-motion world; but 60 % turning recalls and a third of
+    # the progress on open ground); 0: no sweep (the turning share stays 0 on open ground)
     sweep_every: 0
