@@ -537,6 +537,9 @@ class TurnSenseConfig(FrozenModel):
     #: path, `sweep_steps` turning recalls to the left, twice that to the right, and back.
     sweep_every: Annotated[Int, Field(ge=0, le=10000)] = 0
     sweep_steps: Annotated[Int, Field(ge=1, le=50)] = 3
+    #: Sweep only if the beam read something (a finite reading, inside its window) in the
+    #: last this many recalls: on open ground it then never sweeps. 0: sweep regardless.
+    sweep_seen_steps: Annotated[Int, Field(ge=0, le=10000)] = 0
 
 
 class SensingConfig(FrozenModel):

@@ -147,3 +147,11 @@ def test_a_sweep_looks_both_ways_and_turns_away_from_what_it_saw():
     sides = drive(scan, [FAR] * 8 + [NEAR] * 10 + [FAR] * 30)
     assert sides[3:8] == [1, 1, -1, -1, -1]  # the beam looks right at the 9th reading
     assert set(sides[8:18]) == {1} and scan.turns == [1]
+
+
+def test_a_sweep_can_wait_for_the_beam_to_see_something():
+    s = TurnSenseConfig(enabled=True, sweep_every=4, sweep_steps=2, sweep_seen_steps=5)
+    scan = TurnScan(s)
+    assert drive(scan, [FAR] * 20) == [0] * 20 and scan.sweeps == 0  # open ground: never
+    sides = drive(scan, [0.7] + [FAR] * 9)  # something in the window (not near) ...
+    assert sides[:8] == [1, 1, -1, -1, -1, -1, 1, 1] and scan.sweeps == 1  # ... look around

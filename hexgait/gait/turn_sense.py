@@ -70,6 +70,7 @@ class TurnScan:
     offset: int = 0  # a sweep's turning recalls so far, signed: where the beam looks
     seen: dict[int, float] = field(default_factory=dict)  # a sweep's blocked readings by side
     sweeps: int = 0  # sweeps started (for studies)
+    since_seen: int = 1 << 30  # recalls since the beam last read anything (a finite reading)
 
     @property
     def first(self) -> int:
@@ -86,11 +87,13 @@ class TurnScan:
     def sense(self, distance_m: float) -> tuple[int, DistanceWrite]:
         s = self.settings
         near = bool(distance_m < s.near_m)  # nan, inf: nothing near
+        self.since_seen = 0 if math.isfinite(distance_m) else self.since_seen + 1
         if self.mode == WALK:
             self.since_turn += 1
             self.walked += 1
             if not near:
-                if not s.sweep_every or self.walked < s.sweep_every:
+                quiet = s.sweep_seen_steps and self.since_seen > s.sweep_seen_steps
+                if not s.sweep_every or self.walked < s.sweep_every or quiet:
                     return 0, "sensed"
                 k = s.sweep_steps
                 self.mode, self.offset, self.seen = SWEEP, 0, {}
