@@ -13,6 +13,7 @@ import argparse
 import math
 import sys
 
+from hexgait.runs import RunFolderError
 from hexgait.study.engine.table import DataError
 from hexgait.study.experiments import targets as tg
 
@@ -30,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     try:
         suite, rows = tg.read_runs(a.runs)
-    except (DataError, OSError) as exc:
+    except (DataError, OSError, RunFolderError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     differ = {c: tg.check_touch_blind(rows, c) for c in a.touch_blind}

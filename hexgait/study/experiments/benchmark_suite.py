@@ -279,14 +279,15 @@ def quick_suite(suite: Suite) -> Suite:
 
 def only_terrains(suite: Suite, names: list[str]) -> Suite:
     """The suite cut to these terrains (`--terrain`), its levels and ladders to what is left
-    of them; ConfigError of one line for a name the suite does not have."""
+    of them; ConfigError of one line for a name the suite does not have. A cut suite has no
+    `quick` section (it may name what was cut; the manifest records the suite as run)."""
     _check_names(suite, "terrains", "--terrain", names)
     keep = {n: suite.terrains[n] for n in suite.terrains if n in names}
     levels = {g: [n for n in v if n in keep] for g, v in suite.levels.items()}
     ladders = {g: {**info, "levels": {n: v for n, v in info["levels"].items() if n in keep}}
                for g, info in suite.ladder_levels.items()}
     return replace(suite, terrains=keep, levels={g: v for g, v in levels.items() if v},
-                   ladder_levels={g: i for g, i in ladders.items() if i["levels"]})
+                   ladder_levels={g: i for g, i in ladders.items() if i["levels"]}, quick={})
 
 
 def only_controllers(suite: Suite, names: list[str]) -> Suite:
@@ -297,7 +298,7 @@ def only_controllers(suite: Suite, names: list[str]) -> Suite:
     _check_names(suite, "controllers", "--controller", names)
     keep = {n: e for n, e in suite.controllers.items() if n in names}
     reference = suite.reference if suite.reference in keep else next(iter(keep))
-    return replace(suite, controllers=keep, reference=reference,
+    return replace(suite, controllers=keep, reference=reference, quick={},
                    controller_files={n: f for n, f in suite.controller_files.items()
                                      if n in keep})
 
@@ -305,7 +306,8 @@ def only_controllers(suite: Suite, names: list[str]) -> Suite:
 def only_faults(suite: Suite, names: list[str]) -> Suite:
     """The suite cut to these fault conditions (`--fault`)."""
     _check_names(suite, "faults", "--fault", names)
-    return replace(suite, faults={n: e for n, e in suite.faults.items() if n in names})
+    return replace(suite, faults={n: e for n, e in suite.faults.items() if n in names},
+                   quick={})
 
 
 def _check_names(suite: Suite, axis: str, option: str, names: list[str]) -> None:

@@ -26,7 +26,9 @@ import numpy as np
 
 from hexgait.config import with_overrides
 from hexgait.gait.switching import turning_gaits
+from hexgait.reading import ConfigError
 from hexgait.runs import read_manifest
+from hexgait.study.engine.plan import first_problem
 from hexgait.study.engine.table import (
     DataError,
     TableSpec,
@@ -63,7 +65,14 @@ def read_runs(run_dirs: Sequence[str | Path]) -> tuple[Suite, Rows]:
         data = manifest.get("suite")
         if not isinstance(data, dict):
             raise DataError(f"{path}: not a benchmark run (no suite in its manifest)")
-        this = parse_suite(data, f"{path}: suite")
+        # `quick` and `reference` do not matter here, and a run cut by hexgait 0.x before
+        # cuts dropped them recorded ones that may name what was cut
+        names = list(data.get("controllers") or {})
+        data = {**data, "quick": {}, "reference": names[0] if names else None}
+        try:
+            this = parse_suite(data, f"{path}: suite")
+        except ConfigError as exc:
+            raise DataError(first_problem(exc)) from None
         if suite is None:
             suite = this
         elif _shape(this) != _shape(suite):
