@@ -15,7 +15,7 @@ from hexgait.study.experiments import targets as tg
 SUITE = {
     "name": "t", "seeds": 4, "first_seed": 500, "chunk_size": 4, "duration_s": 1.5,
     "reference": "tripod", "base": {"world.obstacles": []},
-    "controllers": {"irregular": {"config_file": "../irregular.yaml"},
+    "controllers": {"walsh_high": {"config_file": "../rough/walsh_high.yaml"},
                     "tripod": {"controller.kind": "tripod", "simulation.phase_s": 0.25}},
     "terrains": {"flat": {"world.terrain.kind": "flat"}},
     "faults": {"none": {}, "touch2_every": {"sensors.touch_faults.reversed": 2,
@@ -26,26 +26,26 @@ SUITE = {
 
 @pytest.fixture(scope="module")
 def parts(tmp_path_factory):
-    """The tiny suite in three runs: the tripod both fault-free and faulty, the memory."""
+    """The tiny suite in two runs: the tripod, then walsh_high (its mismatch reads touch)."""
     from hexgait.study.experiments.benchmark_suite import default_suite_path
 
     out = tmp_path_factory.mktemp("runs")
     suite = bench.parse_suite(SUITE, "suite", folder=default_suite_path().parent)
     runs = [bench.run_benchmark(bench.only_controllers(suite, [c]), out, echo=lambda _: None)
-            for c in ("tripod", "irregular")]
+            for c in ("tripod", "walsh_high")]
     return suite, runs
 
 
 def test_a_suite_run_in_parts_reads_back_whole_and_the_tripod_is_touch_blind(parts):
     _, runs = parts
     whole, rows = tg.read_runs(runs)
-    assert set(whole.controllers) == {"tripod", "irregular"}
+    assert set(whole.controllers) == {"tripod", "walsh_high"}
     assert sorted({r["seed"] for r in rows}) == [500, 501, 502, 503]  # held out: first_seed
     assert len(rows) == 2 * 2 * 4
     # the tripod reads no touch: its faulty episodes are its fault-free ones, value for value
     assert tg.check_touch_blind(rows, "tripod") == 0
-    # ... while the memory's differ (its cue holds touch): the check can fail
-    assert tg.check_touch_blind(rows, "irregular") > 0
+    # ... while a memory that believes its switches walks otherwise: the check can fail
+    assert tg.check_touch_blind(rows, "walsh_high") > 0
     with pytest.raises(DataError, match="is in two of the runs"):
         tg.read_runs([runs[0], runs[0]])
 

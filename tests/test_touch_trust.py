@@ -122,12 +122,15 @@ def test_config_bounds():
 
 def test_cue_flip_table(memory):
     """The memory alone: the touch element changes no recalled next pose (as in walsh63),
-    the mismatch segment changes 11 of 12: on at F1..F3 and T1..T4, off at R1..R4."""
+    the mismatch segment changes 14 of 16: on at F1, F3 and both turns' T1..T4, off at
+    R1..R4 (measured with turn_right in the table; 11 of 12 without it)."""
     table = touch_use.cue_flip_table(memory)["variants"]
     for name in ("touch reversed", "touch 0", "touch +1", "touch -1"):
         assert table[name]["changed"] == 0
     assert table["mismatch off"]["which"] == ["R1", "R2", "R3", "R4"]
-    assert table["mismatch on"]["changed"] == 7 and table["mismatch on"]["changed_gait"] >= 4
+    assert table["mismatch on"]["which"] == ["F1", "F3", "T1", "T2", "T3", "T4", "T1R", "T2R",
+                                             "T3R", "T4R"]
+    assert table["mismatch on"]["changed_gait"] >= 4
     # the neutral cue of a rough pattern is its forward neighbour's: the pose changes
     cue = memory.cue_of(8)
     angles = memory.codec.decode_angles(cue[memory.codec.current_angles.slice])

@@ -10,7 +10,7 @@ import pytest
 from hexgait.config import TurnSenseConfig, load_config, with_overrides
 from hexgait.gait.memory import GaitMemory
 from hexgait.gait.patterns import start_joint_angles
-from hexgait.gait.turn_sense import TurnScan
+from hexgait.gait.turn_sense import TurnScan, TurnSense
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import EpisodeSpec
 from hexgait.sim.worlds import PathFrame
@@ -113,7 +113,7 @@ def test_a_box_to_the_left_turns_right_and_its_mirror_left(side, turn):
     specs = [EpisodeSpec(seed=(0, 1), joint_angles=start_joint_angles("F1", config.gaits,
                                                                       memory.codec))]
     run = run_episodes(config, specs, memory, steps=55)
-    (stage,) = memory.stages
+    stage = next(s for s in memory.stages if isinstance(s, TurnSense))
     assert stage.scans[0].turns[:1] == [turn]
     assert not run.world.collided[0] and not run.world.fell[0]
 

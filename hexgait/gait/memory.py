@@ -80,7 +80,8 @@ class GaitMemory:
         matrix = associatron.learn(patterns.matrix, config.memory.learning,
                                    zero_diagonal=config.memory.zero_diagonal)
         return cls(config.memory, codec, tuple(config.gaits), patterns, matrix,
-                   turning_gaits(config.gaits, config.layout), stages_of(config, codec))
+                   turning_gaits(config.gaits, config.layout),
+                   stages_of(config.sensing, config.gaits, codec))
 
     @property
     def size(self) -> int:

@@ -15,10 +15,9 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig
+from hexgait.config import GaitConfig, SensingConfig
 
 if TYPE_CHECKING:
-    from hexgait.gait.memory import Completions
     from hexgait.gait.patterns import PatternCodec
 
 
@@ -34,23 +33,25 @@ class SensingStage(Protocol):
         the sensed state (angles (B, 12) rad, touch (B, 6), distance (B,) m). May edit
         `cues` in place and return it."""
 
-    def observe(self, done: Completions, gaits: Sequence[str]) -> None:
-        """What was recalled from the cues, and the gait of each nearest stored pattern."""
+    def observe(self, done: object, gaits: Sequence[str]) -> None:
+        """What was recalled from the cues (the memory's `Completions`: typed loosely, as
+        the memory imports this module) and the gait of each nearest stored pattern."""
 
 
-def stages_of(config: ExperimentConfig, codec: PatternCodec) -> tuple[SensingStage, ...]:
-    """The stages `config.sensing` switches on, in the order they run: touch trust first
-    (it cleans the touch and mismatch segments), then the turn (it reads the distance)."""
+def stages_of(sensing: SensingConfig, gaits: Sequence[GaitConfig], codec: PatternCodec
+              ) -> tuple[SensingStage, ...]:
+    """The stages `sensing` (a config's `sensing` section) switches on, in the order they
+    run: touch trust first (it cleans the touch and mismatch segments), then the turn (it
+    reads the distance; `gaits` say which side each turning gait turns to)."""
     stages: list[SensingStage] = []
-    sensing = config.sensing
     if sensing.touch.enabled:
         from hexgait.gait.touch_trust import TouchTrust
 
-        stages.append(TouchTrust.from_config(config, codec))
+        stages.append(TouchTrust.from_parts(sensing.touch, codec))
     if sensing.turn.enabled:
         from hexgait.gait.turn_sense import TurnSense
 
-        stages.append(TurnSense.from_config(config, codec))
+        stages.append(TurnSense.from_parts(sensing.turn, gaits, codec))
     return tuple(stages)
 
 

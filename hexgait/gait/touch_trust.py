@@ -35,7 +35,6 @@ from hexgait.config import ExperimentConfig, TouchTrustConfig
 from hexgait.names import LEGS, joint_index
 
 if TYPE_CHECKING:
-    from hexgait.gait.memory import Completions
     from hexgait.gait.patterns import PatternCodec
 
 LIFTS = [joint_index(leg, "lift") for leg in LEGS]
@@ -58,9 +57,15 @@ class TouchTrust:
 
     @classmethod
     def from_config(cls, config: ExperimentConfig, codec: PatternCodec) -> TouchTrust:
+        return cls.from_parts(config.sensing.touch, codec)
+
+    @classmethod
+    def from_parts(cls, settings: TouchTrustConfig, codec: PatternCodec) -> TouchTrust:
+        """The stage of `sensing.touch` for the layout of `codec` (which needs a mismatch
+        segment: the stage writes it)."""
         if codec.mismatch is None:
             raise ValueError("sensing.touch needs a layout with a mismatch segment")
-        stage = cls(config.sensing.touch, codec)
+        stage = cls(settings, codec)
         stage.reset(1)
         return stage
 
@@ -120,7 +125,7 @@ class TouchTrust:
         cues[:, self.codec.mismatch.slice] = self.codec.mismatch_code(passing.astype(int))
         return cues
 
-    def observe(self, done: Completions, gaits: Sequence[str]) -> None:
+    def observe(self, done: object, gaits: Sequence[str]) -> None:
         """Nothing: the stage reads the sensors, not what was recalled."""
 
 

@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig, TurnSenseConfig
+from hexgait.config import ExperimentConfig, GaitConfig, TurnSenseConfig
 
 if TYPE_CHECKING:
     from hexgait.gait.patterns import PatternCodec
@@ -164,9 +164,15 @@ class TurnSense:
 
     @classmethod
     def from_config(cls, config: ExperimentConfig, codec: PatternCodec) -> TurnSense:
-        sides = {g.name: int(g.side) for g in config.gaits}
-        turning = [g.distance_m for g in config.gaits if g.side != 0]
-        return cls(config.sensing.turn, codec, sides, min(turning))
+        return cls.from_parts(config.sensing.turn, config.gaits, codec)
+
+    @classmethod
+    def from_parts(cls, settings: TurnSenseConfig, gaits: Sequence[GaitConfig],
+                   codec: PatternCodec) -> TurnSense:
+        """The stage of `sensing.turn` for a gait table (each gait's `side`) and its layout."""
+        sides = {g.name: int(g.side) for g in gaits}
+        turning = [g.distance_m for g in gaits if g.side != 0]
+        return cls(settings, codec, sides, min(turning))
 
     def reset(self, batch: int) -> None:
         self.scans = [TurnScan(self.settings) for _ in range(batch)]
