@@ -106,6 +106,9 @@ sensing:
     lifted_max: 1           # two lifted feet touching at once: two reversed switches, mostly
     confirm_count: 3        # of the last 6 recalls (docs/irregular_touch.md: a random third
     confirm_window: 6       # of reversals confirms spuriously at 2 of 4, in the corridor too)
+    stance_free_max: 0      # evidence only with every standing foot down: on a slope a lifted
+                            # foot touches with a standing one free, and the high step there
+                            # tips the robot over backwards (docs/irregular.md, "Slopes")
   turn:
     enabled: true   # the scan (hexgait/gait/turn_sense.py, docs/irregular_turn.md)
     # 8: sweep the one beam beside the path at the start and every 8 walking recalls

@@ -140,10 +140,11 @@ def test_cue_flip_table(memory):
 
 def test_closed_loop_steps_and_faulty_flat(config):
     """Stairs at 1.5x the foot clearance without faults: touch changes the recalled pose in
-    a fifth of the recalls or more (measured 0.28 over 8 seeds); flat ground with 2
-    switches reversed at every recall: no turning, no fall."""
+    a tenth of the recalls or more (target 2; measured 0.147 over these 3 seeds with the
+    shipped stance_free_max 0); flat ground with 2 switches reversed at every recall: no
+    turning, no fall."""
     steps = touch_use.loop_row(config, "irregular", "steps_up_1.5x", "none", seeds=3)
-    assert steps["touch_changed"] >= 0.15 and steps["rough_share"] >= 0.15
+    assert steps["touch_changed"] >= 0.10 and steps["rough_share"] >= 0.10
     flat = touch_use.loop_row(config, "irregular", "flat", "touch2_every", seeds=3)
     assert flat["turn_share"] < 0.05 and flat["falls"] == 0 and flat["success"] == 1.0
 
@@ -181,14 +182,18 @@ def test_the_counterfactual_does_not_change_the_walk(config):
 def test_one_switch_reversed_at_every_recall_and_the_across_rule(config, memory):
     """The shipped rule's known weakness (docs/irregular_touch.md): one switch reversed at
     every recall looks like stairs (a lifted foot touching, the standing feet as on flat
-    ground), measured 0.59 of the recalls passing on flat ground. stance_free_min 1 (a
+    ground), measured 0.59 of the recalls passing on flat ground with stance_free_max 1 and
+    0.16 with the shipped 0 (the lone free standing foot no longer passes). stance_free_min 1 (a
     confirmation needs a loaded standing foot free beside it) closes that, measured 0.000,
     but it also rejects stairs whose only free standing foot is the rear one (these
     synthetic ones: 0.000), and in the loop it halves the use of touch on stairs (0.073 of
     the recalls against 0.149), so it is not shipped."""
     one = TouchFaults(1, 1, None, "periodic")
-    passing, _ = _run(config, memory, 200, 40, _unloaded_rear, one)
+    loose = with_overrides(config, {"sensing.touch.stance_free_max": 1})
+    passing, _ = _run(loose, memory, 200, 40, _unloaded_rear, one)
     assert passing.mean() > 0.3
+    passing, _ = _run(config, memory, 200, 40, _unloaded_rear, one)
+    assert 0.05 < passing.mean() < 0.3
     across = with_overrides(config, {"sensing.touch.stance_free_min": 1})
     passing, _ = _run(across, memory, 200, 40, _unloaded_rear, one)
     assert passing.mean() < 0.01

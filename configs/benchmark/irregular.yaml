@@ -1,8 +1,8 @@
 # Issue 22's benchmark (docs/irregular.md): the memory of configs/irregular.yaml against the
 # blind gaits of the default suite (the tripod at the paper's lift and at 41 degrees, the CPG;
 # their tuned settings, configs/benchmark/tuned.yaml), on the default suite's worlds and the
-# ladder levels where the controllers part, under no faults and 2 reversed touch sensors at a
-# random third of the steps and at every step. 30 seeds held out from the study that chose
+# ladder levels where the controllers part, under no faults and 1 or 2 reversed touch sensors
+# at a random third of the steps and at every step. 30 seeds held out from the study that chose
 # the memory (it used seeds below 100): 500..529.
 name: irregular
 seeds: 30
@@ -74,6 +74,14 @@ faults:
     sensors.touch_faults.interval_steps: 3
   touch2_every:             # 2 touch sensors reversed at every step (legs drawn each step)
     sensors.touch_faults.reversed: 2
+    sensors.touch_faults.model: periodic
+    sensors.touch_faults.interval_steps: 1
+  touch1_random:            # 1 touch sensor reversed at a random third of the steps
+    sensors.touch_faults.reversed: 1
+    sensors.touch_faults.model: random
+    sensors.touch_faults.interval_steps: 3
+  touch1_every:             # 1 touch sensor reversed at every step
+    sensors.touch_faults.reversed: 1
     sensors.touch_faults.model: periodic
     sensors.touch_faults.interval_steps: 1
 quick:

@@ -58,6 +58,17 @@ class Completions:
                           None if self.targets is None else self.targets[i])
 
 
+def _active_overlap(states: np.ndarray, chosen: np.ndarray) -> np.ndarray:
+    """The overlap of each recalled state with its nearest stored pattern over the elements
+    that pattern stores: a 0 in a stored pattern is the Associatron's "unknown", as in a cue
+    (a walking gait's side segment: only turns have a side), so what a recall puts there is
+    no mismatch, and a recall that reproduces every stored element is 1.0. For patterns of
+    +-1 only (the paper's) this is the overlap over all N."""
+    known = chosen != 0
+    return ((states.astype(np.int64) * chosen).sum(axis=1) / np.maximum(known.sum(axis=1), 1)
+            ).astype(np.float64)
+
+
 @dataclass(frozen=True)
 class GaitMemory:
     """The memory and the parts of the config it was made from, cut once by `from_config`:
@@ -110,6 +121,8 @@ class GaitMemory:
                 self.matrix, cues, tol=mem.tolerance, max_steps=mem.max_recall_steps,
                 clamp=mem.recall == "clamped")
         similarity, nearest = associatron.nearest_pattern_batch(states, stored)
+        if not stored.all():
+            similarity = _active_overlap(states, stored[nearest])
         seg = self.codec.next_angles
         next_similarity = (states[:, seg.slice].astype(float)
                            * stored[nearest, seg.slice]).sum(axis=1) / seg.size
