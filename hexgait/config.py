@@ -1215,7 +1215,9 @@ def with_overrides(config: ExperimentConfig, overrides: Mapping[str, Any],
                     raise ConfigError([f"{source}: {where}: no such config key (allowed: "
                                        f"{allowed})"])
                 if last:
-                    node[part] = value
+                    # a copy: a later dotted key may write into this section, and the
+                    # caller's value (a suite's controller section, say) must not change
+                    node[part] = copy.deepcopy(value)
                 else:
                     node = node[part]
             elif isinstance(node, list):
@@ -1223,7 +1225,7 @@ def with_overrides(config: ExperimentConfig, overrides: Mapping[str, Any],
                     raise ConfigError([f"{source}: {where}: expected a list index 0.."
                                        f"{len(node) - 1}"])
                 if last:
-                    node[int(part)] = value
+                    node[int(part)] = copy.deepcopy(value)
                 else:
                     node = node[int(part)]
             else:
@@ -1235,7 +1237,7 @@ def with_overrides(config: ExperimentConfig, overrides: Mapping[str, Any],
         node = given
         for part in parents:
             node = node.setdefault(part, {}) if isinstance(node.get(part, {}), dict) else {}
-        node[last] = value
+        node[last] = copy.deepcopy(value)  # later keys write into it: never the caller's
     _follow_control_period(data, base, given)
     return config_from_mapping(data, source)
 # ---------------------------------------------------------------------------------------------

@@ -4,10 +4,12 @@ ones, and are the same episodes where both were run; the verdicts on synthetic r
 
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
 
+from hexgait.config import with_overrides
 from hexgait.study.engine.table import DataError
 from hexgait.study.experiments import benchmark as bench
 from hexgait.study.experiments import targets as tg
@@ -109,3 +111,21 @@ def test_fault_cells_below_the_tripod_and_the_open_ground_turning_share():
     assert [(r["terrain"], r["memory"], r["tripod"]) for r in f["below"]] == [
         ("steps", 0.7, 1.0)]
     assert math.isclose(f["turning_share"]["touch2_every"], 0.02) and f["falls"] == 1
+
+
+def test_a_fault_free_point_stays_fault_free_after_a_faulty_one_wrote_into_its_section():
+    """A controller from a config file carries whole sections (configs/irregular.yaml has
+    `sensors`); a fault's dotted keys (sensors.touch_faults.*) laid over it must not write
+    into the suite's copy, or every later fault-free point inherits the faults (measured:
+    irregular's fault-free slope cell walked with a random third of reversals)."""
+    from hexgait.study.experiments.benchmark_suite import default_suite_path
+
+    suite = bench.parse_suite({**SUITE, "controllers": {"irregular": {
+        "config_file": "../irregular.yaml"}}, "reference": "irregular"}, "suite",
+        folder=default_suite_path().parent)
+    assert "sensors" in suite.controllers["irregular"]
+    before = json.dumps(suite.controllers, sort_keys=True)
+    plan = bench.plan_suite(suite)
+    assert json.dumps(suite.controllers, sort_keys=True) == before
+    faults = [with_overrides(plan.base, p).sensors.touch_faults.reversed for p in plan.points]
+    assert faults == [0, 2]
