@@ -109,6 +109,9 @@ sensing:
     stance_free_max: 0      # evidence only with every standing foot down: on a slope a lifted
                             # foot touches with a standing one free, and the high step there
                             # tips the robot over backwards (docs/irregular.md, "Slopes")
+    strong_count: 7         # off (7 feet can never disagree): on a slope two reversed switches
+                            # make the 4 disagreements that confirmed alone, and the high step
+                            # tipped the robot over (docs/irregular.md, "Slopes")
   turn:
     enabled: true   # the scan (hexgait/gait/turn_sense.py, docs/irregular_turn.md)
     # 8: sweep the one beam beside the path at the start and every 8 walking recalls

@@ -34,6 +34,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--flips", action="store_true", help="the memory-alone cue-flip table")
     ap.add_argument("--seeds", type=int, default=8)
+    ap.add_argument("--first-seed", type=int, default=0,
+                    help="episode seeds from here (500: the held-out seeds of docs/irregular.md)")
     ap.add_argument("--config", nargs="+", default=["walsh_high", "irregular", "tripod"],
                     choices=list(CONFIGS))
     ap.add_argument("--terrain", nargs="+", default=["flat", "steps_up_1.5x"],
@@ -66,12 +68,13 @@ def main() -> None:
             cfg = with_overrides(cfg, over)
         for t in args.terrain:
             for f in args.fault:
-                r = touch_use.loop_row(cfg, name, t, f, args.seeds)
+                r = touch_use.loop_row(cfg, name, t, f, args.seeds, first_seed=args.first_seed)
                 tc = "" if r["touch_changed"] is None else f"{r['touch_changed']:.3f}"
                 print(f"| {name} | {t} | {f} | {r['success']:.2f} | {r['progress_m']:.3f} | "
                       f"{r['falls']} | {r['turn_share']:.3f} | {r['rough_share']:.3f} | {tc} |",
                       flush=True)
-    print(f"seeds 0..{args.seeds - 1}, wall {time.time() - t0:.0f} s")
+    print(f"seeds {args.first_seed}..{args.first_seed + args.seeds - 1}, "
+          f"wall {time.time() - t0:.0f} s")
 
 
 if __name__ == "__main__":

@@ -152,15 +152,17 @@ def test_closed_loop_steps_and_faulty_flat(config):
 def test_more_disagreements_than_two_reversals_can_make_confirm(config, memory):
     """Two switches reversed at every recall: on flat ground (at most one foot really
     disagrees) nothing passes, on stairs (a lifted foot touching while the rear one is
-    unloaded: two) a recall with four disagreeing feet confirms alone (strong_count)."""
+    unloaded: two) a recall with four disagreeing feet confirms alone (strong_count 4; off
+    in configs/irregular.yaml, docs/irregular.md "Slopes": a slope makes the same four)."""
     every = TouchFaults(2, 1, None, "periodic")
-    passing, _ = _run(config, memory, 200, 40, _front_stumbles, every)
+    strong = with_overrides(config, {"sensing.touch.strong_count": 4})
+    passing, _ = _run(strong, memory, 200, 40, _front_stumbles, every)
     off = with_overrides(config, {"sensing.touch.strong_count": 7})
     passing_off, _ = _run(off, memory, 200, 40, _front_stumbles, every)
     # measured: 0.57 of the recalls pass with the rule, 0.002 without (the noise gate
     # closes); flat ground under the same faults: 0.001 either way
     assert passing.mean() > 0.4 and passing_off.mean() < 0.02
-    flat, _ = _run(config, memory, 200, 40, _unloaded_rear, every)
+    flat, _ = _run(strong, memory, 200, 40, _unloaded_rear, every)
     assert flat.mean() < 0.01
 
 

@@ -144,8 +144,9 @@ class Counterfactual:
 
 
 def loop_row(config: ExperimentConfig, label: str, terrain: str, fault: str, seeds: int,
-             threads: int | None = 1) -> dict[str, Any]:
-    """One (controller, terrain, fault) cell over `seeds` episodes of DURATION_S."""
+             threads: int | None = 1, first_seed: int = 0) -> dict[str, Any]:
+    """One (controller, terrain, fault) cell over `seeds` episodes of DURATION_S, episode
+    seeds first_seed .. first_seed + seeds - 1."""
     from hexgait.gait.baselines import build_controller
     from hexgait.gait.sensors import SensorFaults
     from hexgait.sim.runner import run_episodes
@@ -155,7 +156,7 @@ def loop_row(config: ExperimentConfig, label: str, terrain: str, fault: str, see
                                   "sensors.touch_faults": FAULTS[fault]})
     faults = SensorFaults.from_config(cfg.sensors)
     specs = [EpisodeSpec(seed=(cfg.seed, s), faults=faults, randomize=True)
-             for s in range(seeds)]
+             for s in range(first_seed, first_seed + seeds)]
     memory = (Counterfactual(GaitMemory.from_config(cfg))
               if cfg.controller.kind == "associatron" else build_controller(cfg))
     steps = steps_lasting(DURATION_S, cfg.simulation.phase_s)
