@@ -61,6 +61,14 @@ def main(argv: list[str] | None = None) -> int:
               f"{v['blind']['cot_median']:.2f} | {v['cot_ratio_paired']:.3f} "
               f"[{lo:.3f}, {hi:.3f}] | {v['cot_ratio_of_medians']:.3f} | "
               f"{'yes' if v['cot_target_met'] else 'no'} |")
+    print("\nWhat the course costs over flat ground (paired CoT ratio flat / mixed, seed by "
+          "seed): the lowest ratio to its own course CoT a controller walking that gait "
+          "could reach by sensing the ground\n")
+    print("| controller | pairs | flat / mixed [95 %] |")
+    print("|---|---:|---|")
+    for c in [a.memory, *a.blind]:
+        b = tg.flat_bound(rows, c)
+        print(f"| {c} | {b['pairs']} | {b['ratio']:.3f} [{b['ci_low']:.3f}, {b['ci_high']:.3f}] |")
     f = tg.fault_target(suite, rows, a.memory, "tripod", tg.turning_of(suite, a.memory))
     print(f"\n## Target 3: touch faults\n\nfalls of {a.memory} (all cells): {f['falls']}; "
           "turning share on flat ground: " + ", ".join(

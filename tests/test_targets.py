@@ -129,3 +129,11 @@ def test_a_fault_free_point_stays_fault_free_after_a_faulty_one_wrote_into_its_s
     assert json.dumps(suite.controllers, sort_keys=True) == before
     faults = [with_overrides(plan.base, p).sensors.touch_faults.reversed for p in plan.points]
     assert faults == [0, 2]
+
+
+def test_the_flat_ground_bound_is_the_paired_cost_ratio():
+    rows = ([_row("g", "flat", "none", s, 1, cot=3.0) for s in range(5)]
+            + [_row("g", "mixed", "none", s, 1, cot=3.0 / (0.9 + 0.01 * (s - 2)))
+               for s in range(5)])
+    b = tg.flat_bound(rows, "g")
+    assert b["pairs"] == 5 and 0.89 < b["ratio"] < 0.91 and b["ci_low"] < 0.9 < b["ci_high"]

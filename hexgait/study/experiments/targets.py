@@ -227,6 +227,22 @@ def mixed_target(rows: Rows, memory: str, blind: Sequence[str], terrain: str = "
     return out
 
 
+def flat_bound(rows: Rows, controller: str, flat: str = "flat", terrain: str = "mixed",
+               fault: str = "none") -> dict[str, float]:
+    """What the mixed course costs a controller over flat ground, seed by seed: the paired
+    ratio of its cost of transport on `flat` to that on `terrain` (geometric mean, with its
+    interval). A controller that walked this gait, at this timing, over the course as if it
+    were flat would reach this ratio of the gait's course CoT and no lower: sensing the
+    ground can remove the course's penalty, not the gait's own cost."""
+    f = {r["seed"]: r["cost_of_transport"] for r in _cell(rows, controller, flat, fault)}
+    pairs = [(f[r["seed"]], r["cost_of_transport"]) for r in _cell(rows, controller, terrain,
+                                                                    fault)
+             if r["cost_of_transport"] and f.get(r["seed"])]
+    ratio = paired_mean([math.log(a) for a, _ in pairs], [math.log(b) for _, b in pairs])
+    return {"pairs": len(pairs), "ratio": math.exp(ratio.diff),
+            "ci_low": math.exp(ratio.ci_low), "ci_high": math.exp(ratio.ci_high)}
+
+
 def fault_target(suite: Suite, rows: Rows, memory: str, tripod: str,
                  turning: frozenset[str], open_ground: str = "flat",
                  clean: str = "none") -> dict[str, Any]:
@@ -265,5 +281,15 @@ def turning_of(suite: Suite, controller: str) -> frozenset[str]:
     return turning_gaits(config.gaits, config.layout)
 
 
-__all__ = ["COT_SHARE", "TURNING_LIMIT", "check_touch_blind", "fault_target",
-           "fill_touch_blind", "ladder_target", "mixed_target", "read_runs", "turning_of"]
+__all__ = [
+    "COT_SHARE",
+    "TURNING_LIMIT",
+    "check_touch_blind",
+    "fault_target",
+    "fill_touch_blind",
+    "flat_bound",
+    "ladder_target",
+    "mixed_target",
+    "read_runs",
+    "turning_of",
+]
