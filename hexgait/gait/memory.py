@@ -137,19 +137,32 @@ class GaitMemory:
         """What the memory recalls for B sensed states: angles (B, 12) rad, touch (B, 6),
         distance (B,) m. The front end's stages, if any, rewrite the cues first and see
         what was recalled after."""
+        cues = self.sensed_cues(angles, touch, distance_m)
+        done = self.recall_batch(cues)
+        self.after_recall(done)
+        return done
+
+    def sensed_cues(self, angles: np.ndarray, touch: np.ndarray, distance_m: np.ndarray
+                    ) -> np.ndarray:
+        """The cues (B, N) the memory recalls from: the codec's encoding of the sensed
+        states, rewritten by the front end's stages in order. The stages keep state: call
+        it once a recall, then `after_recall` with what was recalled."""
         cues = self.codec.encode_states(angles, touch, distance_m)
         if not self.stages:
-            return self.recall_batch(cues)
+            return cues
         angles = np.asarray(angles, dtype=float)
         touch = np.asarray(touch, dtype=bool)
         distance_m = np.asarray(distance_m, dtype=float)
         for stage in self.stages:
             cues = stage.cue(cues, angles, touch, distance_m)
-        done = self.recall_batch(cues)
-        gaits = [self.patterns.gait_of[i] for i in done.nearest]
-        for stage in self.stages:
-            stage.observe(done, gaits)
-        return done
+        return cues
+
+    def after_recall(self, done: Completions) -> None:
+        """Show the front end's stages what was recalled (and each nearest pattern's gait)."""
+        if self.stages:
+            gaits = [self.patterns.gait_of[i] for i in done.nearest]
+            for stage in self.stages:
+                stage.observe(done, gaits)
 
     def complete(self, state: RobotState) -> Completion:
         """What the memory recalls for one sensed robot state: a batch of one, so a robot

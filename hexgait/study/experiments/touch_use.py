@@ -121,19 +121,12 @@ class Counterfactual:
 
     def complete_batch(self, angles, touch, distance_m) -> Completions:
         mem = self.memory
-        cues = mem.codec.encode_states(angles, touch, distance_m)
-        angles = np.asarray(angles, dtype=float)
-        touch = np.asarray(touch, dtype=bool)
-        distance_m = np.asarray(distance_m, dtype=float)
-        for stage in mem.stages:
-            cues = stage.cue(cues, angles, touch, distance_m)
+        cues = mem.sensed_cues(angles, touch, distance_m)
         done = mem.recall_batch(cues)
-        blind = mem.recall_batch(neutral_cues(mem.codec, cues, angles))
+        blind = mem.recall_batch(neutral_cues(mem.codec, cues, np.asarray(angles, dtype=float)))
         self.changed.append(~_same_pose(mem.codec.decode_next(done.states),
                                         mem.codec.decode_next(blind.states)))
-        gaits = [mem.patterns.gait_of[i] for i in done.nearest]
-        for stage in mem.stages:
-            stage.observe(done, gaits)
+        mem.after_recall(done)
         return done
 
     def pattern_name(self, index: int) -> str:
