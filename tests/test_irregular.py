@@ -35,7 +35,10 @@ def test_every_stored_pattern_is_a_fixed_point_and_its_cue_completes_it():
 def test_e1_random_poses_complete_within_ten_recalls(tmp_path):
     from hexgait.study.experiments.recall import run_recall
 
-    config = with_overrides(load_config(IRREGULAR), {"experiments.recall.poses": 12})
+    # 40 of E1's 100 poses, 32 and 34 among them: their pitched start reads the ground as
+    # near, and the turn it starts must end at a walking pose (else a one-step mixture:
+    # this fails with TurnSense.MAX_CARRY = 0)
+    config = with_overrides(load_config(IRREGULAR), {"experiments.recall.poses": 40})
     run = run_recall(config, tmp_path, echo=lambda _: None)
     manifest = json.loads((run / "manifest.json").read_text())
     (claim,) = manifest["claims"]

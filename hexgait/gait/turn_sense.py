@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from hexgait.config import ExperimentConfig, GaitConfig, TurnSenseConfig
+from hexgait.gait.patterns import gait_pose_angles
 
 if TYPE_CHECKING:
     from hexgait.gait.patterns import PatternCodec
@@ -152,15 +153,25 @@ class TurnSense:
     """The sensing stage (`gait.sensing.SensingStage`) of `sensing.turn`: a `TurnScan` per
     episode, writing the side and distance segments of each cue."""
 
+    #: At most this many recalls a finished turn is carried on to reach a walking pose (a
+    #: turning cycle has four poses).
+    MAX_CARRY = 4
+
     def __init__(self, settings: TurnSenseConfig, codec: PatternCodec,
-                 gait_sides: dict[str, int], turn_distance_m: float) -> None:
+                 gait_sides: dict[str, int], turn_distance_m: float,
+                 walking_codes: frozenset[bytes] = frozenset()) -> None:
         if codec.side is None:
             raise ValueError("sensing.turn needs a side segment in layout.segments")
         self.settings = settings
         self.codec = codec
         self.gait_sides = gait_sides
         self.turn_code = codec.encode_distance(turn_distance_m)
+        #: the current angle codes of the walking gaits' poses: a turn ends cleanly only
+        #: there (elsewhere a cue with no side is between a turning and a walking pattern,
+        #: and the recall mixes them for a step)
+        self.walking_codes = walking_codes
         self.scans: list[TurnScan] = []
+        self.carried: list[tuple[int, int]] = []  # per episode: (side last written, carries)
 
     @classmethod
     def from_config(cls, config: ExperimentConfig, codec: PatternCodec) -> TurnSense:
@@ -172,10 +183,13 @@ class TurnSense:
         """The stage of `sensing.turn` for a gait table (each gait's `side`) and its layout."""
         sides = {g.name: int(g.side) for g in gaits}
         turning = [g.distance_m for g in gaits if g.side != 0]
-        return cls(settings, codec, sides, min(turning))
+        walking = frozenset(codec.encode_angles(a[None])[0].tobytes()
+                            for g in gaits if g.side == 0 for a in gait_pose_angles(codec, g))
+        return cls(settings, codec, sides, min(turning), walking)
 
     def reset(self, batch: int) -> None:
         self.scans = [TurnScan(self.settings) for _ in range(batch)]
+        self.carried = [(0, 0)] * batch
 
     def cue(self, cues: np.ndarray, angles: np.ndarray, touch: np.ndarray,
             distance_m: np.ndarray) -> np.ndarray:
@@ -186,7 +200,15 @@ class TurnSense:
         assert side_seg is not None
         for i, scan in enumerate(self.scans):
             side, write = scan.sense(float(distance_m[i]))
-            cues[i, side_seg.slice] = self.codec.side_code(side, cues[i, angle_seg.slice])
+            last, carries = self.carried[i]
+            pose = cues[i, angle_seg.slice]
+            if (side == 0 and last != 0 and carries < self.MAX_CARRY and self.walking_codes
+                    and pose.tobytes() not in self.walking_codes):
+                side, write, carries = last, "turn", carries + 1  # on to a walking pose
+            else:
+                carries = 0
+            self.carried[i] = (side, carries)
+            cues[i, side_seg.slice] = self.codec.side_code(side, pose)
             if write == "turn":
                 cues[i, dist_seg.slice] = self.turn_code
         return cues
