@@ -62,14 +62,17 @@ class LoggingMemory:
         return self.memory.complete(state)
 
     def reset(self, batch: int) -> None:
-        """The log keeps every batch; the memory has nothing to reset."""
+        """The log keeps every batch; the memory's sensing stages start afresh."""
         self.memory.reset(batch)
 
     def complete_batch(self, angles, touch, distance_m) -> Completions:
-        cues = self.memory.codec.encode_states(angles, touch, distance_m)
+        # the cues the memory recalls from: after its sensing stages, if it has any
+        cues = self.memory.sensed_cues(angles, touch, distance_m)
         self.steps.append(SensedStep(np.array(angles, copy=True), np.array(touch, copy=True),
-                                     np.array(distance_m, copy=True), cues))
-        return self.memory.recall_batch(cues)
+                                     np.array(distance_m, copy=True), cues.copy()))
+        done = self.memory.recall_batch(cues)
+        self.memory.after_recall(done)
+        return done
 
     def pattern_name(self, index: int) -> str:
         return self.memory.pattern_name(index)
