@@ -38,8 +38,10 @@ def main(argv: list[str] | None = None) -> int:
     rows = tg.fill_touch_blind(rows, a.touch_blind, list(suite.faults))
     print(f"# Targets of suite `{suite.name}` ({suite.seeds} seeds from {suite.first_seed}; "
           f"{len(rows)} rows)\n")
-    print("Touch-blind check (episodes under a touch fault that differ from the fault-free "
-          "ones, where both were run): " + ", ".join(f"{c} {n}" for c, n in differ.items()))
+    print("Touch-blind check (episodes run under a touch fault that differ from the same "
+          "cell and seed fault-free): " + ", ".join(
+              f"{c} {d} of {n}" + (" (none run under a fault: unchecked)" if not n else "")
+              for c, (n, d) in differ.items()))
     print("\n## Target 1: ladders (fault-free; highest level passed at "
           f"{100 * suite.pass_rate:.0f} %)\n")
     print(f"| ladder | {a.memory} | best blind | by | verdict | success % by level |")

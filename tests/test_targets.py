@@ -45,9 +45,10 @@ def test_a_suite_run_in_parts_reads_back_whole_and_the_tripod_is_touch_blind(par
     assert sorted({r["seed"] for r in rows}) == [500, 501, 502, 503]  # held out: first_seed
     assert len(rows) == 2 * 2 * 4
     # the tripod reads no touch: its faulty episodes are its fault-free ones, value for value
-    assert tg.check_touch_blind(rows, "tripod") == 0
+    assert tg.check_touch_blind(rows, "tripod") == (4, 0)
     # ... while a memory that believes its switches walks otherwise: the check can fail
-    assert tg.check_touch_blind(rows, "walsh_high") > 0
+    compared, differ = tg.check_touch_blind(rows, "walsh_high")
+    assert compared == 4 and differ > 0
     with pytest.raises(DataError, match="is in two of the runs"):
         tg.read_runs([runs[0], runs[0]])
 

@@ -57,7 +57,7 @@ def _front_stumbles(t: int, expected: np.ndarray) -> np.ndarray:
 
 def _run(config, memory, batch, recalls, sensed, faults=None, seed=0):
     """(passing (T, B), distrusted (T, B, 6)) of the stage over a forward walk."""
-    stage = TouchTrust.from_config(config, memory.codec)
+    stage = TouchTrust.from_parts(config.sensing.touch, memory.codec)
     stage.reset(batch)
     procs = ([SensorFaults(touch=faults).start(np.random.default_rng([seed, b]))
               for b in range(batch)] if faults else None)

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig, TouchTrustConfig
+from hexgait.config import TouchTrustConfig
 from hexgait.names import LEGS, joint_index
 
 if TYPE_CHECKING:
@@ -54,10 +54,6 @@ class TouchTrust:
     since: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     #: what the last `cue` decided, per episode: passing the mismatch, and the masked feet
     passing: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
-
-    @classmethod
-    def from_config(cls, config: ExperimentConfig, codec: PatternCodec) -> TouchTrust:
-        return cls.from_parts(config.sensing.touch, codec)
 
     @classmethod
     def from_parts(cls, settings: TouchTrustConfig, codec: PatternCodec) -> TouchTrust:

@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
-from hexgait.config import ExperimentConfig, GaitConfig, TurnSenseConfig
+from hexgait.config import GaitConfig, TurnSenseConfig
 from hexgait.gait.patterns import gait_pose_angles
 
 if TYPE_CHECKING:
@@ -62,7 +62,6 @@ class TurnScan:
     margin: int | None = None  # turning recalls still to go once clear; None: blocked
     last_side: int = 0  # the side the last turn ended on
     since_turn: int = 1 << 30  # recalls since the last turn ended
-    recalled_side: int = 0  # the side of the gait the memory recalled last
     turns: list[int] = field(default_factory=list)  # side of each turn ended (for studies)
     #: Recalls walking since the last turn or sweep; an episode starts with a sweep (it has
     #: not looked beside the path yet).
@@ -139,7 +138,6 @@ class TurnScan:
         return self.side, ("sensed" if near else "turn")  # blocked farther: still turning
 
     def recalled(self, side: int) -> None:
-        self.recalled_side = side
         if self.mode == SWEEP and self.plan and side == self.plan[0]:
             self.plan.pop(0)
             self.offset += side
@@ -172,10 +170,6 @@ class TurnSense:
         self.walking_codes = walking_codes
         self.scans: list[TurnScan] = []
         self.carried: list[tuple[int, int]] = []  # per episode: (side last written, carries)
-
-    @classmethod
-    def from_config(cls, config: ExperimentConfig, codec: PatternCodec) -> TurnSense:
-        return cls.from_parts(config.sensing.turn, config.gaits, codec)
 
     @classmethod
     def from_parts(cls, settings: TurnSenseConfig, gaits: Sequence[GaitConfig],

@@ -122,20 +122,23 @@ def fill_touch_blind(rows: Rows, controllers: Sequence[str], faults: Sequence[st
     return out
 
 
-def check_touch_blind(rows: Rows, controller: str, clean: str = "none") -> int:
-    """How many of `controller`'s episodes run under a touch fault differ in any measured
-    value from the same cell and seed without it (0 for a controller that reads no touch)."""
+def check_touch_blind(rows: Rows, controller: str, clean: str = "none") -> tuple[int, int]:
+    """(compared, differing): `controller`'s episodes run under a touch fault, and how many
+    of them differ in any measured value from the same cell and seed without it (none for a
+    controller that reads no touch). Nothing compared proves nothing: run it under a fault
+    on some cells too."""
     metric = ("progress_m", "success", "fell", "collided", "work_j")
     base = {(r["terrain"], r["seed"]): r for r in rows
             if r["controller"] == controller and r["fault"] == clean}
-    differ = 0
+    compared = differ = 0
     for r in rows:
         if r["controller"] != controller or r["fault"] == clean or "from_fault" in r:
             continue
+        compared += 1
         ref = base.get((r["terrain"], r["seed"]))
         if ref is None or any(r[k] != ref[k] for k in metric):
             differ += 1
-    return differ
+    return compared, differ
 
 
 @dataclass(frozen=True)
