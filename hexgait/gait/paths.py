@@ -22,6 +22,14 @@ def net_displacement(xy: np.ndarray) -> float:
     return float(np.linalg.norm(xy[-1] - xy[0])) if len(xy) > 1 else 0.0
 
 
+def along_heading(path: np.ndarray, heading: float | None = None) -> np.ndarray:
+    """Each row's displacement (m) from the first row along `heading` (rad; None: the first
+    row's yaw, the start heading): the progress a benchmark row measures."""
+    path = np.asarray(path, dtype=float).reshape(-1, len(PATH_COLUMNS))
+    h = float(path[0, 3]) if heading is None else heading
+    return (path[:, 1:3] - path[0, 1:3]) @ np.array([math.cos(h), math.sin(h)])
+
+
 def after_start(path: np.ndarray) -> np.ndarray:
     """The rows from the run's start on (t >= 0; earlier rows are settling)."""
     path = np.asarray(path, dtype=float).reshape(-1, len(PATH_COLUMNS))

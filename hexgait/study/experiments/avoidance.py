@@ -20,6 +20,7 @@ import numpy as np
 
 from hexgait.config import ExperimentConfig, ObstacleConfig, with_overrides
 from hexgait.gait.memory import GaitMemory
+from hexgait.gait.paths import along_heading
 from hexgait.gait.patterns import start_joint_angles
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import EpisodeSpec
@@ -124,10 +125,8 @@ def run_avoidance(config: ExperimentConfig, seeds: Sequence[int],
 
         run = run_episodes(cfg, specs, memory, steps=steps, on_step=count)
         heading = math.radians(config.start.heading_deg)
-        direction = np.array([math.cos(heading), math.sin(heading)])
         for k, pose in enumerate(poses):
-            path = run.world.path(k)
-            progress = float((path[-1, 1:3] - path[0, 1:3]) @ direction)
+            progress = float(along_heading(run.world.path(k), heading)[-1])
             rows.append(AvoidRow(seed, p.kind, p.near, pose, bool(run.world.collided[k]),
                                  bool(run.world.fell[k]), int(turns[k]),
                                  float(nearest[k]), progress))
@@ -152,12 +151,10 @@ def open_ground(config: ExperimentConfig, seeds: Sequence[int], steps: int | Non
     specs = [EpisodeSpec(seed=(cfg.seed, s), randomize=True) for s in seeds]
     run = run_episodes(cfg, specs, memory, steps=steps, on_step=on_step)
     heading = math.radians(cfg.start.heading_deg)
-    direction = np.array([math.cos(heading), math.sin(heading)])
     out = []
     for i, s in enumerate(seeds):
-        path = run.world.path(i)
         out.append((s, float(count[i] / max(total[i], 1)),
-                    float((path[-1, 1:3] - path[0, 1:3]) @ direction)))
+                    float(along_heading(run.world.path(i), heading)[-1])))
     return out
 
 

@@ -50,6 +50,7 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> ChunkOutput:
     fraction of each gait). Undefined values (no turn, no goal, a baseline's similarity,
     the deviation of a fault-free point) are None."""
     from hexgait.gait.baselines import build_controller
+    from hexgait.gait.paths import along_heading
     from hexgait.gait.sensors import SensorFaults, TouchFaults
     from hexgait.sim.runner import run_episodes
     from hexgait.sim.world import EpisodeSpec
@@ -88,7 +89,7 @@ def run_chunk(chunk: Chunk, nthread: int | None = None) -> ChunkOutput:
         path = world.path(j)
         start = path[0]
         heading = start[3]
-        along = (path[:, 1:3] - start[1:3]) @ np.array([math.cos(heading), math.sin(heading)])
+        along = along_heading(path)
         progress = float(along[-1])
         walked_s = float(path[-1, 0])  # the clock starts after settling
         fell, collided = bool(world.fell[j]), bool(world.collided[j])

@@ -16,7 +16,6 @@ terrain seed 1000 (the benchmark's held-out terrain)."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,6 +24,7 @@ import numpy as np
 
 from hexgait.config import ExperimentConfig, steps_lasting, with_overrides
 from hexgait.gait.memory import Completions, GaitMemory
+from hexgait.gait.paths import along_heading
 from hexgait.gait.touch_trust import neutral_cues
 
 #: the variants of the cue-flip table: name -> (segment, how)
@@ -167,9 +167,7 @@ def loop_row(config: ExperimentConfig, label: str, terrain: str, fault: str, see
     success = progress = 0.0
     falls = 0
     for j in range(seeds):
-        path = world.path(j)
-        heading = path[0, 3]
-        along = (path[:, 1:3] - path[0, 1:3]) @ np.array([math.cos(heading), math.sin(heading)])
+        along = along_heading(world.path(j))
         bad = bool(world.fell[j] or world.collided[j] or world.unstable[j])
         success += bool((along >= GOAL_M).any() and not bad)
         progress += float(along[-1])
