@@ -138,3 +138,20 @@ def test_the_flat_ground_bound_is_the_paired_cost_ratio():
                for s in range(5)])
     b = tg.flat_bound(rows, "g")
     assert b["pairs"] == 5 and 0.89 < b["ratio"] < 0.91 and b["ci_low"] < 0.9 < b["ci_high"]
+
+
+def test_the_targets_script_prints_its_tables_from_runs_in_parts(parts, capsys):
+    import runpy
+    from pathlib import Path
+
+    _, runs = parts
+    script = Path(__file__).resolve().parents[1] / "scripts" / "irregular_targets.py"
+    main = runpy.run_path(str(script))["main"]
+    code = main([str(r) for r in runs] + ["--memory", "walsh_high", "--blind", "tripod",
+                                          "--touch-blind", "tripod"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "tripod 0 of 4" in out  # the tripod's 4 faulty episodes, compared
+    assert "| flat | touch2_every |" in out and "cells below the tripod:" in out
+    assert main([str(runs[0]), str(runs[0])]) == 2  # a cell and seed in two runs: one line
+    assert "is in two of the runs" in capsys.readouterr().err
