@@ -59,6 +59,8 @@ MAX_NAME = 64
 Name = Annotated[str, Field(min_length=1, max_length=MAX_NAME)]
 Identifier = Annotated[str, Field(min_length=1, max_length=MAX_NAME, pattern=r"^[a-z][a-z0-9_]*$")]
 Sign = Annotated[Literal[1, -1], BeforeValidator(_one_of_signs)]
+#: The touch of the six feet (`names.LEGS` order), "1" touching: "110011".
+TouchBits = Annotated[str, Field(min_length=6, max_length=6, pattern=r"^[01]{6}$")]
 Flag = StrictBool
 #: Positions in the world, m: the arena is at most 200 m across.
 Coordinate = Annotated[Float, Field(ge=-100.0, le=100.0)]
@@ -142,6 +144,14 @@ class GaitConfig(FrozenModel):
     #: The side segment's value stored with this gait: +1 a turn to the left, -1 to the
     #: right, 0 neither (walking); nonzero needs a segment of kind side.
     side: Annotated[Int, Field(ge=-1, le=1)] = 0
+    #: Per phase, the stored pattern whose current pose is this phase's next pose (any
+    #: gait's); None: the next phase, cyclically (a gait table). A learned memory
+    #: (`hexgait learn demo`) stores the transitions it saw, which need not be cycles.
+    next: Annotated[tuple[Name, ...], Field(max_length=32)] | None = None
+    #: Per phase, the touch stored with it, one 0/1 a foot in `names.LEGS` order ("110011");
+    #: None: the feet that are down touch (a gait table). A learned memory stores the touch
+    #: its demonstration sensed.
+    touch: Annotated[tuple[TouchBits, ...], Field(max_length=32)] | None = None
 
 
 class ObstacleConfig(FrozenModel):
@@ -1053,6 +1063,10 @@ def _gait_problems(gaits: tuple[GaitConfig, ...]) -> Problems:
             if len(states) != n:
                 problems.append((f"gaits[{g}].legs.{leg}",
                                  f"has {len(states)} phases, the gait has {n} patterns"))
+        for key, per_phase in (("next", gait.next), ("touch", gait.touch)):
+            if per_phase is not None and len(per_phase) != n:
+                problems.append((f"gaits[{g}].{key}",
+                                 f"has {len(per_phase)} entries, the gait has {n} patterns"))
         for k in range(n):
             down = [leg for leg, states in gait.legs.items()
                     if len(states) == n and leg_state_signs(states[k])[0] < 0]
@@ -1060,6 +1074,11 @@ def _gait_problems(gaits: tuple[GaitConfig, ...]) -> Problems:
                 problems.append((f"gaits[{g}].legs",
                                  f"phase {k + 1} ({gait.patterns[k]}) has only {len(down)} legs "
                                  "on the ground; a static gait needs at least 3"))
+    for g, gait in enumerate(gaits):
+        unknown = [name for name in gait.next or () if name not in seen]
+        if unknown:
+            problems.append((f"gaits[{g}].next", f"names no stored pattern: {unknown[0]!r} "
+                                                 f"(patterns: {', '.join(seen)})"))
     return problems
 
 
@@ -1100,6 +1119,11 @@ def _controller_problems(config: ExperimentConfig) -> Problems:
     if kind == "associatron":
         return []
     problems: Problems = []
+    for g, gait in enumerate(config.gaits):
+        if gait.next is not None:
+            problems.append((f"gaits[{g}].next", f"{kind!r} plays gait tables in phase order; "
+                                                 "a learned memory's transitions (next) need "
+                                                 "controller.kind associatron"))
     seg = next((s for s in config.layout.segments if s.kind == "distance"), None)
     limit = max((seg.thresholds_m or (0.0,)) if seg else (0.0,))
     turning = [g.name for g in config.gaits if g.distance_m < limit]

@@ -10,7 +10,17 @@ from typing import Annotated
 
 import typer
 
-from hexgait.cli import analysis, benchmark, experiments, grid, memory, research, robot, seeing
+from hexgait.cli import (
+    analysis,
+    benchmark,
+    experiments,
+    grid,
+    learn,
+    memory,
+    research,
+    robot,
+    seeing,
+)
 
 app = typer.Typer(
     name="hexgait",
@@ -44,6 +54,7 @@ app.add_typer(benchmark.app)  # benchmark
 app.add_typer(grid.app)  # sweep (any config keys; local or Dask)
 app.add_typer(research.app)  # robustness, noise-table (the docs' tables, with claims)
 app.add_typer(analysis.app)  # tune-baseline, rough-gaits
+app.add_typer(learn.app, name="learn")  # learn demo, learn search
 
 
 #: Set to 1 to let an unexpected exception end the program with its traceback.

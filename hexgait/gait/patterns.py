@@ -387,16 +387,24 @@ def pose_touch(leg_states: dict[str, str]) -> np.ndarray:
 
 def build_patterns(gaits: Sequence[GaitConfig], codec: PatternCodec) -> StoredPatterns:
     """Build the stored patterns from the gait tables in the codec's layout: pattern k of a
-    gait is its phase k as the current pose and phase k + 1 (cyclically) as the next pose."""
+    gait is its phase k as the current pose and phase k + 1 (cyclically) as the next pose;
+    a learned gait's `next` names the pattern whose current pose comes next instead, and its
+    `touch` the touch stored with each phase instead of the feet that are down."""
     names, gait_of, rows, current, nxt = [], [], [], [], []
+    pose_of = {name: {leg: gait.legs[leg][k] for leg in LEGS}
+               for gait in gaits for k, name in enumerate(gait.patterns)}
     for gait in gaits:
         n = len(gait.patterns)
-        poses = [{leg: gait.legs[leg][k] for leg in LEGS} for k in range(n)]
+        poses = [pose_of[name] for name in gait.patterns]
+        next_poses = ([poses[(k + 1) % n] for k in range(n)] if gait.next is None
+                      else [pose_of[name] for name in gait.next])
         distance_code = codec.encode_distance(gait.distance_m)
         for k, name in enumerate(gait.patterns):
             x = np.zeros(codec.size, dtype=np.int8)
             x[codec.current_angles.slice] = codec.code_from_joint_signs(*_pose_signs(poses[k]))
-            x[codec.touch.slice] = codec.encode_touch(pose_touch(poses[k]))
+            touch = (pose_touch(poses[k]) if gait.touch is None
+                     else np.array([bit == "1" for bit in gait.touch[k]]))
+            x[codec.touch.slice] = codec.encode_touch(touch)
             x[codec.distance.slice] = distance_code
             if codec.mismatch is not None:
                 # the count the gait is stored with: what its ground makes the sensors say
@@ -404,13 +412,13 @@ def build_patterns(gaits: Sequence[GaitConfig], codec: PatternCodec) -> StoredPa
             if codec.side is not None:
                 # the gait's own side, at its pose
                 x[codec.side.slice] = codec.side_code(gait.side, x[codec.current_angles.slice])
-            next_pose = poses[(k + 1) % n]
-            x[codec.next_angles.slice] = codec.code_from_joint_signs(*_pose_signs(next_pose))
+            x[codec.next_angles.slice] = codec.code_from_joint_signs(
+                *_pose_signs(next_poses[k]))
             names.append(name)
             gait_of.append(gait.name)
             rows.append(x)
             current.append(poses[k])
-            nxt.append(poses[(k + 1) % n])
+            nxt.append(next_poses[k])
     return StoredPatterns(tuple(names), tuple(gait_of), np.array(rows, dtype=np.int8),
                           tuple(current), tuple(nxt))
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexgait.config import ExperimentConfig, GaitConfig, SimulationConfig
-from hexgait.gait.patterns import PatternCodec, gait_pose_angles
+from hexgait.gait.patterns import PatternCodec, build_patterns, gait_pose_angles
 from hexgait.sim.robot import SimRobot
 
 
@@ -70,13 +70,11 @@ def timing_check(config: ExperimentConfig) -> list[str]:
 
 
 def largest_gait_move_rad(gaits: Sequence[GaitConfig], codec: PatternCodec) -> float:
-    """The largest joint move (rad) between consecutive phases of any gait of the table."""
-    worst = 0.0
-    for gait in gaits:
-        poses = gait_pose_angles(codec, gait)
-        for k in range(len(poses)):
-            worst = max(worst, float(np.abs(poses[(k + 1) % len(poses)] - poses[k]).max()))
-    return worst
+    """The largest joint move (rad) from a stored pattern's current pose to its next pose
+    (consecutive phases of a gait table; a learned gait's `next`)."""
+    stored = build_patterns(gaits, codec)
+    return max(float(np.abs(codec.pose_angles(b) - codec.pose_angles(a)).max())
+               for a, b in zip(stored.current_poses, stored.next_poses, strict=True))
 
 
 def timing_notes(sim: SimulationConfig, distance_period_s: float, largest_move_rad: float | None

@@ -1,0 +1,61 @@
+"""`hexgait learn`: gait memories learned instead of written (docs/learning.md). Each command
+writes a config laid over the embedded default, loadable by every command, with a header
+and a run folder that say how it was made. Thin: the learning is in hexgait.gait.demonstration
+and hexgait.study.experiments.learn_demo."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from hexgait.cli.common import fail, new_app
+
+#: `hexgait learn ...`: a group of its own (cli/__init__.py adds it with name="learn").
+app = new_app("Learn a gait memory: from demonstration, by search, on line (docs/learning.md).")
+
+
+@app.command("demo")
+def demo(
+    run_dirs: Annotated[list[Path], typer.Argument(
+        metavar="RUN_DIR...", help="Run folders whose recalls to learn from (simulate, "
+                                   "run-robot: joints.csv and trajectory.csv).",
+        show_default=False)],
+    out: Annotated[Path, typer.Option("--out", metavar="FILE",
+                                      help="The learned config to write (a new file).",
+                                      show_default=False)],
+    layout: Annotated[Path | None, typer.Option(
+        "--layout", metavar="FILE", help="A config whose layout encodes the patterns; "
+                                         "default: the embedded default's.",
+        show_default=False)] = None,
+    touch: Annotated[str, typer.Option(
+        "--touch", help="Touch stored where it decides nothing: down (the pose's down feet, "
+                        "as a gait table) or sensed (each foot's majority reading).")] = "down",
+    runs: Annotated[Path, typer.Option("--runs", metavar="DIR",
+                                       help="Parent folder of the learning's run folder.")
+                    ] = Path("results"),
+) -> None:
+    """Learn a memory from recorded runs of any controller: each change of the commanded
+    pose is a pattern (pose, touch, distance -> next pose) in the layout's code; cues that
+    demand different next poses are separated by a grown distance threshold, by touch, or
+    settled by majority (the header says which); orthogonal learning."""
+    from hexgait.gait.demonstration import DemonstrationError
+    from hexgait.reading import ConfigError
+    from hexgait.runs import RunFolderError
+    from hexgait.study.experiments.learn_demo import learn_demo
+
+    if touch not in ("down", "sensed"):
+        raise fail(f"--touch {touch!r}: one of 'down', 'sensed'", 2)
+    try:
+        learn_demo(run_dirs, out, layout_file=layout, runs_dir=runs, touch=touch,  # type: ignore[arg-type]
+                   echo=typer.echo)
+    except ConfigError as exc:
+        raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
+    except (DemonstrationError, RunFolderError) as exc:
+        raise fail(str(exc), 2) from None
+    except KeyboardInterrupt:
+        typer.echo("interrupted: the run folder's manifest says INCOMPLETE", err=True)
+        raise typer.Exit(130) from None
+    except OSError as exc:
+        raise fail(str(exc), 1) from None

@@ -1,0 +1,491 @@
+"""Learning a gait memory from demonstration (`hexgait learn demo`, docs/learning.md).
+
+A demonstration is what a controller did, recall by recall: the joint targets it commanded,
+and the touch and distance it sensed when it chose them. The learner turns it into stored
+patterns [current pose, touch, distance | next pose] in a layout's code:
+
+1. Each command becomes a pose of the gait-table alphabet (U/D/H lift, F/B swing), by the
+   side of each joint's midpoint it lies on; a held joint (nan) keeps its last target.
+2. A transition is a change of pose: from the pose commanded before (what the robot stands
+   in when it recalls, once the servos got there) to the one commanded now, with the touch
+   and distance sensed at that recall. Repeats of a pose are no transitions (a memory cannot
+   store "stay" under the cue that also says "go"); the time between changes is the gait's
+   phase.
+3. Transitions are grouped by their cue's pose and distance code (and mismatch count). A
+   group whose transitions all demand one next pose becomes one pattern, stored with each
+   foot's majority touch. A group that demands several is a conflict, resolved in this order:
+   - **grow the code**: when the distances of the demanded poses do not overlap, a new
+     distance threshold between them is added to the distance segment, so the robot's own
+     reading separates the cues (the tripod's turn_below_m, for one, is no threshold of the
+     paper's layout);
+   - **touch**: when the group's touch codes each demand one next pose, one pattern a touch
+     code (the controller reacted to a foot);
+   - **majority**: otherwise the most frequent next pose (ties: the one seen first); the
+     overruled share is reported.
+4. The patterns become gaits of the config (`GaitConfig.next`, `GaitConfig.touch`): one gait
+   per distance code (and mismatch count), each stored at a representative reading.
+
+Everything here is arithmetic on arrays; reading run folders and writing the config is
+`study.experiments.learn_demo`.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from hexgait.config import GaitConfig, LayoutConfig
+from hexgait.gait.patterns import PatternCodec, pose_touch
+from hexgait.names import JOINTS, LEGS, joint_index
+
+#: A pose: one gait-table state a leg (names.LEGS order), e.g. ("UB", "DF", ...).
+Pose = tuple[str, ...]
+#: What a pattern stores as touch where touch decides nothing (`resolve`).
+TouchRule = Literal["down", "sensed"]
+#: Readings nearer than this are the same threshold (m): a grown threshold closer than this
+#: to one the layout has is not added.
+THRESHOLD_RESOLUTION_M = 0.01
+#: Growing the distance code stops after this many rounds (each can add thresholds).
+MAX_GROWTH_ROUNDS = 4
+
+
+class DemonstrationError(ValueError):
+    """A demonstration that cannot be learned (one line saying why)."""
+
+
+@dataclass(frozen=True)
+class Demonstration:
+    """One recorded run, a row per recall: `t` (s), the sensed `angles` (rad, (T, 12)), the
+    commanded targets `command` (rad, (T, 12); nan: hold), the `touch` the controller saw
+    ((T, 6) bool) and the `distance_m` it saw ((T,); inf: nothing in range, nan: no
+    reading). `source` names it in reports."""
+
+    source: str
+    t: np.ndarray
+    angles: np.ndarray
+    command: np.ndarray
+    touch: np.ndarray
+    distance_m: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = len(self.t)
+        shapes = {"angles": (n, len(JOINTS)), "command": (n, len(JOINTS)),
+                  "touch": (n, len(LEGS)), "distance_m": (n,)}
+        for name, shape in shapes.items():
+            if np.shape(getattr(self, name)) != shape:
+                raise DemonstrationError(f"{self.source}: {name} has shape "
+                                         f"{np.shape(getattr(self, name))}, expected {shape}")
+        if n < 2:
+            raise DemonstrationError(f"{self.source}: {n} recall(s); a demonstration needs at "
+                                     "least 2")
+
+
+@dataclass(frozen=True)
+class Transition:
+    """A change of commanded pose and what was sensed when it was chosen."""
+
+    source: str
+    row: int
+    current: Pose
+    next: Pose
+    touch: tuple[bool, ...]
+    distance_m: float
+    dwell_s: float  # time the current pose was held (commanded) before the change
+
+
+@dataclass
+class Resolution:
+    """How the learner settled the demonstration's cues (reported in the config's header)."""
+
+    transitions: int = 0
+    groups: int = 0
+    consistent: int = 0
+    by_touch: int = 0
+    by_majority: int = 0
+    overruled: int = 0  # transitions whose next pose the majority overruled
+    dead_ends: int = 0  # patterns dropped: their next pose is no stored pattern's current pose
+    grown_thresholds_m: list[float] = field(default_factory=list)
+
+    def lines(self) -> list[str]:
+        grown = ", ".join(f"{t:.3f}" for t in self.grown_thresholds_m) or "none"
+        return [
+            f"{self.transitions} transitions in {self.groups} cues",
+            f"consistent: {self.consistent}; split by touch: {self.by_touch}; by majority: "
+            f"{self.by_majority} ({self.overruled} transitions overruled)",
+            f"distance thresholds grown: {grown} m; dead ends dropped: {self.dead_ends}",
+        ]
+
+
+@dataclass(frozen=True)
+class LearnedMemory:
+    """The learned layout and gaits, the start pattern, the learned phase and the report."""
+
+    layout: LayoutConfig
+    gaits: tuple[GaitConfig, ...]
+    start_pose: str
+    phase_s: float
+    resolution: Resolution
+
+
+# ------------------------------------------------------------------------------- poses
+
+
+def joint_states(layout: LayoutConfig, angles_rad: np.ndarray) -> list[Pose]:
+    """The gait-table pose of each row of (T, 12) joint angles: each joint by the side of its
+    midpoint it lies on (no dead band: a command is never "unknown"), a lift above the
+    midpoint of lift_up_deg and lift_high_deg as H."""
+    a = layout.angles
+    deg = np.degrees(np.asarray(angles_rad, dtype=float))
+    out = []
+    for row in deg:
+        pose = []
+        for leg in LEGS:
+            lift = row[joint_index(leg, "lift")]
+            swing = row[joint_index(leg, "swing")]
+            if a.lift_high_deg is not None and lift > (a.lift_up_deg + a.lift_high_deg) / 2:
+                level = "H"
+            else:
+                level = "U" if lift > (a.lift_up_deg + a.lift_down_deg) / 2 else "D"
+            pose.append(level + ("F" if swing > (a.swing_front_deg + a.swing_back_deg) / 2
+                                 else "B"))
+        out.append(tuple(pose))
+    return out
+
+
+def held_commands(demo: Demonstration) -> np.ndarray:
+    """The commands with each held joint (nan) at its last target (the first row's held
+    joints at the sensed angles)."""
+    command = np.array(demo.command, dtype=float)
+    last = np.asarray(demo.angles[0], dtype=float)
+    for k in range(len(command)):
+        command[k] = np.where(np.isnan(command[k]), last, command[k])
+        last = command[k]
+    return command
+
+
+def transitions_of(demo: Demonstration, layout: LayoutConfig) -> list[Transition]:
+    """The demonstration's pose changes (module docstring, step 2)."""
+    commands = joint_states(layout, held_commands(demo))
+    current = joint_states(layout, demo.angles[:1])[0]
+    since = float(demo.t[0])
+    out = []
+    for k, pose in enumerate(commands):
+        if pose == current:
+            continue
+        out.append(Transition(demo.source, k, current, pose,
+                              tuple(bool(b) for b in demo.touch[k]),
+                              float(demo.distance_m[k]), float(demo.t[k]) - since))
+        current, since = pose, float(demo.t[k])
+    return out
+
+
+# ------------------------------------------------------------------------------- codes
+
+
+def _pose_signs(pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+    signs = np.zeros(len(JOINTS), dtype=np.int8)
+    high = np.full(len(JOINTS), -1, dtype=np.int8)
+    for leg, state in zip(LEGS, pose, strict=True):
+        signs[joint_index(leg, "lift")] = 1 if state[0] in "UH" else -1
+        signs[joint_index(leg, "swing")] = 1 if state[1] == "F" else -1
+        high[joint_index(leg, "lift")] = 1 if state[0] == "H" else -1
+    return signs, high
+
+
+def pose_code(codec: PatternCodec, pose: Pose) -> tuple[int, ...]:
+    """A pose's angle code in the codec's layout, as a hashable tuple."""
+    return tuple(int(v) for v in codec.code_from_joint_signs(*_pose_signs(pose)))
+
+
+def _mismatch(codec: PatternCodec, pose: Pose, touch: tuple[bool, ...]) -> tuple[int, ...]:
+    if codec.mismatch is None:
+        return ()
+    seg = next(s for s in codec.layout.segments if s.kind == "mismatch")
+    lift = np.array([1 if s[0] in "UH" else -1 for s in pose])
+    count = codec.mismatch_count(lift, np.array(touch), seg.feet or "lifted")
+    return tuple(int(v) for v in codec.mismatch_code(int(count)))
+
+
+def _key(codec: PatternCodec, tr: Transition) -> tuple:
+    distance = tuple(int(v) for v in codec.encode_distance(tr.distance_m))
+    return pose_code(codec, tr.current), distance, _mismatch(codec, tr.current, tr.touch)
+
+
+def _touch_code(codec: PatternCodec, touch: tuple[bool, ...]) -> tuple[int, ...]:
+    return tuple(int(v) for v in codec.encode_touch(np.array(touch)))
+
+
+def _with_thresholds(layout: LayoutConfig, thresholds: list[float]) -> LayoutConfig:
+    segments = tuple(
+        s.model_copy(update={"thresholds_m": tuple(sorted(thresholds, reverse=True))})
+        if s.kind == "distance" else s for s in layout.segments)
+    return layout.model_copy(update={"segments": segments})
+
+
+def _separating_threshold(groups: dict[tuple[int, ...], list[Transition]]) -> float | None:
+    """A distance between the readings of a conflict's demanded poses when those of one
+    pose all lie on one side of it and the rest on the other (finite readings; inf counts as
+    far), else None. With more than two poses, the split between the nearest readings of
+    the two largest classes."""
+    classes = sorted(groups.values(), key=len, reverse=True)[:2]
+    d = [np.array([min(tr.distance_m, 10.0) for tr in c]) for c in classes]
+    if any(np.isnan(x).any() for x in d):
+        return None
+    near, far = (d[0], d[1]) if d[0].max() < d[1].min() else (d[1], d[0])
+    if near.max() >= far.min():
+        return None
+    return float((near.max() + far.min()) / 2)
+
+
+# ------------------------------------------------------------------------------- learning
+
+
+def _group(codec: PatternCodec, transitions: list[Transition]) -> dict[tuple, list[Transition]]:
+    groups: dict[tuple, list[Transition]] = {}
+    for tr in transitions:
+        groups.setdefault(_key(codec, tr), []).append(tr)
+    return groups
+
+
+def _by_next(codec: PatternCodec, members: list[Transition]
+             ) -> dict[tuple[int, ...], list[Transition]]:
+    out: dict[tuple[int, ...], list[Transition]] = {}
+    for tr in members:
+        out.setdefault(pose_code(codec, tr.next), []).append(tr)
+    return out
+
+
+def grow_layout(layout: LayoutConfig, transitions: list[Transition]
+                ) -> tuple[LayoutConfig, list[float]]:
+    """The layout with the distance thresholds that separate conflicting cues added (module
+    docstring, step 3), and the thresholds added."""
+    grown: list[float] = []
+    for _ in range(MAX_GROWTH_ROUNDS):
+        codec = PatternCodec.from_layout(layout)
+        have = list(codec.distance_thresholds)
+        added = []
+        for members in _group(codec, transitions).values():
+            nexts = _by_next(codec, members)
+            if len(nexts) < 2:
+                continue
+            theta = _separating_threshold(nexts)
+            if theta is None or not 0 < theta <= 10.0:
+                continue
+            if all(abs(theta - t) >= THRESHOLD_RESOLUTION_M for t in have + added):
+                added.append(round(theta, 3))
+        if not added:
+            break
+        grown += added
+        layout = _with_thresholds(layout, have + added)
+    return layout, grown
+
+
+@dataclass
+class _Pattern:
+    key: tuple
+    pose: Pose
+    touch: tuple[bool, ...]
+    next_code: tuple[int, ...]
+    distance_m: list[float]
+    mismatch_feet: int
+
+
+def _majority_touch(members: list[Transition]) -> tuple[bool, ...]:
+    share = np.mean([tr.touch for tr in members], axis=0)
+    # a tie keeps what the pose says (its down feet touch)
+    down = pose_touch(dict(zip(LEGS, members[0].current, strict=True)))
+    return tuple(bool(s > 0.5 or (s == 0.5 and d)) for s, d in zip(share, down, strict=True))
+
+
+def _most_common_pose(members: list[Transition], attr: str) -> Pose:
+    return Counter(getattr(tr, attr) for tr in members).most_common(1)[0][0]
+
+
+def _mismatch_feet(codec: PatternCodec, members: list[Transition]) -> int:
+    if codec.mismatch is None:
+        return 0
+    seg = next(s for s in codec.layout.segments if s.kind == "mismatch")
+    counts = [int(codec.mismatch_count(np.array([1 if s[0] in "UH" else -1 for s in tr.current]),
+                                       np.array(tr.touch), seg.feet or "lifted"))
+              for tr in members]
+    return int(np.median(counts))
+
+
+def resolve(codec: PatternCodec, transitions: list[Transition], report: Resolution,
+            touch_rule: TouchRule = "down") -> list[_Pattern]:
+    """The patterns of the transitions (module docstring, step 3), in the order their poses
+    were first seen.
+
+    A pose whose transitions all demand one next pose gives one pattern, whatever the
+    distance read: stored at its most common distance code, so that a turning gait's poses
+    are not stored twice (once near, once clear) and only the poses where the distance
+    decides carry it (the hand-written table's F4 / T1).
+
+    Touch, where it decides nothing (no split by touch), is stored as `touch` says: "down"
+    (the default), the feet the pose has down, as a gait table stores them; "sensed", each
+    foot's majority reading over every transition from the pose. Sensed touch that decides
+    nothing is one run's detail (a foot resting lightly): it adds directions to the span that
+    carry no choice, and recall from a cue then mixes next poses (docs/learning.md measures
+    it). A split by touch always stores the touch that decided."""
+    from_pose: dict[tuple[int, ...], list[Transition]] = {}
+    for tr in transitions:
+        from_pose.setdefault(pose_code(codec, tr.current), []).append(tr)
+    out = []
+    for at_pose in from_pose.values():
+        if touch_rule == "sensed":
+            touch = _majority_touch(at_pose)
+        else:
+            touch = tuple(bool(b) for b in pose_touch(
+                dict(zip(LEGS, _most_common_pose(at_pose, "current"), strict=True))))
+        cues = _group(codec, at_pose)
+        if len(_by_next(codec, at_pose)) == 1:
+            report.groups += 1
+            report.consistent += 1
+            key = max(cues, key=lambda k: len(cues[k]))  # the most common; ties: first seen
+            members = cues[key]
+            out.append(_Pattern(key, _most_common_pose(members, "current"), touch,
+                                pose_code(codec, members[0].next),
+                                [tr.distance_m for tr in members],
+                                _mismatch_feet(codec, members)))
+            continue
+        for key, members in cues.items():
+            report.groups += 1
+            nexts = _by_next(codec, members)
+            mismatch = _mismatch_feet(codec, members)
+            if len(nexts) == 1:
+                report.consistent += 1
+                out.append(_Pattern(key, _most_common_pose(members, "current"), touch,
+                                    next(iter(nexts)), [tr.distance_m for tr in members],
+                                    mismatch))
+                continue
+            by_touch: dict[tuple[int, ...], list[Transition]] = {}
+            for tr in members:
+                by_touch.setdefault(_touch_code(codec, tr.touch), []).append(tr)
+            if len(by_touch) > 1 and all(len(_by_next(codec, sub)) == 1
+                                         for sub in by_touch.values()):
+                report.by_touch += 1
+                for code, sub in by_touch.items():
+                    out.append(_Pattern((*key, code), _most_common_pose(sub, "current"),
+                                        sub[0].touch, pose_code(codec, sub[0].next),
+                                        [tr.distance_m for tr in sub], mismatch))
+                continue
+            report.by_majority += 1
+            # the most frequent next pose; a tie goes to the one seen first (dicts keep order)
+            winner = max(nexts, key=lambda code: len(nexts[code]))
+            report.overruled += len(members) - len(nexts[winner])
+            out.append(_Pattern(key, _most_common_pose(members, "current"), touch, winner,
+                                [tr.distance_m for tr in members], mismatch))
+    return out
+
+
+def _representative_distance(codec: PatternCodec, code: tuple[int, ...],
+                             readings: list[float]) -> float:
+    """A reading (m) the gait is stored at: the median of its finite readings when it
+    encodes to the gait's code, else the middle of the code's interval (its lower bound plus
+    0.5 m when open above)."""
+    finite = [d for d in readings if np.isfinite(d)]
+    if finite:
+        median = float(np.clip(np.median(finite), 0.005, 10.0))
+        for d in (round(median, 3), median):  # rounded for the config, if that keeps the code
+            if tuple(int(v) for v in codec.encode_distance(d)) == code:
+                return d
+    low, high = codec.decode_distance(np.array(code))
+    return round(float((low + high) / 2 if np.isfinite(high) else min(low + 0.5, 10.0)), 3)
+
+
+def build_gaits(codec: PatternCodec, patterns: list[_Pattern], report: Resolution
+                ) -> tuple[GaitConfig, ...]:
+    """The patterns as gaits, one per (distance code, mismatch count): walk, walk_2, ...
+    stored at a reading at or above the largest threshold, turn, turn_2, ... below it (the
+    `switching.turning_gaits` rule). A pattern whose next pose no kept pattern starts from
+    is dropped (a dead end: the demonstration ended there), until none is left."""
+    kept = list(patterns)
+    while True:
+        codes = {pose_code(codec, p.pose) for p in kept}
+        still = [p for p in kept if p.next_code in codes]
+        if len(still) == len(kept):
+            break
+        kept = still
+    report.dead_ends = len(patterns) - len(kept)
+    if not kept:
+        raise DemonstrationError("every learned pattern leads to a pose no pattern starts "
+                                 "from: the demonstration holds no cycle")
+    groups: dict[tuple, list[_Pattern]] = {}
+    for p in kept:
+        groups.setdefault((p.key[1], p.mismatch_feet), []).append(p)
+    limit = max(codec.distance_thresholds or (0.0,))
+    distance = {g: _representative_distance(codec, g[0], [d for p in members
+                                                          for d in p.distance_m])
+                for g, members in groups.items()}
+    order = sorted(groups, key=lambda g: distance[g] < limit)  # walking gaits first
+    names: dict[tuple, str] = {}
+    seen: Counter[str] = Counter()
+    for g in order:
+        base = "turn" if distance[g] < limit else "walk"
+        seen[base] += 1
+        names[g] = base if seen[base] == 1 else f"{base}_{seen[base]}"
+    group_of = {id(p): g for g, members in groups.items() for p in members}
+    name_of = {id(p): f"{names[g]}{k + 1}" for g in order for k, p in enumerate(groups[g])}
+    by_code: dict[tuple[int, ...], list[_Pattern]] = {}
+    for g in order:
+        for p in groups[g]:
+            by_code.setdefault(pose_code(codec, p.pose), []).append(p)
+    gaits = []
+    for g in order:
+        members = groups[g]
+        # the next pose: a pattern of the same gait that starts from it, else the first
+        nexts = []
+        for p in members:
+            starts = by_code[p.next_code]
+            same = [q for q in starts if group_of[id(q)] == g]
+            nexts.append(name_of[id((same or starts)[0])])
+        touch = tuple("".join("1" if b else "0" for b in p.touch) for p in members)
+        down = tuple("".join("1" if b else "0" for b in
+                             pose_touch(dict(zip(LEGS, p.pose, strict=True)))) for p in members)
+        gaits.append(GaitConfig(
+            name=names[g], patterns=tuple(name_of[id(p)] for p in members),
+            distance_m=distance[g],
+            legs={leg: tuple(p.pose[i] for p in members) for i, leg in enumerate(LEGS)},
+            mismatch_feet=g[1], next=tuple(nexts),
+            touch=None if touch == down else touch))
+    return tuple(gaits)
+
+
+def learn_from_demonstrations(demos: list[Demonstration], layout: LayoutConfig, *,
+                              control_chunk_s: float = 0.01, touch: TouchRule = "down"
+                              ) -> LearnedMemory:
+    """The learned memory of the demonstrations in the layout (module docstring)."""
+    if not demos:
+        raise DemonstrationError("no demonstration to learn from")
+    if any(s.kind == "side" for s in layout.segments):
+        raise DemonstrationError("layout: a side segment is written by the turn stage, not "
+                                 "sensed; learn in a layout without one")
+    transitions = [tr for demo in demos for tr in transitions_of(demo, layout)]
+    if not transitions:
+        raise DemonstrationError(f"{demos[0].source}: the commanded pose never changes; "
+                                 "there is no gait to learn")
+    report = Resolution(transitions=len(transitions))
+    layout, report.grown_thresholds_m = grow_layout(layout, transitions)
+    codec = PatternCodec.from_layout(layout)
+    gaits = build_gaits(codec, resolve(codec, transitions, report, touch), report)
+    start = joint_states(layout, demos[0].angles[:1])[0]
+    start_pose = next((name for g in gaits for k, name in enumerate(g.patterns)
+                       if tuple(g.legs[leg][k] for leg in LEGS) == start), gaits[0].patterns[0])
+    dwell = np.median([tr.dwell_s for tr in transitions if tr.dwell_s > 0] or [0.3])
+    phase_s = max(control_chunk_s, round(float(dwell) / control_chunk_s) * control_chunk_s)
+    return LearnedMemory(layout, gaits, start_pose, round(phase_s, 6), report)
+
+
+__all__ = [
+    "Demonstration",
+    "DemonstrationError",
+    "LearnedMemory",
+    "Resolution",
+    "Transition",
+    "joint_states",
+    "learn_from_demonstrations",
+    "transitions_of",
+]
