@@ -641,10 +641,15 @@ def default_config() -> ExperimentConfig:
 
 
 def _merge(base: Any, override: Any) -> Any:
-    """Lay `override` over `base`: mappings merge key by key, anything else replaces."""
+    """Lay `override` over `base`: mappings merge key by key, anything else replaces; null
+    over a mapping removes it (a default layout variable a layout does not use:
+    `layout.variables.tripod_lift: null`)."""
     if isinstance(base, Mapping) and isinstance(override, Mapping):
         merged = dict(base)
         for key, value in override.items():
+            if value is None and isinstance(base.get(key), Mapping):
+                merged.pop(key)
+                continue
             merged[key] = _merge(base[key], value) if key in base else value
         return merged
     return copy.deepcopy(override)
@@ -1048,7 +1053,7 @@ def _gait_problems(gaits: tuple[GaitConfig, ...]) -> Problems:
         problems.append(("gaits", "needs at least one gait"))
     for g, gait in enumerate(gaits):
         n = len(gait.patterns)
-        if n < 2:
+        if n < (2 if gait.next is None else 1):  # a learned gait's next may leave it
             problems.append((f"gaits[{g}].patterns", "a gait needs at least 2 phases"))
         for name in gait.patterns:
             if name in seen:

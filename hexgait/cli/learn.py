@@ -32,6 +32,10 @@ def demo(
     touch: Annotated[str, typer.Option(
         "--touch", help="Touch stored where it decides nothing: down (the pose's down feet, "
                         "as a gait table) or sensed (each foot's majority reading).")] = "down",
+    stride: Annotated[int | None, typer.Option(
+        "--stride", min=1, max=100, help="Recalls of the demonstration a learned phase spans; "
+                                         "default: the median time between its pose changes.",
+        show_default=False)] = None,
     runs: Annotated[Path, typer.Option("--runs", metavar="DIR",
                                        help="Parent folder of the learning's run folder.")
                     ] = Path("results"),
@@ -49,13 +53,45 @@ def demo(
         raise fail(f"--touch {touch!r}: one of 'down', 'sensed'", 2)
     try:
         learn_demo(run_dirs, out, layout_file=layout, runs_dir=runs, touch=touch,  # type: ignore[arg-type]
-                   echo=typer.echo)
+                   stride=stride, echo=typer.echo)
     except ConfigError as exc:
         raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
     except (DemonstrationError, RunFolderError) as exc:
         raise fail(str(exc), 2) from None
     except KeyboardInterrupt:
         typer.echo("interrupted: the run folder's manifest says INCOMPLETE", err=True)
+        raise typer.Exit(130) from None
+    except OSError as exc:
+        raise fail(str(exc), 1) from None
+
+
+@app.command("record")
+def record(
+    config: Annotated[Path | None, typer.Argument(
+        metavar="CONFIG", help="The controller to demonstrate (a config; none: the default).",
+        show_default=False)] = None,
+    seeds: Annotated[int, typer.Option("--seeds", min=1, max=1000,
+                                       help="Demonstrations, one a seed.")] = 5,
+    first_seed: Annotated[int, typer.Option("--first-seed", min=0, max=2**31,
+                                            help="The first seed.")] = 100,
+    out: Annotated[Path, typer.Option("--out", metavar="DIR",
+                                      help="Parent folder of the run folders.")
+                   ] = Path("results"),
+) -> None:
+    """Record demonstrations for `learn demo`: `simulate` of the config once a seed, each
+    robot randomized as in the experiments; prints each run folder."""
+    from hexgait.cli.common import load_config
+    from hexgait.runs import RunFolderError
+    from hexgait.study.experiments.learn_demo import record_demonstrations
+
+    loaded = load_config(config)
+    try:
+        record_demonstrations(loaded, range(first_seed, first_seed + seeds), out,
+                              echo=typer.echo)
+    except RunFolderError as exc:
+        raise fail(str(exc), 2) from None
+    except KeyboardInterrupt:
+        typer.echo("interrupted: the last run folder's manifest says INCOMPLETE", err=True)
         raise typer.Exit(130) from None
     except OSError as exc:
         raise fail(str(exc), 1) from None

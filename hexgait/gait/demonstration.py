@@ -31,14 +31,16 @@ Everything here is arithmetic on arrays; reading run folders and writing the con
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
-from hexgait.config import GaitConfig, LayoutConfig
-from hexgait.gait.patterns import PatternCodec, pose_touch
+from hexgait.config import GaitConfig, LayoutConfig, MemoryConfig
+from hexgait.gait import associatron
+from hexgait.gait.patterns import PatternCodec, build_patterns, pose_touch
 from hexgait.names import JOINTS, LEGS, joint_index
 
 #: A pose: one gait-table state a leg (names.LEGS order), e.g. ("UB", "DF", ...).
@@ -50,6 +52,18 @@ TouchRule = Literal["down", "sensed"]
 THRESHOLD_RESOLUTION_M = 0.01
 #: Growing the distance code stops after this many rounds (each can add thresholds).
 MAX_GROWTH_ROUNDS = 4
+#: A split (a grown threshold, a touch code) needs this many transitions on each side.
+MIN_SPLIT_SUPPORT = 3
+#: A pose is a phase of the demonstrated gait when commanded at least this share as often as
+#: the most common pose (`learn_from_demonstrations`).
+MIN_POSE_SHARE = 0.05
+#: ... and at least this many times: once is a moment, twice a turn of a single run.
+MIN_POSE_COUNT = 2
+#: The most patterns a learned memory stores (a config holds 16 gaits of at most 32 phases;
+#: one gait per distance code keeps well below that).
+MAX_PATTERNS = 32
+#: Growing the angle code (`grow_angle_code`) adds at most this many product elements.
+MAX_ADDED_ELEMENTS = 24
 
 
 class DemonstrationError(ValueError):
@@ -107,6 +121,8 @@ class Resolution:
     by_majority: int = 0
     overruled: int = 0  # transitions whose next pose the majority overruled
     dead_ends: int = 0  # patterns dropped: their next pose is no stored pattern's current pose
+    rare_poses: int = 0  # poses passed over: commanded fewer than min_pose_count times
+    grown_elements: list[tuple] = field(default_factory=list)  # products added to the code
     grown_thresholds_m: list[float] = field(default_factory=list)
 
     def lines(self) -> list[str]:
@@ -115,7 +131,11 @@ class Resolution:
             f"{self.transitions} transitions in {self.groups} cues",
             f"consistent: {self.consistent}; split by touch: {self.by_touch}; by majority: "
             f"{self.by_majority} ({self.overruled} transitions overruled)",
-            f"distance thresholds grown: {grown} m; dead ends dropped: {self.dead_ends}",
+            f"distance thresholds grown: {grown} m; dead ends dropped: {self.dead_ends}; "
+            f"rare poses passed over: {self.rare_poses}",
+            f"angle elements grown: {len(self.grown_elements)}"
+            + "".join(f"; {'*'.join(e)}" for e in self.grown_elements[:8])
+            + ("; ..." if len(self.grown_elements) > 8 else ""),
         ]
 
 
@@ -128,6 +148,8 @@ class LearnedMemory:
     start_pose: str
     phase_s: float
     resolution: Resolution
+    stride: int = 1  # the demonstrations' recalls a learned phase spans
+    poses: frozenset[Pose] | set[Pose] = frozenset()  # the poses kept as phases
 
 
 # ------------------------------------------------------------------------------- poses
@@ -166,20 +188,67 @@ def held_commands(demo: Demonstration) -> np.ndarray:
     return command
 
 
-def transitions_of(demo: Demonstration, layout: LayoutConfig) -> list[Transition]:
-    """The demonstration's pose changes (module docstring, step 2)."""
+def transitions_of(demo: Demonstration, layout: LayoutConfig,
+                   keep: set[Pose] | None = None, stride: int = 1) -> list[Transition]:
+    """The demonstration's pose changes (module docstring, step 2), looking at every
+    `stride`-th recall (the learned memory's phase, in the demonstration's control periods:
+    a controller faster than the memory's phase is seen where the memory will be); with
+    `keep`, a commanded pose outside it is passed over (the pose before it stays)."""
     commands = joint_states(layout, held_commands(demo))
     current = joint_states(layout, demo.angles[:1])[0]
     since = float(demo.t[0])
     out = []
-    for k, pose in enumerate(commands):
-        if pose == current:
+    for k in range(0, len(commands), stride):
+        pose = commands[k]
+        if pose == current or (keep is not None and pose not in keep):
             continue
         out.append(Transition(demo.source, k, current, pose,
                               tuple(bool(b) for b in demo.touch[k]),
                               float(demo.distance_m[k]), float(demo.t[k]) - since))
         current, since = pose, float(demo.t[k])
     return out
+
+
+def _control_period(demos: list[Demonstration]) -> float:
+    return float(np.median(np.concatenate([np.diff(d.t) for d in demos])))
+
+
+def _kept_transitions(demos: list[Demonstration], layout: LayoutConfig, stride: int,
+                      min_pose_count: int, min_pose_share: float
+                      ) -> tuple[list[Transition], set[Pose], int]:
+    """The transitions at `stride` between the poses that are phases of the gait: a pose
+    commanded fewer than min_pose_count times, or less than min_pose_share as often as the
+    most common one, is a moment between poses (a continuous controller's legs do not
+    change together), not a phase, and is passed over. Also the kept poses and how many
+    were passed over."""
+    every = [tr for demo in demos for tr in transitions_of(demo, layout, stride=stride)]
+    counts = Counter(tr.next for tr in every)
+    least = max(min_pose_count, min_pose_share * max(counts.values(), default=0))
+    keep = {pose for pose, n in counts.items() if n >= least}
+    keep |= {joint_states(layout, demo.angles[:1])[0] for demo in demos}
+    rare = len(counts) - len(keep & set(counts))
+    kept = [tr for demo in demos for tr in transitions_of(demo, layout, keep, stride=stride)]
+    return kept, keep, rare
+
+
+def _control_period(demos: list[Demonstration]) -> float:
+    return float(np.median(np.concatenate([np.diff(d.t) for d in demos])))
+
+
+def servo_stride(demos: list[Demonstration], layout: LayoutConfig,
+                 servo_speed_deg_s: float) -> int:
+    """The learned phase, in the demonstrations' control periods: the fewest periods in
+    which a servo moves between the layout's farthest levels (lift down to up or high,
+    swing back to front) at `servo_speed_deg_s`, at least one. A controller faster than its
+    servos (the CPG's 0.05 s ramps) changes its commanded pose at uneven times; a memory
+    commands whole poses at every recall, and a phase shorter than the servos' move would
+    recall from poses never reached. Measured on the CPG's demonstrations
+    (docs/learning.md), the periods' median (0.05 s) and mean (0.15 s) both walk worse."""
+    a = layout.angles
+    top = a.lift_high_deg if a.lift_high_deg is not None else a.lift_up_deg
+    move_s = max(top - a.lift_down_deg, a.swing_front_deg - a.swing_back_deg) / servo_speed_deg_s
+    period = _control_period(demos)
+    return max(1, math.ceil(move_s / period - 1e-9))
 
 
 # ------------------------------------------------------------------------------- codes
@@ -226,13 +295,15 @@ def _with_thresholds(layout: LayoutConfig, thresholds: list[float]) -> LayoutCon
 
 
 def _separating_threshold(groups: dict[tuple[int, ...], list[Transition]]) -> float | None:
-    """A distance between the readings of a conflict's demanded poses when those of one
-    pose all lie on one side of it and the rest on the other (finite readings; inf counts as
-    far), else None. With more than two poses, the split between the nearest readings of
-    the two largest classes."""
+    """A distance between the readings of a conflict's two most demanded next poses when
+    those of one all lie below it and those of the other above, else None. Only readings in
+    range count (inf, no reading, is no distance to split at), and each side needs
+    MIN_SPLIT_SUPPORT transitions: one odd transition is separable from any other by
+    chance (a control period that skipped a pose), and a threshold grown for it would
+    split every cue at that reading."""
     classes = sorted(groups.values(), key=len, reverse=True)[:2]
-    d = [np.array([min(tr.distance_m, 10.0) for tr in c]) for c in classes]
-    if any(np.isnan(x).any() for x in d):
+    d = [np.array([tr.distance_m for tr in c if np.isfinite(tr.distance_m)]) for c in classes]
+    if any(len(x) < MIN_SPLIT_SUPPORT for x in d):
         return None
     near, far = (d[0], d[1]) if d[0].max() < d[1].min() else (d[1], d[0])
     if near.max() >= far.min():
@@ -365,6 +436,7 @@ def resolve(codec: PatternCodec, transitions: list[Transition], report: Resoluti
             for tr in members:
                 by_touch.setdefault(_touch_code(codec, tr.touch), []).append(tr)
             if len(by_touch) > 1 and all(len(_by_next(codec, sub)) == 1
+                                         and len(sub) >= MIN_SPLIT_SUPPORT
                                          for sub in by_touch.values()):
                 report.by_touch += 1
                 for code, sub in by_touch.items():
@@ -454,29 +526,96 @@ def build_gaits(codec: PatternCodec, patterns: list[_Pattern], report: Resolutio
     return tuple(gaits)
 
 
+def completed_from_cues(layout: LayoutConfig, gaits: tuple[GaitConfig, ...],
+                        memory: MemoryConfig) -> tuple[int, float]:
+    """(patterns whose cue alone recalls the whole pattern, mean next-part overlap) of the
+    gaits in the layout, learned with the memory settings: what a learned memory must do
+    with its own patterns before it can walk them."""
+    codec = PatternCodec.from_layout(layout)
+    stored = build_patterns(gaits, codec).matrix
+    matrix = associatron.learn(stored, memory.learning, zero_diagonal=memory.zero_diagonal)
+    cues = stored.copy()
+    cues[:, codec.next_angles.slice] = 0
+    states, _, _ = associatron.recall_batch(matrix, cues, tol=memory.tolerance,
+                                            max_steps=memory.max_recall_steps,
+                                            clamp=memory.recall == "clamped")
+    seg = codec.next_angles.slice
+    overlap = (states[:, seg].astype(float) * stored[:, seg]).sum(axis=1) / codec.next_angles.size
+    return int((states == stored).all(axis=1).sum()), float(overlap.mean())
+
+
+def grow_angle_code(layout: LayoutConfig, gaits: tuple[GaitConfig, ...], memory: MemoryConfig,
+                    max_added: int = MAX_ADDED_ELEMENTS) -> tuple[LayoutConfig, list[tuple]]:
+    """The layout with product elements added to its angle code, one at a time, each the
+    candidate (a product of two or three of its variables not yet in the code) that makes
+    the most patterns complete from their cues (ties: the larger next-part overlap, then
+    the first candidate), until every pattern completes, no candidate helps, or
+    `max_added`. A projector recalls a cue as the stored patterns' mix that fits it best;
+    cues whose current parts are too alike mix their next poses, and a product element
+    the gait's phases disagree on separates them (docs/patterns.md: the paper's code needs
+    its three products for the same reason)."""
+    import itertools
+
+    names = list(layout.variables)
+    have = {tuple(sorted(e)) for e in layout.angle_code}
+    candidates = [c for r in (2, 3) for c in itertools.combinations(names, r)
+                  if tuple(sorted(c)) not in have]
+    added: list[tuple] = []
+    best = completed_from_cues(layout, gaits, memory)
+    while best[0] < sum(len(g.patterns) for g in gaits) and len(added) < max_added:
+        scored = []
+        for c in candidates:
+            trial = layout.model_copy(update={"angle_code": (*layout.angle_code, c)})
+            scored.append((completed_from_cues(trial, gaits, memory), c))
+        if not scored:
+            break
+        (score, choice) = max(scored, key=lambda sc: sc[0])
+        if score <= best:
+            break
+        layout = layout.model_copy(update={"angle_code": (*layout.angle_code, choice)})
+        candidates.remove(choice)
+        added.append(choice)
+        best = score
+    return layout, added
+
+
 def learn_from_demonstrations(demos: list[Demonstration], layout: LayoutConfig, *,
-                              control_chunk_s: float = 0.01, touch: TouchRule = "down"
-                              ) -> LearnedMemory:
+                              control_chunk_s: float = 0.01, touch: TouchRule = "down",
+                              min_pose_count: int = MIN_POSE_COUNT,
+                              min_pose_share: float = MIN_POSE_SHARE,
+                              memory: MemoryConfig | None = None, stride: int | None = None,
+                              servo_speed_deg_s: float = 428.0) -> LearnedMemory:
     """The learned memory of the demonstrations in the layout (module docstring)."""
     if not demos:
         raise DemonstrationError("no demonstration to learn from")
     if any(s.kind == "side" for s in layout.segments):
         raise DemonstrationError("layout: a side segment is written by the turn stage, not "
                                  "sensed; learn in a layout without one")
-    transitions = [tr for demo in demos for tr in transitions_of(demo, layout)]
+    if stride is None:
+        stride = servo_stride(demos, layout, servo_speed_deg_s)
+    transitions, keep, rare = _kept_transitions(demos, layout, stride, min_pose_count,
+                                                min_pose_share)
     if not transitions:
         raise DemonstrationError(f"{demos[0].source}: the commanded pose never changes; "
                                  "there is no gait to learn")
-    report = Resolution(transitions=len(transitions))
+    report = Resolution(transitions=len(transitions), rare_poses=rare)
     layout, report.grown_thresholds_m = grow_layout(layout, transitions)
     codec = PatternCodec.from_layout(layout)
-    gaits = build_gaits(codec, resolve(codec, transitions, report, touch), report)
+    patterns = resolve(codec, transitions, report, touch)
+    if len(patterns) > MAX_PATTERNS:
+        raise DemonstrationError(
+            f"{len(patterns)} cues to store, at most {MAX_PATTERNS} fit a config's gaits; "
+            "the demonstrations command too many different poses (learn from fewer or more "
+            "alike runs, or in a layout that tells fewer poses apart)")
+    gaits = build_gaits(codec, patterns, report)
+    if memory is not None:
+        layout, report.grown_elements = grow_angle_code(layout, gaits, memory)
     start = joint_states(layout, demos[0].angles[:1])[0]
     start_pose = next((name for g in gaits for k, name in enumerate(g.patterns)
                        if tuple(g.legs[leg][k] for leg in LEGS) == start), gaits[0].patterns[0])
-    dwell = np.median([tr.dwell_s for tr in transitions if tr.dwell_s > 0] or [0.3])
-    phase_s = max(control_chunk_s, round(float(dwell) / control_chunk_s) * control_chunk_s)
-    return LearnedMemory(layout, gaits, start_pose, round(phase_s, 6), report)
+    phase = stride * _control_period(demos)
+    phase_s = max(control_chunk_s, round(phase / control_chunk_s) * control_chunk_s)
+    return LearnedMemory(layout, gaits, start_pose, round(phase_s, 6), report, stride, keep)
 
 
 __all__ = [

@@ -89,6 +89,22 @@ def read_demonstration(run_dir: str | Path) -> tuple[Demonstration, ExperimentCo
     return demo, config
 
 
+def record_demonstrations(config: ExperimentConfig, seeds: range, out_dir: str | Path, *,
+                          echo=print) -> list[Path]:
+    """Demonstrations to learn from: `hexgait simulate` of the config once a seed, each robot
+    randomized as the experiments' are (`randomization`), each its own run folder."""
+    from hexgait.study.experiments.simulate import simulate
+
+    randomized = config.model_copy(update={"randomization": config.randomization.model_copy(
+        update={"in_simulate": True})})
+    folders = []
+    for seed in seeds:
+        folders.append(simulate(randomized.model_copy(update={"seed": seed}), out_dir,
+                                echo=lambda _line: None))
+        echo(f"seed {seed}: {folders[-1]}")
+    return folders
+
+
 @dataclass(frozen=True)
 class MemoryCheck:
     """What the learned memory does with its own patterns."""
@@ -113,9 +129,13 @@ def check_memory(config: ExperimentConfig) -> MemoryCheck:
 
 def learned_mapping(learned: LearnedMemory, duration_s: float) -> dict[str, Any]:
     """The config keys of a learned memory, to lay over the embedded default."""
+    layout = learned.layout.model_dump(mode="json", exclude_none=True)
+    # the default's variables this layout does not use are removed (null), not merged in
+    unused = [name for name in load_config().layout.variables if name not in layout["variables"]]
+    layout["variables"] = {**{name: None for name in unused}, **layout["variables"]}
     return {
         "memory": {"learning": "orthogonal", "recall": "iterated"},
-        "layout": learned.layout.model_dump(mode="json", exclude_none=True),
+        "layout": layout,
         "gaits": [g.model_dump(mode="json", exclude_none=True) for g in learned.gaits],
         "start": {"pose": learned.start_pose},
         "simulation": {"phase_s": learned.phase_s,
@@ -125,7 +145,8 @@ def learned_mapping(learned: LearnedMemory, duration_s: float) -> dict[str, Any]
 
 def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
                layout_file: str | Path | None = None, runs_dir: str | Path = "results",
-               touch: TouchRule = "down", echo=print) -> tuple[Path, Path]:
+               touch: TouchRule = "down", stride: int | None = None, echo=print
+               ) -> tuple[Path, Path]:
     """Learn from the run folders and write the config `out` (never over an existing file)
     and a run folder under `runs_dir`; returns (config path, run folder)."""
     out = Path(out)
@@ -140,7 +161,9 @@ def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
         configs.append(config)
     learned = learn_from_demonstrations(
         demos, layout, control_chunk_s=configs[0].simulation.timestep_s
-        * configs[0].simulation.control_substeps, touch=touch)
+        * configs[0].simulation.control_substeps, touch=touch,
+        memory=load_config().memory, stride=stride,
+        servo_speed_deg_s=configs[0].simulation.servo_speed_deg_s)
     duration = configs[0].simulation.recall_steps * configs[0].simulation.phase_s
     mapping = learned_mapping(learned, duration)
     from hexgait.config import _default_mapping, _merge
@@ -155,7 +178,8 @@ def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
     command = " ".join(shlex.quote(a) for a in ["hexgait", "learn", "demo", *map(str, run_dirs),
                                                  "--out", str(out)]
                        + (["--layout", str(layout_file)] if layout_file else [])
-                       + (["--touch", touch] if touch != "down" else []))
+                       + (["--touch", touch] if touch != "down" else [])
+                       + (["--stride", str(stride)] if stride is not None else []))
     inputs = [{"run": str(d), "joints_sha256": file_sha256(Path(d) / "joints.csv"),
                "trajectory_sha256": file_sha256(Path(d) / "trajectory.csv")}
               for d in run_dirs]
@@ -168,7 +192,8 @@ def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
             writer.writerow(("source", "row", "current", "next", "touch", "distance_m",
                              "dwell_s"))
             for demo in demos:
-                for tr in transitions_of(demo, learned.layout):
+                for tr in transitions_of(demo, learned.layout, set(learned.poses),
+                                         learned.stride):
                     writer.writerow((tr.source, tr.row, " ".join(tr.current),
                                      " ".join(tr.next),
                                      "".join("1" if b else "0" for b in tr.touch),
@@ -217,4 +242,4 @@ def rebuild_command(config_file: str | Path) -> str | None:
 
 
 __all__ = ["HEADER", "MemoryCheck", "check_memory", "learn_demo", "learned_mapping",
-           "read_demonstration", "rebuild_command"]
+           "read_demonstration", "rebuild_command", "record_demonstrations"]
