@@ -308,7 +308,21 @@ def _separating_threshold(groups: dict[tuple[int, ...], list[Transition]]) -> fl
     near, far = (d[0], d[1]) if d[0].max() < d[1].min() else (d[1], d[0])
     if near.max() >= far.min():
         return None
-    return float((near.max() + far.min()) / 2)
+    return simplest_between(float(near.max()), float(far.min()))
+
+
+def simplest_between(low: float, high: float) -> float:
+    """The roundest distance t with low < t <= high (a multiple of 0.1 m, else 0.05, 0.02,
+    0.01, 0.005, 0.001 m; else the midpoint): the thermometer element reads +1 below t, so
+    every reading of the near side (at most `low`) and none of the far side (at least
+    `high`) does. Of the thresholds the demonstrations cannot tell apart, the simplest: a
+    hand-set rule is a round number (the tripod's 0.35 m), and a midpoint between two
+    readings of a few runs would misread the next run's reading between it and the rule."""
+    for step in (0.1, 0.05, 0.02, 0.01, 0.005, 0.001):
+        t = math.floor(high / step + 1e-9) * step
+        if low < t <= high + 1e-12:
+            return round(t, 6)
+    return (low + high) / 2
 
 
 # ------------------------------------------------------------------------------- learning

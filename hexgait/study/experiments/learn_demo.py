@@ -180,9 +180,14 @@ def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
                        + (["--layout", str(layout_file)] if layout_file else [])
                        + (["--touch", touch] if touch != "down" else [])
                        + (["--stride", str(stride)] if stride is not None else []))
-    inputs = [{"run": str(d), "joints_sha256": file_sha256(Path(d) / "joints.csv"),
-               "trajectory_sha256": file_sha256(Path(d) / "trajectory.csv")}
-              for d in run_dirs]
+    inputs = []
+    for d in run_dirs:
+        manifest, _ = read_run_config(d)
+        argv = manifest.get("argv") or []
+        inputs.append({"run": str(d), "seed": manifest.get("seed"),
+                       "made_by": " ".join(map(str, argv[1:])) if len(argv) > 1 else None,
+                       "joints_sha256": file_sha256(Path(d) / "joints.csv"),
+                       "trajectory_sha256": file_sha256(Path(d) / "trajectory.csv")})
     extra = {"learn": {"inputs": inputs, "layout_file": str(layout_file) if layout_file
                        else None, "command": command, "resolution": asdict(learned.resolution),
                        "check": asdict(check), "out": str(out)}}
@@ -218,7 +223,8 @@ def _config_text(mapping: dict[str, Any], command: str, inputs: list[dict[str, s
                  learned: LearnedMemory, check: MemoryCheck, run_path: Path) -> str:
     lines = [HEADER + " (hexgait learn demo; docs/learning.md)",
              f"# command: {command}",
-             *(f"# input: {i['run']} joints.csv sha256 {i['joints_sha256'][:16]}" for i in inputs),
+             *(f"# input: {i['run']} (seed {i['seed']}; made by: {i['made_by']}) joints.csv "
+               f"sha256 {i['joints_sha256'][:16]}" for i in inputs),
              f"# run folder: {run_path}",
              *(f"# {line}" for line in learned.resolution.lines()),
              f"# memory: {check.patterns} patterns, N = {check.size}, rank {check.rank}, "
