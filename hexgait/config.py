@@ -602,6 +602,31 @@ class SensingConfig(FrozenModel):
     turn: TurnSenseConfig = TurnSenseConfig()
 
 
+class OnlineLearningConfig(FrozenModel):
+    """Learning while walking (`gait.teaching`, docs/online.md): where the sensed cue is less
+    similar than `below_similarity` to every stored pattern's, the teacher's command is walked
+    instead and [a cue | the teacher's next pose] is added to the memory (Greville's update,
+    `gait.online`). Off by default (`teacher: null`)."""
+
+    teacher: Literal["tripod"] | None = None
+    below_similarity: Annotated[Float, Field(ge=0.0, le=1.0)] = 1.0
+    #: the current part of the pattern added: the teacher's gait-table pattern's (`table`) or
+    #: the sensed cue's (`sensed`: the sensed touch makes near-duplicates the recall confuses)
+    cue: Literal["table", "sensed"] = "table"
+    #: stop adding at this many stored patterns; null: until the memory is full (rank N - 1)
+    max_patterns: Annotated[Int, Field(ge=1, le=4096)] | None = None
+    #: the gait table's patterns the memory starts with; null: all of them
+    start_with: Annotated[tuple[Name, ...], Field(min_length=1, max_length=512)] | None = None
+    #: ||x - M x|| <= tolerance * ||x||: the pattern is dependent on the stored ones, refused
+    tolerance: Annotated[Float, Field(gt=0.0, le=1e-3)] = 1e-9
+
+
+class LearningConfig(FrozenModel):
+    """Learning beyond the gait table's patterns; `online`: while walking."""
+
+    online: OnlineLearningConfig = OnlineLearningConfig()
+
+
 class ExperimentConfig(FrozenModel):
     seed: Annotated[Int, Field(ge=0, le=2**32 - 1)] = 0
     memory: MemoryConfig
@@ -615,6 +640,7 @@ class ExperimentConfig(FrozenModel):
     experiments: ExperimentsConfig = ExperimentsConfig()
     controller: ControllerConfig = ControllerConfig()
     sensing: SensingConfig = SensingConfig()
+    learning: LearningConfig = LearningConfig()
 
 
 def default_config_text() -> str:
@@ -746,6 +772,7 @@ def semantic_problems(config: ExperimentConfig) -> Problems:
         *_controller_problems(config),
         *_turn_sense_problems(config),
         *_run_size_problems(config),
+        *_online_learning_problems(config),
     ]
 
 
@@ -1092,6 +1119,15 @@ def _rough_gait_problems(config: ExperimentConfig) -> Problems:
     return problems
 
 
+def _walking_and_turning(config: ExperimentConfig) -> tuple[float, list[str], list[str]]:
+    """The distance code's largest threshold and the gaits stored beyond it (walking) and
+    nearer (turning), as `gait.switching.turning_gaits` says."""
+    seg = next((s for s in config.layout.segments if s.kind == "distance"), None)
+    limit = max((seg.thresholds_m or (0.0,)) if seg else (0.0,))
+    return (limit, [g.name for g in config.gaits if g.distance_m >= limit],
+            [g.name for g in config.gaits if g.distance_m < limit])
+
+
 def _controller_problems(config: ExperimentConfig) -> Problems:
     """A baseline walks the first walking gait and turns with the first turning gait (stored
     nearer than the distance code's largest threshold, as `gait.switching.turning_gaits`
@@ -1100,10 +1136,7 @@ def _controller_problems(config: ExperimentConfig) -> Problems:
     if kind == "associatron":
         return []
     problems: Problems = []
-    seg = next((s for s in config.layout.segments if s.kind == "distance"), None)
-    limit = max((seg.thresholds_m or (0.0,)) if seg else (0.0,))
-    turning = [g.name for g in config.gaits if g.distance_m < limit]
-    walking = [g.name for g in config.gaits if g.distance_m >= limit]
+    limit, walking, turning = _walking_and_turning(config)
     if not turning or not walking:
         problems.append(("controller.kind",
                          f"{kind!r} needs a walking gait and a turning gait (distance_m below "
@@ -1120,6 +1153,42 @@ def _controller_problems(config: ExperimentConfig) -> Problems:
                          f"must be below layout.angles.lift_down_deg = "
                          f"{config.layout.angles.lift_down_deg:g} (a searching leg extends), "
                          f"got {cpg.search_limit_deg:g}"))
+    return problems
+
+
+def _online_learning_problems(config: ExperimentConfig) -> Problems:
+    """The teacher teaches the Associatron's orthogonal memory (Greville's update keeps a
+    projector), so it needs that memory, and the tripod teacher a walking and a turning gait;
+    the memory starts with patterns of the gait table, at most `max_patterns`."""
+    online = config.learning.online
+    key = "learning.online"
+    problems: Problems = []
+    if online.start_with is not None:
+        names = [name for gait in config.gaits for name in gait.patterns]
+        unknown = [name for name in online.start_with if name not in names]
+        if unknown:
+            problems.append((f"{key}.start_with", f"no stored pattern {unknown} in the gait "
+                             f"table (its patterns: {names})"))
+        if len(set(online.start_with)) != len(online.start_with):
+            problems.append((f"{key}.start_with", "names a pattern twice"))
+    start = len(online.start_with) if online.start_with is not None else \
+        sum(len(g.patterns) for g in config.gaits)
+    if online.max_patterns is not None and online.max_patterns < start:
+        problems.append((f"{key}.max_patterns", f"{online.max_patterns} is fewer than the "
+                         f"{start} patterns the memory starts with"))
+    if online.teacher is None:
+        return problems
+    if config.controller.kind != "associatron":
+        problems.append((f"{key}.teacher", f"teaches the Associatron's memory; controller.kind "
+                         f"is {config.controller.kind!r} (set it to associatron)"))
+    if config.memory.learning != "orthogonal" or config.memory.zero_diagonal:
+        problems.append((f"{key}.teacher", "needs memory.learning orthogonal without "
+                         "memory.zero_diagonal: the update adds to the projector onto the "
+                         "stored patterns"))
+    limit, walking, turning = _walking_and_turning(config)
+    if not walking or not turning:
+        problems.append((f"{key}.teacher", f"{online.teacher!r} needs a walking gait and a "
+                         f"turning gait (distance_m below {limit:g} m)"))
     return problems
 
 

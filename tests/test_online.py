@@ -188,3 +188,233 @@ def test_a_projector_in_disguise_is_refused():
     M = np.array([[2.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 0.0]])
     with pytest.raises(ValueError, match="not an orthogonal projector"):
         online.add_pattern(M, np.array([1, 0, 0], np.int8))
+
+
+# --------------------------------------------------------------------------- GaitMemory
+
+
+def test_add_pattern_returns_a_new_memory_and_leaves_the_old_one(memory):
+    part = memory.keeping(["F1", "F2", "T1"])
+    assert part.patterns.names == ("F1", "F2", "T1")
+    assert np.abs(part.matrix - A.learn_orthogonal(memory.patterns.matrix[[0, 1, 4]])).max() \
+        <= EXACT
+    f3 = memory.patterns.matrix[memory.patterns.index("F3")]
+    grown = part.add_pattern(f3, "F3", "forward", current_pose=memory.patterns.current_poses[2])
+    assert part.patterns.names == ("F1", "F2", "T1") and len(part.patterns.matrix) == 3
+    assert grown.patterns.names == ("F1", "F2", "T1", "F3")
+    assert grown.patterns.gait_of[-1] == "forward"
+    assert grown.patterns.current_poses[-1] == memory.patterns.current_poses[2]
+    assert np.array_equal(grown.patterns.matrix[-1], f3)
+    assert np.abs(grown.matrix - A.learn_orthogonal(grown.patterns.matrix)).max() <= EXACT
+    assert grown.settings is part.settings and grown.codec is part.codec
+    # the grown memory recalls the new pattern from its cue
+    assert grown.recall(grown.cue_of(3)).nearest == 3
+
+
+def test_the_whole_table_added_to_a_part_gives_the_batch_memory(memory):
+    grown = memory.keeping(["T1"])
+    for i, name in enumerate(memory.patterns.names):
+        if name != "T1":
+            grown = grown.add_pattern(memory.patterns.matrix[i], name,
+                                      memory.patterns.gait_of[i])
+    order = [grown.patterns.index(n) for n in memory.patterns.names]
+    assert np.array_equal(grown.patterns.matrix[order], memory.patterns.matrix)
+    assert np.abs(grown.matrix - memory.matrix).max() <= EXACT
+
+
+def test_gait_memory_refusals(memory, config):
+    with pytest.raises(online.DependentPattern) as info:
+        memory.add_pattern(memory.patterns.matrix[0], "F1 again", "forward")
+    assert info.value.consistent is True  # F1's cue recalls F1's next pose
+    with pytest.raises(ValueError, match="new non-empty name"):
+        memory.add_pattern(memory.patterns.matrix[0], "F1", "forward")
+    with pytest.raises(ValueError, match="only -1, 0 or"):
+        memory.add_pattern(np.full(memory.size, 2), "x", "forward")
+    from hexgait.config import with_overrides
+    from hexgait.gait.memory import GaitMemory
+
+    corr = GaitMemory.from_config(with_overrides(config, {"memory.learning": "correlation"}))
+    with pytest.raises(ValueError, match="orthogonal"):
+        corr.add_pattern(memory.patterns.matrix[0], "x", "forward")
+    with pytest.raises(ValueError, match="no stored pattern"):
+        memory.keeping(["F9"])
+
+
+# --------------------------------------------------------------------------- the teacher
+
+TURN_ONLY = {"learning.online.teacher": "tripod",
+             "learning.online.start_with": ["T1", "T2", "T3", "T4"]}
+
+
+def _taught(config, **overrides):
+    from hexgait.config import with_overrides
+
+    return with_overrides(config, {**TURN_ONLY, **overrides})
+
+
+def test_default_config_builds_the_memory_alone(config):
+    from hexgait.gait.baselines import build_controller
+    from hexgait.gait.memory import GaitMemory
+
+    assert config.learning.online.teacher is None and config.learning.online.start_with is None
+    assert type(build_controller(config)) is GaitMemory
+
+
+def test_the_tripod_follows_the_pose_it_was_commanded(config):
+    from hexgait.config import with_overrides
+    from hexgait.gait.baselines import TripodController
+
+    tripod = TripodController.from_config(with_overrides(config, {"controller.kind": "tripod"}))
+    tripod.reset(2)
+    t2 = tripod.poses[1, 1]  # T2: only in the turning table
+    f4 = tripod.poses[0, 3]  # F4 = T1: in both
+    tripod.follow(np.stack([t2, f4]))
+    assert tripod.table.tolist() == [1, 0] and tripod.phase.tolist() == [1, 3]
+    tripod.follow(np.full((2, 12), np.nan))  # a held joint: no table pose, nothing changes
+    assert tripod.table.tolist() == [1, 0] and tripod.phase.tolist() == [1, 3]
+
+
+def test_online_config_problems(config):
+    from hexgait.config import with_overrides
+    from hexgait.reading import ConfigError
+
+    def problems(**keys):
+        with pytest.raises(ConfigError) as info:
+            with_overrides(config, keys)
+        return " | ".join(info.value.problems)
+
+    assert "controller.kind is 'cpg'" in problems(**{"learning.online.teacher": "tripod",
+                                                     "controller.kind": "cpg"})
+    assert "orthogonal" in problems(**{"learning.online.teacher": "tripod",
+                                       "memory.learning": "correlation"})
+    assert "no stored pattern ['X1']" in problems(**{"learning.online.start_with": ["F1", "X1"]})
+    assert "fewer than the 8" in problems(**{"learning.online.max_patterns": 4})
+    assert "learning.online.cue" in problems(**{"learning.online.cue": "guess"})
+
+
+def test_a_teacher_runs_one_episode_at_a_time(config):
+    from hexgait.gait.baselines import build_controller
+
+    teaching = build_controller(_taught(config))
+    with pytest.raises(ValueError, match="one episode at a time"):
+        teaching.reset(4)
+
+
+@pytest.fixture(scope="module")
+def tripod_episode(config):
+    from hexgait.config import with_overrides
+    from hexgait.study.experiments.simulate import run_episode
+
+    return run_episode(with_overrides(config, {"controller.kind": "tripod"}))
+
+
+def _commands_equal(a, b) -> int:
+    return sum(np.allclose(x.command, y.command) for x, y in zip(a.records, b.records,
+                                                                  strict=True))
+
+
+def test_taught_by_the_tripod_the_memory_walks_the_tripods_sequence_alone(config,
+                                                                          tripod_episode):
+    """The memory starts with the turning gait only (4 of the 8 patterns). Taught by the
+    tripod in one default episode (120 recalls), it learns F1..F4 at recalls 0..3, then
+    walks, turns at the box and walks on as the tripod does; the learned memory alone then
+    commands the tripod's 120 poses and ends where it ends, and taught again it adds
+    nothing."""
+    from hexgait.gait.baselines import build_controller
+    from hexgait.gait.memory import GaitMemory
+    from hexgait.study.experiments.simulate import run_episode
+
+    cfg = _taught(config)
+    teaching = build_controller(cfg)
+    taught = run_episode(cfg, teaching)
+    record = taught.learning
+    assert record["added_at"] == [[0, "F1"], [1, "F2"], [2, "F3"], [3, "F4"]]
+    assert record["added"] == 4 and record["patterns"] == 8
+    # the other lessons: sensed cues that match no stored cue exactly (a foot switch reads
+    # otherwise than the table), whose table pattern is already stored and recalled
+    assert record["refused"]["dependent_contradictory"] == 0
+    assert record["refused"]["full"] == record["refused"]["max_patterns"] == 0
+    assert record["lessons"] == 4 + record["refused"]["dependent_consistent"]
+    assert _commands_equal(taught, tripod_episode) == 120
+    learned = teaching.memory
+    assert type(learned) is GaitMemory and sorted(learned.patterns.names) == sorted(
+        GaitMemory.from_config(config).patterns.names)
+    alone = run_episode(cfg, learned)  # the learned memory, no teacher
+    assert _commands_equal(alone, tripod_episode) == 120
+    assert alone.summary == tripod_episode.summary
+    assert alone.summary.first_turn_step == 19 and alone.summary.forward_after_turn
+    again = build_controller(cfg)
+    again.start = learned
+    assert run_episode(cfg, again).learning["added"] == 0
+
+
+def test_a_sensed_cue_teacher_confuses_the_memory(config, tripod_episode):
+    """`cue: sensed` adds [sensed cue | teacher's next pose]: a foot switch that reads
+    otherwise than the table makes near-duplicates of stored cues (docs/online.md). Taught
+    from the turning gait, the memory learns 6 patterns (F1..F4 at recalls 0..3, T1.2 at 19,
+    T2.2 at 24) and refuses contradictory ones; alone, it turns at recall 3, in the open."""
+    from hexgait.gait.baselines import build_controller
+    from hexgait.study.experiments.simulate import run_episode
+
+    cfg = _taught(config, **{"learning.online.cue": "sensed"})
+    teaching = build_controller(cfg)
+    record = run_episode(cfg, teaching).learning
+    assert [step for step, _ in record["added_at"]] == [0, 1, 2, 3, 19, 24]
+    assert record["refused"]["dependent_contradictory"] > 0
+    alone = run_episode(cfg, teaching.memory)
+    assert alone.summary.first_turn_step == 3
+    assert _commands_equal(alone, tripod_episode) < 20
+
+
+def test_simulate_records_the_lessons(config, tmp_path):
+    import csv
+
+    from hexgait.config import with_overrides
+    from hexgait.runs import read_manifest
+    from hexgait.study.experiments.simulate import simulate
+
+    cfg = with_overrides(_taught(config), {"simulation.recall_steps": 8})
+    run = simulate(cfg, tmp_path, echo=lambda _: None)
+    manifest = read_manifest(run)
+    assert manifest["status"] == "COMPLETED"
+    assert manifest["online_learning"]["added_at"] == [[0, "F1"], [1, "F2"], [2, "F3"],
+                                                       [3, "F4"]]
+    rows = list(csv.DictReader((run / "learning.csv").open()))
+    assert [r["outcome"] for r in rows[:4]] == ["added"] * 4
+    assert len(rows) == manifest["online_learning"]["lessons"]
+    assert "learning.csv" in manifest["files"]
+
+
+def test_run_robot_learns_on_the_virtual_board(tmp_path):
+    """run-robot with a teacher, on the kinematic virtual robot: the warm-up recall's lesson
+    is forgotten (reset), the walk's are in learning.csv and the manifest."""
+    import csv
+    from pathlib import Path
+
+    from hexgait.config import load_config
+    from hexgait.hardware.calibration import HardwareSettings, load_calibration
+    from hexgait.hardware.session import run_robot
+    from hexgait.hardware.virtual.board import VirtualBoard
+    from hexgait.hardware.virtual.bodies import KinematicBody
+    from hexgait.hardware.virtual.faults import LinkFaults
+    from hexgait.hardware.virtual.robot import Lockstep, VirtualRobot
+    from hexgait.runs import read_manifest
+
+    repo = Path(__file__).resolve().parents[1]
+    cal = load_calibration(repo / "configs" / "calibration")
+    robot = VirtualRobot(VirtualBoard(cal), KinematicBody(cal), LinkFaults())
+    ls = Lockstep(robot)
+    path = tmp_path / "online.yaml"
+    path.write_text((repo / "configs" / "online.yaml").read_text()
+                    + "simulation: {recall_steps: 8}\n")
+    out = run_robot(load_config(path), HardwareSettings(), cal, "lockstep", out_dir=tmp_path,
+                    transport=ls.pc_end, clock=ls.clock, sleep=ls.sleep, echo=lambda _: None)
+    manifest = read_manifest(out)
+    assert manifest["status"] == "COMPLETED"
+    learning = manifest["online_learning"]
+    assert learning["added_at"][0] == [0, "F1"] and learning["start_patterns"] == [
+        "T1", "T2", "T3", "T4"]
+    rows = list(csv.DictReader((out / "learning.csv").open()))
+    assert len(rows) == learning["lessons"] and rows[0]["step"] == "0"
+    steps = list(csv.DictReader((out / "trajectory.csv").open()))
+    assert [s["pattern"] for s in steps[:4]] == ["F1", "F2", "F3", "F4"]

@@ -24,6 +24,7 @@ from hexgait.gait.patterns import (
     gait_pose_angles,
 )
 from hexgait.gait.switching import turning_gaits
+from hexgait.gait.teaching import TeachingController
 from hexgait.names import LEGS, joint_index, leg_state_signs
 
 #: `recall_status` of a baseline's step: nothing was recalled.
@@ -36,13 +37,21 @@ TWO_PI = 2 * math.pi
 
 
 def build_controller(config: ExperimentConfig) -> GaitController:
-    """The controller `controller.kind` names: the Associatron's memory or a baseline."""
+    """The controller `controller.kind` names: the Associatron's memory or a baseline. The
+    memory keeps only `learning.online.start_with`'s patterns when it names some, and is
+    taught while walking by `learning.online.teacher` when there is one (`gait.teaching`)."""
     kind = config.controller.kind
     if kind == "tripod":
         return TripodController.from_config(config)
     if kind == "cpg":
         return CpgController.from_config(config)
-    return GaitMemory.from_config(config)
+    memory = GaitMemory.from_config(config)
+    learning = config.learning.online
+    if learning.start_with is not None:
+        memory = memory.keeping(learning.start_with)
+    if learning.teacher is None:
+        return memory
+    return TeachingController(memory, TripodController.from_config(config), learning)
 
 
 def walking_and_turning(gaits: Sequence[GaitConfig], turning: frozenset[str]
@@ -177,6 +186,22 @@ class TripodController(_Baseline):
         self.phase = (self.phase + 1) % self.lengths[self.table]
         targets = self.poses[self.table, self.phase]
         return self._completions(angles, touch, distance_m, nearest, targets)
+
+    def follow(self, targets: np.ndarray) -> None:
+        """Take the pose each robot was commanded instead, (B, 12) rad, as its phase (a
+        teacher following the memory it teaches, `gait.teaching`): the table the robot is
+        in when the pose is in it, else the other; a pose of neither table (a held joint,
+        nan) leaves the robot's phase as it is."""
+        targets = np.asarray(targets, dtype=float)
+        n = self.poses.shape[1]
+        valid = np.arange(n)[None, :] < self.lengths[:, None]  # (2, n)
+        same = np.isclose(self.poses[None], targets[:, None, None]).all(axis=-1) & valid
+        for b in range(len(targets)):
+            for t in (int(self.table[b]), 1 - int(self.table[b])):
+                hits = np.flatnonzero(same[b, t])
+                if hits.size:
+                    self.table[b], self.phase[b] = t, hits[0]
+                    break
 
 
 # -------------------------------------------------------------------------------------------

@@ -3,12 +3,13 @@ completion of a sensed state and the nearest stored pattern of a recall."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from hexgait.config import ExperimentConfig, GaitConfig, MemoryConfig
-from hexgait.gait import associatron
+from hexgait.gait import associatron, online
 from hexgait.gait.patterns import PatternCodec, RobotState, StoredPatterns, build_patterns
 from hexgait.gait.sensing import SensingStage, stages_of
 from hexgait.gait.switching import turning_gaits
@@ -157,10 +158,12 @@ class GaitMemory:
             cues = stage.cue(cues, angles, touch, distance_m)
         return cues
 
-    def after_recall(self, done: Completions) -> None:
-        """Show the front end's stages what was recalled (and each nearest pattern's gait)."""
+    def after_recall(self, done: Completions, gaits: Sequence[str] | None = None) -> None:
+        """Show the front end's stages what was recalled (and each nearest pattern's gait,
+        or `gaits`: what was walked instead, a teacher's)."""
         if self.stages:
-            gaits = [self.patterns.gait_of[i] for i in done.nearest]
+            if gaits is None:
+                gaits = [self.patterns.gait_of[i] for i in done.nearest]
             for stage in self.stages:
                 stage.observe(done, gaits)
 
@@ -181,3 +184,52 @@ class GaitMemory:
 
     def gait_name(self, index: int) -> str:
         return self.patterns.gait_of[index]
+
+    # -- learning on line (gait.online, docs/online.md) ---------------------------------------
+    def keeping(self, names: Sequence[str]) -> GaitMemory:
+        """The memory of only the named stored patterns (in their stored order), learned anew
+        by the memory's rule: where learning on line starts from part of the gait table."""
+        if not names:
+            raise ValueError("keeping: name at least one stored pattern")
+        missing = [n for n in names if n not in self.patterns.names]
+        if missing:
+            raise ValueError(f"keeping: no stored pattern {missing} (stored: "
+                             f"{list(self.patterns.names)})")
+        wanted = set(names)
+        keep = [i for i, n in enumerate(self.patterns.names) if n in wanted]
+        p = self.patterns
+        patterns = StoredPatterns(tuple(p.names[i] for i in keep),
+                                  tuple(p.gait_of[i] for i in keep), p.matrix[keep].copy(),
+                                  tuple(p.current_poses[i] for i in keep),
+                                  tuple(p.next_poses[i] for i in keep))
+        matrix = associatron.learn(patterns.matrix, self.settings.learning,
+                                   zero_diagonal=self.settings.zero_diagonal)
+        return replace(self, patterns=patterns, matrix=matrix)
+
+    def add_pattern(self, row: np.ndarray, name: str, gait: str, *,
+                    tol: float = online.DEPENDENCE_TOL,
+                    current_pose: dict[str, str] | None = None,
+                    next_pose: dict[str, str] | None = None) -> GaitMemory:
+        """A new memory that stores `row` (a ternary pattern of this codec) too, named `name`
+        of gait `gait` (with its gait-table poses, if it has them): the matrix by Greville's
+        update (`online.add_pattern`), the patterns with the row appended. This memory is
+        unchanged (it is frozen and shared). Raises `online.DependentPattern` (the row is in
+        the span of the stored ones: the refusal says whether the memory's recall from its
+        cue, next angles unknown, already gives its next angles) or `online.MemoryFull` (the
+        matrix would be the identity), and ValueError for a memory that is not an orthogonal
+        projector (correlation learning, a zeroed diagonal) or a bad row."""
+        if self.settings.learning != "orthogonal" or self.settings.zero_diagonal:
+            raise ValueError("add_pattern: learning on line needs memory.learning orthogonal "
+                             "without zero_diagonal (the matrix must stay a projector)")
+        if not isinstance(name, str) or not name or name in self.patterns.names:
+            raise ValueError(f"add_pattern: name must be a new non-empty name, got {name!r}")
+        matrix = online.add_pattern(
+            self.matrix, row, name=name, tol=tol, unknown=self.codec.next_angles.slice,
+            recall_tol=self.settings.tolerance, max_steps=self.settings.max_recall_steps,
+            clamp=self.settings.recall == "clamped")
+        p = self.patterns
+        stored = np.ascontiguousarray(np.vstack([p.matrix, np.asarray(row, np.int8)[None]]))
+        patterns = StoredPatterns((*p.names, name), (*p.gait_of, gait), stored,
+                                  (*p.current_poses, dict(current_pose or {})),
+                                  (*p.next_poses, dict(next_pose or {})))
+        return replace(self, patterns=patterns, matrix=matrix)

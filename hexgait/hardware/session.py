@@ -20,6 +20,7 @@ from hexgait.gait.patterns import RobotState, start_joint_angles
 from hexgait.gait.records import RecordFiles
 from hexgait.gait.sensors import SensorFaults, Stream, episode_rng
 from hexgait.gait.switching import gait_switches
+from hexgait.gait.teaching import record_lessons
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import Calibration, HardwareSettings, check_link_budget
 from hexgait.hardware.link import DisarmNotConfirmed, FrameLog, Link, open_port
@@ -190,6 +191,9 @@ def run_robot(config: ExperimentConfig, settings: HardwareSettings, calibration:
                 run.update(summary=summary)
                 link.close()
                 files.close()
+                learning = record_lessons(memory, run.path)
+                if learning is not None:
+                    run.update(online_learning=learning)
                 if figures is not None and files.records:
                     figures(run.path, files.records, memory.turning)
                 if error is not None and stopped is not None:

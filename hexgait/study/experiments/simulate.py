@@ -19,6 +19,7 @@ from hexgait.gait.paths import after_start, net_displacement, path_length
 from hexgait.gait.records import RecordFiles
 from hexgait.gait.sensors import SensorFaults
 from hexgait.gait.switching import gait_switches
+from hexgait.gait.teaching import learning_record, record_lessons
 from hexgait.runs import atomic_write, open_run
 from hexgait.sim.worlds import world_obstacles
 from hexgait.study.rundata.motion import MOTION_FILE, write_motion
@@ -96,6 +97,9 @@ class EpisodeResult:
     #: t, qpos, contact, target at the path samples (`BatchWorld.motion_arrays`); None when
     #: the robot given did not keep them
     motion: dict[str, np.ndarray] | None = None
+    #: the lessons of learning on line (`gait.teaching`, config `learning.online`); None
+    #: without a teacher
+    learning: dict[str, Any] | None = None
 
 
 def run_episode(config: ExperimentConfig, memory: GaitController | None = None, *,
@@ -128,7 +132,7 @@ def run_episode(config: ExperimentConfig, memory: GaitController | None = None, 
     from hexgait.sim.replay import timing_check
 
     return EpisodeResult(records, path, summary, robot.physics_steps, timing_check(config),
-                         np.array(qpos_log), robot.motion)
+                         np.array(qpos_log), robot.motion, learning_record(memory))
 
 
 def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
@@ -171,6 +175,9 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
         wall = time.perf_counter() - started
         run.update(summary=asdict(result.summary), physics_steps=result.physics_steps,
                    wall_seconds=round(wall, 3), timing_notes=result.timing_notes)
+        learning = record_lessons(memory, run.path)
+        if learning is not None:
+            run.update(online_learning=learning)
         if render:
             from hexgait.study.views.render import snapshot_strip
             from hexgait.study.views.video import RunMotion, render_video
