@@ -3,15 +3,32 @@ recursion against the batch pseudo-inverse, its refusals, and a memory taught to
 
 from __future__ import annotations
 
+import csv
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from hexgait.config import load_config
+from hexgait.config import load_config, with_overrides
 from hexgait.gait import associatron as A
 from hexgait.gait import online
+from hexgait.gait.baselines import TripodController, build_controller
+from hexgait.gait.controller import GaitController
+from hexgait.gait.memory import GaitMemory
 from hexgait.gait.patterns import PatternCodec, build_patterns
+from hexgait.hardware.calibration import HardwareSettings, load_calibration
+from hexgait.hardware.session import run_robot
+from hexgait.hardware.virtual.board import VirtualBoard
+from hexgait.hardware.virtual.bodies import KinematicBody
+from hexgait.hardware.virtual.faults import LinkFaults
+from hexgait.hardware.virtual.robot import Lockstep, VirtualRobot
+from hexgait.reading import ConfigError
+from hexgait.runs import read_manifest
+from hexgait.study.experiments.simulate import run_episode, simulate
+
+REPO = Path(__file__).resolve().parents[1]
 
 SETTINGS = settings(max_examples=60, deadline=None)
 EXACT = 1e-12  # max abs difference to the batch SVD
@@ -230,9 +247,6 @@ def test_gait_memory_refusals(memory, config):
         memory.add_pattern(memory.patterns.matrix[0], "F1", "forward")
     with pytest.raises(ValueError, match="only -1, 0 or"):
         memory.add_pattern(np.full(memory.size, 2), "x", "forward")
-    from hexgait.config import with_overrides
-    from hexgait.gait.memory import GaitMemory
-
     corr = GaitMemory.from_config(with_overrides(config, {"memory.learning": "correlation"}))
     with pytest.raises(ValueError, match="orthogonal"):
         corr.add_pattern(memory.patterns.matrix[0], "x", "forward")
@@ -247,23 +261,15 @@ TURN_ONLY = {"learning.online.teacher": "tripod",
 
 
 def _taught(config, **overrides):
-    from hexgait.config import with_overrides
-
     return with_overrides(config, {**TURN_ONLY, **overrides})
 
 
 def test_default_config_builds_the_memory_alone(config):
-    from hexgait.gait.baselines import build_controller
-    from hexgait.gait.memory import GaitMemory
-
     assert config.learning.online.teacher is None and config.learning.online.start_with is None
     assert type(build_controller(config)) is GaitMemory
 
 
 def test_the_tripod_follows_the_pose_it_was_commanded(config):
-    from hexgait.config import with_overrides
-    from hexgait.gait.baselines import TripodController
-
     tripod = TripodController.from_config(with_overrides(config, {"controller.kind": "tripod"}))
     tripod.reset(2)
     t2 = tripod.poses[1, 1]  # T2: only in the turning table
@@ -275,9 +281,6 @@ def test_the_tripod_follows_the_pose_it_was_commanded(config):
 
 
 def test_online_config_problems(config):
-    from hexgait.config import with_overrides
-    from hexgait.reading import ConfigError
-
     def problems(**keys):
         with pytest.raises(ConfigError) as info:
             with_overrides(config, keys)
@@ -293,18 +296,14 @@ def test_online_config_problems(config):
 
 
 def test_a_teacher_runs_one_episode_at_a_time(config):
-    from hexgait.gait.baselines import build_controller
-
     teaching = build_controller(_taught(config))
+    assert isinstance(teaching, GaitController)
     with pytest.raises(ValueError, match="one episode at a time"):
         teaching.reset(4)
 
 
 @pytest.fixture(scope="module")
 def tripod_episode(config):
-    from hexgait.config import with_overrides
-    from hexgait.study.experiments.simulate import run_episode
-
     return run_episode(with_overrides(config, {"controller.kind": "tripod"}))
 
 
@@ -320,10 +319,6 @@ def test_taught_by_the_tripod_the_memory_walks_the_tripods_sequence_alone(config
     walks, turns at the box and walks on as the tripod does; the learned memory alone then
     commands the tripod's 120 poses and ends where it ends, and taught again it adds
     nothing."""
-    from hexgait.gait.baselines import build_controller
-    from hexgait.gait.memory import GaitMemory
-    from hexgait.study.experiments.simulate import run_episode
-
     cfg = _taught(config)
     teaching = build_controller(cfg)
     taught = run_episode(cfg, teaching)
@@ -353,9 +348,6 @@ def test_a_sensed_cue_teacher_confuses_the_memory(config, tripod_episode):
     otherwise than the table makes near-duplicates of stored cues (docs/online.md). Taught
     from the turning gait, the memory learns 6 patterns (F1..F4 at recalls 0..3, T1.2 at 19,
     T2.2 at 24) and refuses contradictory ones; alone, it turns at recall 3, in the open."""
-    from hexgait.gait.baselines import build_controller
-    from hexgait.study.experiments.simulate import run_episode
-
     cfg = _taught(config, **{"learning.online.cue": "sensed"})
     teaching = build_controller(cfg)
     record = run_episode(cfg, teaching).learning
@@ -367,12 +359,6 @@ def test_a_sensed_cue_teacher_confuses_the_memory(config, tripod_episode):
 
 
 def test_simulate_records_the_lessons(config, tmp_path):
-    import csv
-
-    from hexgait.config import with_overrides
-    from hexgait.runs import read_manifest
-    from hexgait.study.experiments.simulate import simulate
-
     cfg = with_overrides(_taught(config), {"simulation.recall_steps": 8})
     run = simulate(cfg, tmp_path, echo=lambda _: None)
     manifest = read_manifest(run)
@@ -388,24 +374,11 @@ def test_simulate_records_the_lessons(config, tmp_path):
 def test_run_robot_learns_on_the_virtual_board(tmp_path):
     """run-robot with a teacher, on the kinematic virtual robot: the warm-up recall's lesson
     is forgotten (reset), the walk's are in learning.csv and the manifest."""
-    import csv
-    from pathlib import Path
-
-    from hexgait.config import load_config
-    from hexgait.hardware.calibration import HardwareSettings, load_calibration
-    from hexgait.hardware.session import run_robot
-    from hexgait.hardware.virtual.board import VirtualBoard
-    from hexgait.hardware.virtual.bodies import KinematicBody
-    from hexgait.hardware.virtual.faults import LinkFaults
-    from hexgait.hardware.virtual.robot import Lockstep, VirtualRobot
-    from hexgait.runs import read_manifest
-
-    repo = Path(__file__).resolve().parents[1]
-    cal = load_calibration(repo / "configs" / "calibration")
+    cal = load_calibration(REPO / "configs" / "calibration")
     robot = VirtualRobot(VirtualBoard(cal), KinematicBody(cal), LinkFaults())
     ls = Lockstep(robot)
     path = tmp_path / "online.yaml"
-    path.write_text((repo / "configs" / "online.yaml").read_text()
+    path.write_text((REPO / "configs" / "online.yaml").read_text()
                     + "simulation: {recall_steps: 8}\n")
     out = run_robot(load_config(path), HardwareSettings(), cal, "lockstep", out_dir=tmp_path,
                     transport=ls.pc_end, clock=ls.clock, sleep=ls.sleep, echo=lambda _: None)
