@@ -1119,15 +1119,6 @@ def _rough_gait_problems(config: ExperimentConfig) -> Problems:
     return problems
 
 
-def _walking_and_turning(config: ExperimentConfig) -> tuple[float, list[str], list[str]]:
-    """The distance code's largest threshold and the gaits stored beyond it (walking) and
-    nearer (turning), as `gait.switching.turning_gaits` says."""
-    seg = next((s for s in config.layout.segments if s.kind == "distance"), None)
-    limit = max((seg.thresholds_m or (0.0,)) if seg else (0.0,))
-    return (limit, [g.name for g in config.gaits if g.distance_m >= limit],
-            [g.name for g in config.gaits if g.distance_m < limit])
-
-
 def _controller_problems(config: ExperimentConfig) -> Problems:
     """A baseline walks the first walking gait and turns with the first turning gait (stored
     nearer than the distance code's largest threshold, as `gait.switching.turning_gaits`
@@ -1136,7 +1127,10 @@ def _controller_problems(config: ExperimentConfig) -> Problems:
     if kind == "associatron":
         return []
     problems: Problems = []
-    limit, walking, turning = _walking_and_turning(config)
+    seg = next((s for s in config.layout.segments if s.kind == "distance"), None)
+    limit = max((seg.thresholds_m or (0.0,)) if seg else (0.0,))
+    turning = [g.name for g in config.gaits if g.distance_m < limit]
+    walking = [g.name for g in config.gaits if g.distance_m >= limit]
     if not turning or not walking:
         problems.append(("controller.kind",
                          f"{kind!r} needs a walking gait and a turning gait (distance_m below "
@@ -1185,8 +1179,11 @@ def _online_learning_problems(config: ExperimentConfig) -> Problems:
         problems.append((f"{key}.teacher", "needs memory.learning orthogonal without "
                          "memory.zero_diagonal: the update adds to the projector onto the "
                          "stored patterns"))
-    limit, walking, turning = _walking_and_turning(config)
-    if not walking or not turning:
+    # as _controller_problems (and `gait.switching.turning_gaits`) split the gaits
+    seg = next((s for s in config.layout.segments if s.kind == "distance"), None)
+    limit = max((seg.thresholds_m or (0.0,)) if seg else (0.0,))
+    if all(g.distance_m < limit for g in config.gaits) or \
+            all(g.distance_m >= limit for g in config.gaits):
         problems.append((f"{key}.teacher", f"{online.teacher!r} needs a walking gait and a "
                          f"turning gait (distance_m below {limit:g} m)"))
     return problems
