@@ -1215,6 +1215,10 @@ def _online_learning_problems(config: ExperimentConfig) -> Problems:
             all(g.distance_m >= limit for g in config.gaits):
         problems.append((f"{key}.teacher", f"{online.teacher!r} needs a walking gait and a "
                          f"turning gait (distance_m below {limit:g} m)"))
+    learned = [g.name for g in config.gaits if g.next is not None]
+    if learned:
+        problems.append((f"{key}.teacher", f"{online.teacher!r} plays gait tables in phase "
+                         f"order; gait {learned[0]!r} is learned (gaits[].next)"))
     return problems
 
 

@@ -6,7 +6,7 @@
 # input: /tmp/rec/cpg_heightfield/simulate-20261222T022822Z (seed 100; made by: learn record configs/learned/demos/cpg_heightfield.yaml --seeds 3 --first-seed 100 --out /tmp/rec/cpg_heightfield) joints.csv sha256 cb6aef7a82cbe7a2
 # input: /tmp/rec/cpg_heightfield/simulate-20261222T022830Z (seed 101; made by: learn record configs/learned/demos/cpg_heightfield.yaml --seeds 3 --first-seed 100 --out /tmp/rec/cpg_heightfield) joints.csv sha256 9bfe46ccdec61875
 # input: /tmp/rec/cpg_heightfield/simulate-20261222T022839Z (seed 102; made by: learn record configs/learned/demos/cpg_heightfield.yaml --seeds 3 --first-seed 100 --out /tmp/rec/cpg_heightfield) joints.csv sha256 ca708143ca589a5c
-# run folder: /tmp/learnruns/learn-demo-20261222T022904Z
+# run folder: /tmp/learnruns/learn-demo-20261222T024625Z
 # 979 transitions in 7 cues
 # consistent: 3; split by touch: 0; by majority: 4 (200 transitions overruled)
 # distance thresholds grown: none m; dead ends dropped: 0; rare poses passed over: 213
