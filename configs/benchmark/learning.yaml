@@ -34,3 +34,5 @@ ladders:
     key: world.terrain.amplitude_m
     anchor: clearance_m
     levels: [1, 2]
+faults:
+  none: {}
