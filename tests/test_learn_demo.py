@@ -251,7 +251,7 @@ def test_learned_gaits_need_the_memory():
     from hexgait.reading import ConfigError
 
     path = REPO / "configs" / "learned" / "tripod_demo.yaml"
-    with pytest.raises(ConfigError, match="gaits\\[0\\].next"):
+    with pytest.raises(ConfigError, match=r"gaits\[0\]\.next"):
         with_overrides(load_config(path), {"controller.kind": "tripod"})
 
 
