@@ -264,3 +264,14 @@ def test_the_committed_learned_tripod_replays_the_tripod():
     a, b = commands(demo), commands(learned)
     assert len(a) == len(b) == 120
     assert np.allclose(a, b, equal_nan=True)
+
+
+def test_null_removes_a_default_layout_variable(tmp_path):
+    """A layout of other variables drops the default's with null (config.md): the learned
+    CPG's two-tripods layout has no tripod_lift, and a null elsewhere is no removal."""
+    cfg = load_config(REPO / "configs" / "learned" / "two_tripods_layout.yaml")
+    assert "tripod_lift" not in cfg.layout.variables
+    assert {"a_lift", "b_lift"} <= set(cfg.layout.variables)
+    kept = tmp_path / "kept.yaml"
+    kept.write_text("sensors:\n  touch_faults:\n    legs: null\n")
+    assert load_config(kept).sensors.touch_faults.legs is None
