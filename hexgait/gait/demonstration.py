@@ -8,22 +8,23 @@ patterns [current pose, touch, distance | next pose] in a layout's code:
    side of each joint's midpoint it lies on; a held joint (nan) keeps its last target.
 2. A transition is a change of pose: from the pose commanded before (what the robot stands
    in when it recalls, once the servos got there) to the one commanded now, with the touch
-   and distance sensed at that recall. Repeats of a pose are no transitions (a memory cannot
-   store "stay" under the cue that also says "go"); the time between changes is the gait's
-   phase.
-3. Transitions are grouped by their cue's pose and distance code (and mismatch count). A
-   group whose transitions all demand one next pose becomes one pattern, stored with each
-   foot's majority touch. A group that demands several is a conflict, resolved in this order:
-   - **grow the code**: when the distances of the demanded poses do not overlap, a new
-     distance threshold between them is added to the distance segment, so the robot's own
-     reading separates the cues (the tripod's turn_below_m, for one, is no threshold of the
-     paper's layout);
-   - **touch**: when the group's touch codes each demand one next pose, one pattern a touch
-     code (the controller reacted to a foot);
-   - **majority**: otherwise the most frequent next pose (ties: the one seen first); the
-     overruled share is reported.
-4. The patterns become gaits of the config (`GaitConfig.next`, `GaitConfig.touch`): one gait
-   per distance code (and mismatch count), each stored at a representative reading.
+   and distance sensed at that recall. The demonstration is looked at every `stride`
+   recalls: the fewest control periods in which the servos move between the layout's
+   levels (`servo_stride`), so a controller faster than its servos is seen where a memory
+   can be. Repeats of a pose are no transitions (a memory cannot store "stay" under the
+   cue that also says "go"), and a pose commanded rarely is a moment between poses, passed
+   over.
+3. Where transitions from one pose demand different next poses, the distance code grows a
+   threshold when the demanded poses' readings do not overlap (the roundest distance
+   between them: the tripod's hand-set 0.35 m is no threshold of the paper's layout).
+4. Patterns (`resolve`): a pose whose transitions all demand one next pose is one pattern,
+   at its most common distance code; the others one a distance code, each settled by touch
+   (when each touch code demands one next pose) or else by majority (the overruled
+   transitions are counted).
+5. The patterns become gaits of the config (`GaitConfig.next`, `GaitConfig.touch`): one gait
+   per distance code (and mismatch count), stored at a representative reading; and where
+   some pattern does not complete from its own cue, product elements are added to the
+   angle code until they do (`grow_angle_code`).
 
 Everything here is arithmetic on arrays; reading run folders and writing the config is
 `study.experiments.learn_demo`.
@@ -401,7 +402,7 @@ def _mismatch_feet(codec: PatternCodec, members: list[Transition]) -> int:
 
 def resolve(codec: PatternCodec, transitions: list[Transition], report: Resolution,
             touch_rule: TouchRule = "down") -> list[_Pattern]:
-    """The patterns of the transitions (module docstring, step 3), in the order their poses
+    """The patterns of the transitions (module docstring, step 4), in the order their poses
     were first seen.
 
     A pose whose transitions all demand one next pose gives one pattern, whatever the
