@@ -68,4 +68,44 @@ def in_world_of(learned: ExperimentConfig, demonstrator: ExperimentConfig) -> Ex
         "controller": learned.controller, "sensing": learned.sensing, "simulation": sim})
 
 
-__all__ = ["Agreement", "agreement", "commands", "in_world_of", "same_command"]
+__all__ = ["Agreement", "ProgressRatio", "agreement", "commands", "in_world_of", "progress_ratio",
+           "same_command"]
+
+
+@dataclass(frozen=True)
+class ProgressRatio:
+    """Mean progress of one controller over another's on one terrain, seed by seed paired,
+    with a 95 % paired bootstrap interval (scipy.stats.bootstrap, BCa)."""
+
+    controller: str
+    reference: str
+    terrain: str
+    seeds: int
+    ratio: float
+    low: float
+    high: float
+
+
+def progress_ratio(rows: list[dict[str, str]], controller: str, reference: str,
+                   terrain: str, fault: str = "none", seed: int = 0) -> ProgressRatio:
+    """The ratio of mean progress (benchmark.csv's `progress_m`) of `controller` to
+    `reference` on `terrain`, over the seeds both ran."""
+    from scipy import stats
+
+    def progress(name: str) -> dict[int, float]:
+        return {int(r["seed"]): float(r["progress_m"]) for r in rows
+                if r["controller"] == name and r["terrain"] == terrain and r["fault"] == fault}
+
+    a, b = progress(controller), progress(reference)
+    seeds = sorted(set(a) & set(b))
+    if len(seeds) < 2:
+        raise ValueError(f"{controller} and {reference} share {len(seeds)} seed(s) on "
+                         f"{terrain}; a ratio needs at least 2")
+    x = np.array([a[s] for s in seeds])
+    y = np.array([b[s] for s in seeds])
+    result = stats.bootstrap((x, y), lambda u, v, axis=-1: u.mean(axis=axis) / v.mean(axis=axis),
+                             paired=True, vectorized=True, n_resamples=4000,
+                             random_state=np.random.default_rng(seed))
+    ci = result.confidence_interval
+    return ProgressRatio(controller, reference, terrain, len(seeds), float(x.mean() / y.mean()),
+                         float(ci.low), float(ci.high))
