@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from hexgait.cli.common import OutOpt, fail, load_config, new_app
+from hexgait.cli.common import OutOpt, fail, load_config, new_app, run_or_fail
 
 app = new_app()
 
@@ -34,7 +34,7 @@ def tune_baseline(
         benchmark_tuning.plan_tuning(loaded)  # a bad entry: one line, before any folder
     except ConfigError as exc:
         raise fail(first_problem(exc), 2) from None
-    _run(lambda: benchmark_tuning.run_tuning(loaded, out, path, echo=typer.echo))
+    run_or_fail(lambda: benchmark_tuning.run_tuning(loaded, out, path, echo=typer.echo))
 
 
 @app.command("rough-gaits")
@@ -62,20 +62,4 @@ def rough_gaits(
     chosen = {t: rough.TERRAINS[t] for t in dict.fromkeys(terrain)} if terrain else None
     named = [(str(p), p) for p in configs] if configs else rough.default_configs()
     loaded = [(label, load_config(path)) for label, path in named]
-    _run(lambda: rough.run_rough_gaits(loaded, out, seeds, steps, chosen, echo=typer.echo))
-
-
-def _run(work) -> None:
-    """The run's one-line errors: an --out that cannot hold a run folder exit 2, the disk
-    exit 1, Ctrl-C exit 130 (the folder says INCOMPLETE)."""
-    from hexgait.runs import RunFolderError
-
-    try:
-        work()
-    except RunFolderError as exc:
-        raise fail(str(exc), 2) from None
-    except KeyboardInterrupt:
-        typer.echo("interrupted: the run folder's manifest says INCOMPLETE", err=True)
-        raise typer.Exit(130) from None
-    except OSError as exc:
-        raise fail(str(exc), 1) from None
+    run_or_fail(lambda: rough.run_rough_gaits(loaded, out, seeds, steps, chosen, echo=typer.echo))

@@ -137,3 +137,23 @@ def progress(total: int, quiet: bool, label: str, unit: str = "recall steps"):
             return bar.__exit__(*exc)
 
     return _Bar()
+
+
+def run_or_fail(work: Callable[[], Any], bad_input: tuple[type[Exception], ...] = ()) -> None:
+    """A command's run with its one-line errors: bad input (`bad_input`, a ConfigError's first
+    problem, an --out that cannot hold a run folder) exit 2, the disk exit 1, Ctrl-C exit 130
+    (the run folder says INCOMPLETE)."""
+    from hexgait.reading import ConfigError
+    from hexgait.runs import RunFolderError
+
+    try:
+        work()
+    except ConfigError as exc:
+        raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
+    except (RunFolderError, *bad_input) as exc:
+        raise fail(str(exc), 2) from None
+    except KeyboardInterrupt:
+        typer.echo("interrupted: the run folder's manifest says INCOMPLETE", err=True)
+        raise typer.Exit(130) from None
+    except OSError as exc:
+        raise fail(str(exc), 1) from None

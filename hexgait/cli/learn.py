@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from hexgait.cli.common import fail, new_app
+from hexgait.cli.common import fail, new_app, run_or_fail
 
 #: `hexgait learn ...`: a group of its own (cli/__init__.py adds it with name="learn").
 app = new_app("Learn a gait memory: from demonstration, by search, on line (docs/learning.md).")
@@ -45,24 +45,13 @@ def demo(
     demand different next poses are separated by a grown distance threshold, by touch, or
     settled by majority (the header says which); orthogonal learning."""
     from hexgait.gait.demonstration import DemonstrationError
-    from hexgait.reading import ConfigError
-    from hexgait.runs import RunFolderError
     from hexgait.study.experiments.learn_demo import learn_demo
 
     if touch not in ("down", "sensed"):
         raise fail(f"--touch {touch!r}: one of 'down', 'sensed'", 2)
-    try:
-        learn_demo(run_dirs, out, layout_file=layout, runs_dir=runs, touch=touch,  # type: ignore[arg-type]
-                   stride=stride, echo=typer.echo)
-    except ConfigError as exc:
-        raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
-    except (DemonstrationError, RunFolderError) as exc:
-        raise fail(str(exc), 2) from None
-    except KeyboardInterrupt:
-        typer.echo("interrupted: the run folder's manifest says INCOMPLETE", err=True)
-        raise typer.Exit(130) from None
-    except OSError as exc:
-        raise fail(str(exc), 1) from None
+    run_or_fail(lambda: learn_demo(run_dirs, out, layout_file=layout, runs_dir=runs,
+                                   touch=touch, stride=stride, echo=typer.echo),  # type: ignore[arg-type]
+                (DemonstrationError,))
 
 
 @app.command("record")
@@ -81,17 +70,8 @@ def record(
     """Record demonstrations for `learn demo`: `simulate` of the config once a seed, each
     robot randomized as in the experiments; prints each run folder."""
     from hexgait.cli.common import load_config
-    from hexgait.runs import RunFolderError
     from hexgait.study.experiments.learn_demo import record_demonstrations
 
     loaded = load_config(config)
-    try:
-        record_demonstrations(loaded, range(first_seed, first_seed + seeds), out,
-                              echo=typer.echo)
-    except RunFolderError as exc:
-        raise fail(str(exc), 2) from None
-    except KeyboardInterrupt:
-        typer.echo("interrupted: the last run folder's manifest says INCOMPLETE", err=True)
-        raise typer.Exit(130) from None
-    except OSError as exc:
-        raise fail(str(exc), 1) from None
+    run_or_fail(lambda: record_demonstrations(loaded, range(first_seed, first_seed + seeds), out,
+                                              echo=typer.echo))

@@ -98,14 +98,7 @@ class MemoryFull(RefusedPattern):
 
 
 def _as_projector(M: object) -> np.ndarray:
-    arr = np.asarray(M)
-    if arr.dtype.kind not in "biuf":
-        raise ValueError(f"M must be a real numeric matrix, got dtype {arr.dtype}")
-    if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or arr.shape[0] < 1:
-        raise ValueError(f"M must be a non-empty square matrix, got shape {arr.shape}")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
-    if not np.isfinite(arr).all():
-        raise ValueError("M must contain only finite values (found NaN or inf)")
+    arr = associatron._as_memory(M)  # a finite, non-empty square float64 matrix
     asym = float(np.abs(arr - arr.T).max())
     if asym > _PROJECTOR_TOL:
         raise ValueError(f"M must be symmetric (an orthogonal projector); max |M - M^T| = "
