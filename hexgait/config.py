@@ -687,10 +687,16 @@ def load_config(path: str | Path | None = None) -> ExperimentConfig:
         return default_config()
     data = read_yaml_mapping(path, empty="the file is empty; expected a mapping of config "
                                          "keys (start from `hexgait config`)")
+    return overlay_config(data, str(path))
+
+
+def overlay_config(data: Mapping[str, Any], source: str) -> ExperimentConfig:
+    """A mapping of config keys laid over the embedded default, as a file is (`load_config`):
+    what a command that writes a config (`hexgait learn`) checks before writing it."""
     default = _default_mapping()
     merged = _merge(default, data)
     _follow_control_period(merged, default, data)
-    return config_from_mapping(merged, str(path))
+    return config_from_mapping(merged, source)
 
 
 def _given(tree: Any, dotted: str) -> bool:

@@ -18,7 +18,7 @@ import random
 from dataclasses import dataclass
 from typing import Any
 
-from hexgait.config import _default_mapping, _merge, config_from_mapping
+from hexgait.config import overlay_config
 from hexgait.gait import analysis
 from hexgait.gait.memory import GaitMemory
 from hexgait.reading import ConfigError
@@ -76,8 +76,7 @@ class SearchResult:
 
 def memory_of(overrides: dict[str, Any]) -> GaitMemory:
     """The memory of a drawn layout laid over the default (ConfigError when invalid)."""
-    return GaitMemory.from_config(config_from_mapping(_merge(_default_mapping(), overrides),
-                                                      "search"))
+    return GaitMemory.from_config(overlay_config(overrides, "search"))
 
 
 def kept_scores(memory: GaitMemory) -> tuple[float, float, bool] | None:

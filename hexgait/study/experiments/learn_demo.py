@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from hexgait.config import ExperimentConfig, LayoutConfig, config_from_mapping, load_config
+from hexgait.config import ExperimentConfig, LayoutConfig, load_config, overlay_config
 from hexgait.gait.demonstration import (
     Demonstration,
     DemonstrationError,
@@ -166,9 +166,7 @@ def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
         servo_speed_deg_s=configs[0].simulation.servo_speed_deg_s)
     duration = configs[0].simulation.recall_steps * configs[0].simulation.phase_s
     mapping = learned_mapping(learned, duration)
-    from hexgait.config import _default_mapping, _merge
-
-    config = config_from_mapping(_merge(_default_mapping(), mapping), str(out))
+    config = overlay_config(mapping, str(out))
     check = check_memory(config)
     if check.rank >= check.size:
         raise DemonstrationError(
