@@ -31,6 +31,7 @@ functions, so importing this module (and `hexgait --help`) stays light."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import hashlib
@@ -155,6 +156,30 @@ def bind(executor: str = "local", *, scheduler: str | None = None, workers: int 
                        on_progress=on_progress, timeout_s=timeout_s)
 
     return run
+
+
+@contextlib.contextmanager
+def session(executor: str = "local", *, scheduler: str | None = None,
+            workers: int | None = None, timeout_s: float | None = None) -> Iterator[str | None]:
+    """The scheduler address for a series of `execute` calls (an experiment that plans its
+    chunks batch by batch, as `hexgait learn search` does a generation at a time): with
+    --executor dask and no address, one LocalCluster of `workers` single-threaded worker
+    processes for all of them, started here and closed on leaving, instead of one per call;
+    otherwise `scheduler` as given. The arguments are checked first (`bind`)."""
+    bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout_s)
+    if executor != "dask" or scheduler_address(scheduler) is not None:
+        yield scheduler
+        return
+    distributed = import_distributed()
+    from hexgait.sim.world import default_threads
+
+    cluster = distributed.LocalCluster(
+        n_workers=workers or default_threads(), threads_per_worker=1, processes=True,
+        silence_logs=logging.ERROR, **local_dashboard(None))
+    try:
+        yield cluster.scheduler_address
+    finally:
+        cluster.close()
 
 
 def import_distributed():
