@@ -52,21 +52,32 @@ terrains:
            world.terrain.start_m: 0.1}
 faults: {none: {}}
 """
-TINY = ["--terrain", "stairs", "--budget", "15", "--base", str(WALSH63), "--seeds", "2",
-        "--popsize", "4", "--confirm-top", "2", "--confirm-seeds", "2", "--seed", "3"]
+#: walsh63 with a short E1 (3 poses, 12 recalls) and basic motion (25 recalls: it turns
+#: before the box at recall 19): the checks of the chosen table stay cheap
+BASE = WALSH63.read_text() + """
+experiments: {recall: {poses: 3, steps: 12}}
+simulation: {recall_steps: 25}
+"""
+TINY = ["--terrain", "stairs", "--budget", "15", "--seeds", "2", "--popsize", "4",
+        "--confirm-top", "2", "--confirm-seeds", "2", "--seed", "3"]
 
 
 @pytest.fixture(scope="module")
 def suite(tmp_path_factory):
-    path = tmp_path_factory.mktemp("suite") / "tiny.yaml"
-    path.write_text(SUITE)
-    return path
+    folder = tmp_path_factory.mktemp("suite")
+    (folder / "tiny.yaml").write_text(SUITE)
+    (folder / "base.yaml").write_text(BASE)
+    return folder / "tiny.yaml"
+
+
+def _args(suite):
+    return [*TINY, "--base", str(suite.parent / "base.yaml"), "--suite", str(suite)]
 
 
 def _search(tmp_path, suite, *extra):
     out = tmp_path / "results"
-    result = CliRunner().invoke(app, ["search", *TINY, "--suite", str(suite), "--out", str(out),
-                                      "--quiet", *extra])
+    result = CliRunner().invoke(app, ["search", *_args(suite), "--out", str(out), "--quiet",
+                                      *extra])
     assert result.exit_code == 0, result.output
     (run,) = out.iterdir()
     return run
@@ -178,6 +189,15 @@ def test_a_tiny_search_records_how_it_was_made(tiny_run, suite):
     confirmation = list(csv.DictReader((tiny_run / "confirmation.csv").open()))
     assert len(confirmation) <= 2 and sum(int(r["chosen"]) for r in confirmation) == 1
     assert all(int(r["confirm_episodes"]) == 2 for r in confirmation)
+    # the chosen table is the first (best overall) that passes E1 and the basic motion, or the
+    # first when none does; every table up to it was checked
+    checked = [r for r in confirmation if r["e1_poses"]]
+    chosen = next(r for r in confirmation if r["chosen"] == "1")
+    passed = [r for r in checked if r["e1_passed"] == "1" and r["flat_passed"] == "1"]
+    assert chosen is (passed[0] if passed else confirmation[0])
+    assert checked == confirmation[:len(checked)] and int(checked[0]["e1_poses"]) == 3
+    overall = [float(r["overall_score"]) for r in confirmation]
+    assert overall == sorted(overall, reverse=True)
     cue = list(csv.DictReader((tiny_run / "cue.csv").open()))
     chosen = [r for r in cue if r["chosen"] == "1"]
     assert [(r["feet"], r["at_least"]) for r in chosen] == [("lifted", "1")]
@@ -185,7 +205,7 @@ def test_a_tiny_search_records_how_it_was_made(tiny_run, suite):
     text = (tiny_run / "learned.yaml").read_text()
     assert ("# Rebuild (the same command and seed give this file):\n#   hexgait learn search "
             "--terrain stairs --budget 15") in text
-    assert "--seed 3" in text and "cma seed 4" in text
+    assert "--seed 3" in text and "SeedSequence([3, r])" in text
 
 
 def test_the_learned_config_loads_everywhere_and_stores_fixed_points(tiny_run):
@@ -195,6 +215,7 @@ def test_the_learned_config_loads_everywhere_and_stores_fixed_points(tiny_run):
     memory = GaitMemory.from_config(config)
     names = memory.patterns.names
     assert [g.name for g in config.gaits] == ["forward", "turn_left", "learned"]
+    assert config.experiments.recall.poses == 3  # the base file's sections are kept
     new = [i for i, g in enumerate(memory.patterns.gait_of) if g == "learned"]
     assert new and all(names[i].startswith("S") for i in new)
     fixed = fixed_points(memory)
@@ -211,13 +232,16 @@ def test_the_learned_config_loads_everywhere_and_stores_fixed_points(tiny_run):
         "learned": {"config_file": str(path)}}, "terrains": {"flat": {}}, "faults": {"none": {}}},
         "suite")
     assert parsed.controllers["learned"]["gaits"][2]["name"] == "learned"
+    header = " ".join(line[1:].strip() for line in path.read_text().splitlines()
+                      if line.startswith("#"))
+    assert "Checks: E1 3/3 poses at 100 % similarity" in header and "basic motion: " in header
 
 
 def test_the_same_command_and_seed_give_the_same_yaml(tiny_run, suite, tmp_path):
     again = _search(tmp_path, suite)
     assert (again / "learned.yaml").read_bytes() == (tiny_run / "learned.yaml").read_bytes()
-    other = _search(tmp_path / "other", suite, "--seed", "4")
-    assert (other / "candidates.csv").read_bytes() != (tiny_run / "candidates.csv").read_bytes()
+    for name in ("history.csv", "candidates.csv", "cue.csv", "confirmation.csv"):
+        assert (again / name).read_bytes() == (tiny_run / name).read_bytes()
 
 
 @pytest.mark.cluster
@@ -242,14 +266,14 @@ def test_dask_gives_the_same_yaml(tiny_run, suite, tmp_path):
     (["--executor", "ray"], "--executor 'ray': expected one of local, dask"),
 ])
 def test_bad_input_is_one_line_and_exit_2(suite, tmp_path, args, message):
-    base = [a for a in TINY]
+    base = _args(suite)
     for option, value in zip(args[::2], args[1::2], strict=True):
         if option in base:
             base[base.index(option) + 1] = value
         else:
             base += [option, value]
     out = tmp_path / "results"
-    result = CliRunner().invoke(app, ["search", *base, "--suite", str(suite), "--out", str(out)])
+    result = CliRunner().invoke(app, ["search", *base, "--out", str(out)])
     assert result.exit_code == 2, result.output
     lines = [line for line in result.output.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], lines

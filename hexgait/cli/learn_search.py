@@ -76,6 +76,10 @@ def search(
     popsize: Annotated[str | None, typer.Option(
         "--popsize", metavar=_N, help="Candidates a generation [default: 0, cma's "
         "4 + 3 ln(dimension)].", show_default=False)] = None,
+    patience: Annotated[str | None, typer.Option(
+        "--patience", metavar=_N, help="Generations without a better best before a restart "
+        "from a new random point with twice the population (IPOP; 0: never) [default: 6].",
+        show_default=False)] = None,
     sigma: Annotated[str | None, typer.Option(
         "--sigma", metavar="X", help="CMA-ES's first step in the unit box of the parameters "
         "[default: 0.25].", show_default=False)] = None,
@@ -115,7 +119,8 @@ def search(
     numbers = {"budget": (budget, int), "seed": (seed, int), "seeds": (seeds, int),
                "first_seed": (first_seed, int), "terrain_seed": (terrain_seed, int),
                "confirm_top": (confirm_top, int), "confirm_seeds": (confirm_seeds, int),
-               "popsize": (popsize, int), "sigma0": (sigma, float)}
+               "popsize": (popsize, int), "patience": (patience, int),
+               "sigma0": (sigma, float)}
     values = {name: _number(OPTIONS[name], text, kind,
                             getattr(defaults, name)) for name, (text, kind) in numbers.items()}
     n_workers = _number("--workers", workers, int, None)

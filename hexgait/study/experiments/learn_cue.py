@@ -7,6 +7,7 @@ most often on the terrain becomes the threshold the new gait is stored with."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -87,3 +88,24 @@ def mismatch_chunk(chunk: Chunk, nthread: int | None = None) -> ChunkOutput:
             rows.append({"seed": seed, "feet": feet, **{f"n{k}": int(hist[feet][k])
                                                         for k in range(7)}})
     return ChunkOutput(rows)
+
+
+def calibrate(problem: Any, runner: Any) -> tuple[Cue, list[dict[str, Any]]]:
+    """The base memory on flat ground and on the terrain, the training seeds of a search
+    (`learn_search`: its problem and runner): the cue and its table."""
+    flat_terrain = {"world.terrain.kind": "flat"}
+    points = [problem.point({}, flat_terrain), problem.point({}, problem.training_terrain)]
+    fn = mismatch_chunk
+    if runner.threads:
+        fn = partial(fn, nthread=runner.threads)
+    flat, terrain = runner.rows(points, problem.settings.train_seeds, fn)
+
+    def totals(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+        return {feet: np.sum([[r[f"n{k}"] for k in range(7)] for r in rows
+                              if r["feet"] == feet], axis=0) for feet in FEET}
+
+    table = cue_table(totals(flat), totals(terrain))
+    cue = choose_cue(table, problem.settings.max_flat_rate, problem.settings.min_terrain_rate)
+    for row in table:
+        row["chosen"] = int(row["feet"] == cue.feet and row["at_least"] == cue.at_least)
+    return cue, table

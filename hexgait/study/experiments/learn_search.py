@@ -28,8 +28,7 @@ import itertools
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from functools import partial
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,10 +40,9 @@ from hexgait.study.engine.plan import Chunk, first_problem, plan_chunks, point_c
 from hexgait.study.engine.runner import ChunkOutput
 from hexgait.study.experiments import learn_cue, learn_record
 from hexgait.study.experiments import learn_gait as lg
+from hexgait.study.experiments.learn_record import INFEASIBLE_SCORE, Evaluated, SearchResult
 
 COMMAND = "learn-search"
-#: The score of a candidate that is no usable gait (a real one scores at least -penalty).
-INFEASIBLE_SCORE = -1.0
 #: Where the search starts: the first storable point of a stream of uniform points seeded
 #: by the search's seed, the middle of the parameter box, or the base's walking gait lifted
 #: high at every lifted slot (the hand design of docs/rough.md).
@@ -67,6 +65,7 @@ class SearchSettings:
     confirm_top: int = 3  # tables walked again on the confirmation seeds ...
     confirm_seeds: int = 20  # ... the seeds after the training ones
     popsize: int = 0  # 0: cma's default, 4 + 3 ln(dimension)
+    patience: int = 6  # generations without a better best before a restart (0: none)
     sigma0: float = 0.25  # the initial step, in the unit box of the parameters
     progress_weight: float = 0.1  # per m of progress (benchmark_tuning.episode_score)
     fall_penalty: float = 0.5  # per fall, subtracted from the episode's score
@@ -133,7 +132,8 @@ def prepare(settings: SearchSettings) -> Problem:
                                      ("--seed", s.seed, 0, 2**31 - 2),
                                      ("--confirm-top", s.confirm_top, 1, 100),
                                      ("--confirm-seeds", s.confirm_seeds, 0, 1000),
-                                     ("--popsize", s.popsize, 0, 1000)):
+                                     ("--popsize", s.popsize, 0, 1000),
+                                     ("--patience", s.patience, 0, 1000)):
         if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
             raise _bad(option, value, f"an integer {low}..{high}")
     if s.start not in STARTS:
@@ -205,75 +205,8 @@ class Runner:
         return [done[c.id] for c in chunks]
 
 
-def calibrate_cue(problem: Problem, runner: Runner) -> tuple[lg.Cue, list[dict[str, Any]]]:
-    """The base on flat ground and on the terrain (training seeds): the cue and its table."""
-    flat_terrain = {"world.terrain.kind": "flat"}
-    points = [problem.point({}, flat_terrain), problem.point({}, problem.training_terrain)]
-    fn = learn_cue.mismatch_chunk
-    if runner.threads:
-        fn = partial(fn, nthread=runner.threads)
-    flat, terrain = runner.rows(points, problem.settings.train_seeds, fn)
-
-    def totals(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
-        return {feet: np.sum([[r[f"n{k}"] for k in range(7)] for r in rows
-                              if r["feet"] == feet], axis=0) for feet in learn_cue.FEET}
-
-    table = learn_cue.cue_table(totals(flat), totals(terrain))
-    cue = learn_cue.choose_cue(table, problem.settings.max_flat_rate,
-                               problem.settings.min_terrain_rate)
-    for row in table:
-        row["chosen"] = int(row["feet"] == cue.feet and row["at_least"] == cue.at_least)
-    return cue, table
-
-
 # ---------------------------------------------------------------------------------------------
 # The search
-
-
-@dataclass
-class Evaluated:
-    """One distinct candidate: its table (key), config sections and scores."""
-
-    key: str
-    candidate: lg.Candidate | None
-    sections: dict[str, Any] | None
-    reason: str = ""
-    order: int = 0  # when it was first evaluated
-    train: list[dict[str, Any]] = field(default_factory=list)
-    check: list[dict[str, Any]] = field(default_factory=list)
-
-    def score(self, rows: Sequence[dict[str, Any]], s: SearchSettings) -> float:
-        from hexgait.study.experiments.benchmark_tuning import episode_score
-
-        if self.sections is None or not rows:
-            return INFEASIBLE_SCORE
-        return float(np.mean([episode_score(r, s.progress_weight) - s.fall_penalty * r["fell"]
-                              for r in rows]))
-
-    def summary(self, rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-        if not rows:
-            return {"episodes": 0, "successes": None, "progress_m": None, "fell": None}
-        progress = [r["progress_m"] or 0.0 for r in rows]
-        return {"episodes": len(rows), "successes": sum(r["success"] for r in rows),
-                "progress_m": round(float(np.mean(progress)), 4),
-                "fell": sum(r["fell"] for r in rows)}
-
-
-@dataclass
-class SearchResult:
-    settings: SearchSettings
-    cue: lg.Cue
-    cue_rows: list[dict[str, Any]]
-    best: Evaluated
-    history: list[dict[str, Any]]
-    candidates: list[dict[str, Any]]
-    confirmation: list[dict[str, Any]]
-    episodes: int
-    calibration_episodes: int
-    generations: int
-    stop: str
-    wall_s: float
-    popsize: int
 
 
 def _decode(problem: Problem, cue: lg.Cue, x: Sequence[float], seen: dict[str, Evaluated]
@@ -291,21 +224,52 @@ def _decode(problem: Problem, cue: lg.Cue, x: Sequence[float], seen: dict[str, E
     return seen[cand.key]
 
 
-def start_point(problem: Problem, cue: lg.Cue, seen: dict[str, Evaluated]) -> np.ndarray:
-    """The search's first point (`SearchSettings.start`); "random": the first of up to 1000
-    uniform points (numpy's generator seeded by the search's seed) whose table the memory can
-    store, else the last one tried."""
-    s = problem.settings
-    if s.start == "walking":
+def _or_worst(score: float | None) -> float:
+    return INFEASIBLE_SCORE if score is None else score
+
+
+def cma_seed(seed: int, run: int) -> int:
+    """CMA-ES's seed for run `run` (0, then each restart) of a search seeded `seed`: a 32-bit
+    number from numpy's SeedSequence([seed, run]) (never 0, which cma reads as the clock)."""
+    return int(np.random.SeedSequence([seed, run]).generate_state(1)[0]) or 1
+
+
+def start_point(problem: Problem, cue: lg.Cue, seen: dict[str, Evaluated],
+                rng: np.random.Generator, start: str) -> np.ndarray:
+    """A run's first point: "walking" the base's walking gait lifted high, "center" the middle
+    of the box, "random" the first of up to 1000 uniform points drawn from `rng` (seeded by
+    the search's seed) whose table the memory can store, else the last one drawn."""
+    if start == "walking":
         return problem.space.start_point(lg.walking_gait(problem.base))
-    if s.start == "center":
+    if start == "center":
         return np.full(problem.space.dim, 0.5)
-    rng = np.random.default_rng(s.seed)
     for _ in range(1000):
         x = rng.uniform(size=problem.space.dim)
         if _decode(problem, cue, x, seen).sections is not None:
             break
     return x
+
+
+def _checked(problem: Problem, runner: Runner, ranked: list[Evaluated],
+             echo: Callable[[str], None]) -> tuple[Evaluated, dict[str, dict[str, Any]]]:
+    """The first of `ranked` (best first) that passes E1 and the basic motion
+    (`learn_checks`), checked in that order until one does, and each check's numbers; when
+    none passes, the first."""
+    from hexgait.config import with_overrides
+    from hexgait.study.experiments import learn_checks
+
+    theirs = learn_checks.motion(problem.base)
+    checks: dict[str, dict[str, Any]] = {}
+    for e in ranked:
+        config = with_overrides(problem.base, e.sections, "learned")
+        got = {**learn_checks.e1(config, runner.execute, runner.threads),
+               **learn_checks.basic_motion(config, theirs)}
+        checks[e.key] = got
+        echo(f"checks of {e.key}: E1 {got['e1_within']}/{got['e1_poses']}, basic motion "
+             f"{'passed' if got['flat_passed'] else 'FAILED'}")
+        if got["e1_passed"] and got["flat_passed"]:
+            return e, checks
+    return ranked[0], checks
 
 
 def search(problem: Problem, runner: Runner, echo: Callable[[str], None] = lambda _: None
@@ -316,7 +280,7 @@ def search(problem: Problem, runner: Runner, echo: Callable[[str], None] = lambd
 
     s = problem.settings
     started = time.perf_counter()
-    cue, cue_rows = calibrate_cue(problem, runner)
+    cue, cue_rows = learn_cue.calibrate(problem, runner)
     calibration = runner.episodes
     runner.episodes = 0
     feet = "foot" if cue.at_least == 1 else "feet"
@@ -354,29 +318,43 @@ def search(problem: Problem, runner: Runner, echo: Callable[[str], None] = lambd
                         "median_score": round(float(np.median(scores)), 6),
                         "best_so_far": round(best.score(best.train, s), 6) if best else None,
                         "best_so_far_successes": best.summary(best.train)["successes"]
-                        if best else None, "sigma": None})
+                        if best else None, "run": None, "popsize": None, "sigma": None})
         return scores
 
-    x0 = start_point(problem, cue, seen)
+    rng = np.random.default_rng(s.seed)
+    x0 = start_point(problem, cue, seen, rng, s.start)
     evaluate(0, [x0])
-    es = cma.CMAEvolutionStrategy(list(x0), s.sigma0, {
-        "bounds": [0, 1], "seed": s.seed + 1, "popsize": problem.popsize,
-        "verbose": -9, "verb_log": 0, "verb_disp": 0})
-    generation, stop = 0, "budget"
+    history[-1].update(run=0, popsize=1)
+    run, popsize, generation, stop = 0, problem.popsize, 0, "budget"
+    best_so_far, stalled = _or_worst(history[-1]["best_so_far"]), 0
+
+    def strategy(x: Sequence[float]) -> Any:
+        return cma.CMAEvolutionStrategy(list(x), s.sigma0, {
+            "bounds": [0, 1], "seed": cma_seed(s.seed, run), "popsize": popsize,
+            "verbose": -9, "verb_log": 0, "verb_disp": 0})
+
+    es = strategy(x0)
     while True:
-        if runner.episodes + problem.popsize * s.seeds > s.budget - reserve:
-            break
-        if es.stop():
-            stop = "cma: " + ", ".join(sorted(es.stop()))
+        stopped = es.stop()
+        if stopped or (s.patience and stalled >= s.patience):
+            # IPOP: a restart from a new random point with twice the population
+            run, popsize, stalled = run + 1, 2 * popsize, 0
+            stop = f"budget after {run} restart(s)"
+            reason = ", ".join(sorted(stopped)) if stopped else f"{s.patience} stalled"
+            echo(f"restart {run} ({reason}): popsize {popsize}")
+            es = strategy(start_point(problem, cue, seen, rng, "random"))
+        if runner.episodes + popsize * s.seeds > s.budget - reserve:
             break
         generation += 1
         xs = es.ask()
         scores = evaluate(generation, xs)
         es.tell(xs, [-v for v in scores])
-        history[-1]["sigma"] = round(float(es.sigma), 6)
         row = history[-1]
+        row.update(run=run, popsize=popsize, sigma=round(float(es.sigma), 6))
+        stalled = 0 if _or_worst(row["best_so_far"]) > best_so_far else stalled + 1
+        best_so_far = max(best_so_far, _or_worst(row["best_so_far"]))
         echo(f"generation {generation}: best {row['best_score']:.3f}, best so far "
-             f"{row['best_so_far']:.3f} ({row['best_so_far_successes']}/{s.seeds}), "
+             f"{best_so_far:.3f} ({row['best_so_far_successes']}/{s.seeds}), "
              f"{runner.episodes} episodes, {time.perf_counter() - started:.0f} s")
     ranked = sorted((e for e in seen.values() if e.train),
                     key=lambda e: (-e.score(e.train, s), e.order))[:s.confirm_top]
@@ -390,13 +368,15 @@ def search(problem: Problem, runner: Runner, echo: Callable[[str], None] = lambd
     def overall(e: Evaluated) -> float:
         return e.score([*e.train, *e.check], s)
 
-    best = max(ranked, key=lambda e: (overall(e), -e.order))
+    ranked.sort(key=lambda e: (-overall(e), e.order))
+    best, checks = _checked(problem, runner, ranked, echo)
     confirmation = [{"rank": k + 1, "train_score": round(e.score(e.train, s), 6),
                      "confirm_score": round(e.score(e.check, s), 6) if e.check else None,
                      "overall_score": round(overall(e), 6),
                      **{f"train_{k2}": v for k2, v in e.summary(e.train).items()},
                      **{f"confirm_{k2}": v for k2, v in e.summary(e.check).items()},
-                     "chosen": int(e is best), "table": e.key} for k, e in enumerate(ranked)]
+                     **checks.get(e.key, {}), "chosen": int(e is best), "table": e.key}
+                    for k, e in enumerate(ranked)]
     return SearchResult(s, cue, cue_rows, best, history, candidates, confirmation,
                         runner.episodes, calibration, generation, stop,
                         round(time.perf_counter() - started, 1), problem.popsize)
@@ -451,7 +431,10 @@ def _run(problem: Problem, execute: Any, out_dir: str | Path, save: str | Path |
             "calibration_episodes": result.calibration_episodes,
             "generations": result.generations, "stop": result.stop, "wall_s": result.wall_s,
             "best": {"table": result.best.key, "train": result.best.summary(result.best.train),
-                     "confirm": result.best.summary(result.best.check)}})
+                     "confirm": result.best.summary(result.best.check),
+                     "checks": {k: v for k, v in next(
+                         r for r in result.confirmation if r["chosen"]).items()
+                         if k.startswith(("e1_", "flat_"))}}})
     if save is not None:
         with atomic_write(save) as handle:
             handle.write(text)
