@@ -59,7 +59,7 @@ experiments: {recall: {poses: 3, steps: 12}}
 simulation: {recall_steps: 25}
 """
 TINY = ["--terrain", "stairs", "--budget", "15", "--seeds", "2", "--popsize", "4",
-        "--confirm-top", "2", "--confirm-seeds", "2", "--seed", "3"]
+        "--confirm-top", "2", "--confirm-seeds", "2", "--seed", "3", "--start", "random"]
 
 
 @pytest.fixture(scope="module")
@@ -261,7 +261,7 @@ def test_dask_gives_the_same_yaml(tiny_run, suite, tmp_path):
     (["--budget", "lots"], "--budget 'lots': an integer"),
     (["--seeds", "0"], "--seeds 0: an integer 1..1000"),
     (["--sigma", "nan"], "--sigma 'nan': a finite number"),
-    (["--start", "anywhere"], "--start 'anywhere': one of random, center, walking"),
+    (["--start", "anywhere"], "--start 'anywhere': one of walking, random, center"),
     (["--base", str(REPO / "configs/rough/walsh_high.yaml")], "already has a high lift level"),
     (["--executor", "ray"], "--executor 'ray': expected one of local, dask"),
 ])

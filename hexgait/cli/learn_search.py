@@ -55,9 +55,9 @@ def search(
         "--seed", metavar=_N, help="CMA-ES's seed (its cma seed is N + 1) [default: 0].",
         show_default=False)] = None,
     start: Annotated[str, typer.Option(
-        "--start", help="The first point: random (the first storable of uniform points seeded "
-        "by --seed), center (the middle of the parameters) or walking (the base's walking "
-        "gait lifted high).")] = "random",
+        "--start", help="The first point: walking (the base's walking gait lifted high), "
+        "random (the first storable of uniform points seeded by --seed) or center (the "
+        "middle of the parameters).")] = "walking",
     seeds: Annotated[str | None, typer.Option(
         "--seeds", metavar=_N, help="Training episodes per candidate [default: 10].",
         show_default=False)] = None,

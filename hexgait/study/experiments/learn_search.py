@@ -43,10 +43,11 @@ from hexgait.study.experiments import learn_gait as lg
 from hexgait.study.experiments.learn_record import INFEASIBLE_SCORE, Evaluated, SearchResult
 
 COMMAND = "learn-search"
-#: Where the search starts: the first storable point of a stream of uniform points seeded
-#: by the search's seed, the middle of the parameter box, or the base's walking gait lifted
-#: high at every lifted slot (the hand design of docs/rough.md).
-STARTS = ("random", "center", "walking")
+#: Where the search starts: the base's walking gait lifted high at every lifted slot (the
+#: storable table nearest the walking gait: one that shares two poses with a base gait cannot
+#: be stored; it is the idea of the hand design of docs/rough.md), the first storable point of
+#: a stream of uniform points seeded by the search's seed, or the middle of the box.
+STARTS = ("walking", "random", "center")
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ class SearchSettings:
     base: str | None = None  # a config file; None: the embedded default (the paper's memory)
     suite: str | None = None  # the suite the terrain is from; None: configs/benchmark/default
     seed: int = 0  # CMA-ES's seed is seed + 1 (cma reads 0 as "from the clock")
-    start: str = "random"  # the search's first point: one of STARTS
+    start: str = "walking"  # the search's first point: one of STARTS
     seeds: int = 10  # training episodes per candidate: first_seed ..
     first_seed: int = 100
     terrain_seed: int = 1  # world.terrain.seed while training (the benchmark's is the suite's)
