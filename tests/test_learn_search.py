@@ -257,7 +257,7 @@ def test_dask_gives_the_same_yaml(tiny_run, suite, tmp_path):
 @pytest.mark.parametrize(("args", "message"), [
     (["--terrain", "nowhere"], "--terrain 'nowhere': one of the terrains of"),
     (["--terrain", "flat"], "--terrain 'flat': a terrain that is not flat ground"),
-    (["--budget", "5"], "--budget 5: at least 15 episodes"),
+    (["--budget", "5"], "--budget 5: at least 14 episodes"),
     (["--budget", "lots"], "--budget 'lots': an integer"),
     (["--seeds", "0"], "--seeds 0: an integer 1..1000"),
     (["--sigma", "nan"], "--sigma 'nan': a finite number"),

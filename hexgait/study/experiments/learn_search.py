@@ -6,17 +6,19 @@ automatically ... multiple gait motion corresponding to various irregular fields
    suite, e.g. a ladder level) on the training seeds; every recall's mismatch counts (feet
    touching while lifted, free while lowered, either) are recorded, and the count that is
    (nearly) never seen on flat ground and most often on the terrain becomes the new gait's
-   cue (`learn_gait.choose_cue`).
+   cue (`learn_cue`).
 2. **The search.** CMA-ES (the `cma` library) over the gait's parameters (`learn_gait`: a
    phase table, the high lift angle, the cue's weight), from the base's walking gait lifted
-   high. Each candidate is the base memory with the candidate stored beside its gaits; it
+   high (or a seeded random point), restarting with twice the population when it stalls
+   (IPOP). Each candidate is the base memory with the candidate stored beside its gaits; it
    walks the terrain on the training seeds as one chunk of the benchmark's engine
    (`metrics.run_chunk` on `plan_chunks`' chunks, through `engine.executors`: here or on
    Dask), scored as the tuner scores (`benchmark_tuning.episode_score`: success, progress
    as a tie-break) minus a penalty per fall.
 3. **The choice.** The best few tables are walked again on confirmation seeds; the best over
-   both is written as a config file (the base's sections with the new layout and gaits) whose
-   header says how to rebuild it, beside a run folder with the search's history.
+   both that still passes E1 and the basic motion (`learn_checks`) is written as a config
+   file (the base's sections with the new layout and gaits) whose header says how to rebuild
+   it, beside a run folder with the search's history.
 
 Same settings, same file: the episodes are seeded, CMA-ES is seeded, and results are put in
 plan order whatever executor ran them."""
@@ -165,7 +167,7 @@ def prepare(settings: SearchSettings) -> Problem:
         raise ConfigError([f"--base {s.base or '<embedded default>'}: {exc.problems[0]}"]
                           ) from None
     popsize = s.popsize or 4 + int(3 * math.log(space.dim))
-    need = popsize * s.seeds + (1 + s.confirm_top * s.confirm_seeds + s.seeds)
+    need = (1 + popsize) * s.seeds + s.confirm_top * s.confirm_seeds
     if s.budget < need:
         raise _bad("--budget", s.budget, f"at least {need} episodes (the start, one generation "
                                          f"of {popsize} candidates x {s.seeds} seeds and the "
@@ -275,8 +277,8 @@ def _checked(problem: Problem, runner: Runner, ranked: list[Evaluated],
 
 def search(problem: Problem, runner: Runner, echo: Callable[[str], None] = lambda _: None
            ) -> SearchResult:
-    """The cue, then CMA-ES until the next generation would pass the budget (or cma stops),
-    then the confirmation of the best tables."""
+    """The cue, then CMA-ES (with IPOP restarts) until the next generation would pass the
+    budget, then the confirmation of the best tables and the checks of the chosen one."""
     import cma
 
     s = problem.settings
