@@ -103,7 +103,7 @@ def _carriers(layout: LayoutConfig, joint: str) -> list[tuple[str, dict[str, int
 
 @dataclass(frozen=True)
 class GaitSpace:
-    """What the search varies for one base layout (`space(layout)`)."""
+    """What the search varies for one base memory (`space(base)`)."""
 
     lift_vars: tuple[tuple[str, dict[str, int]], ...]
     swing_vars: tuple[tuple[str, dict[str, int]], ...]
