@@ -112,6 +112,19 @@ def test_the_walking_start_is_the_walking_gait_lifted_high_and_stores_exactly():
     assert sections["gaits"][2]["mismatch_feet"] == 1
 
 
+def test_the_papers_memory_takes_a_searched_gait_too():
+    base = load_config(None)  # the 24-element memory: 5 variables, 3 products
+    space = lg.space(base)
+    assert space.dim == 16
+    config, sections = lg.candidate_config(
+        base, space, space.decode(space.start_point(lg.walking_gait(base))), lg.Cue("lifted", 2))
+    memory = GaitMemory.from_config(config)
+    assert all(fixed_points(memory)) and all(completes_exactly(memory))
+    # products were added after the paper's 8 elements and the 2 high singles
+    assert len(sections["layout"]["angle_code"]) > 10
+    assert sections["gaits"][2]["mismatch_feet"] == 2
+
+
 def test_a_gait_sharing_two_poses_with_the_base_cannot_be_stored():
     base = load_config(WALSH63)
     space = lg.space(base)
