@@ -10,6 +10,7 @@ from typing import Annotated
 
 import typer
 
+from hexgait.cli import learn_search
 from hexgait.cli.common import fail, new_app, run_or_fail
 
 #: `hexgait learn ...`: a group of its own (cli/__init__.py adds it with name="learn").
@@ -75,3 +76,7 @@ def record(
     loaded = load_config(config)
     run_or_fail(lambda: record_demonstrations(loaded, range(first_seed, first_seed + seeds), out,
                                               echo=typer.echo))
+
+
+# `hexgait learn search`: its options are many, so its thin command has a file of its own
+app.command("search")(learn_search.search)
