@@ -4,7 +4,7 @@
  * run-robot --port <pty>` without a board.
  *
  *   hexgait_sim FIRMWARE.elf [--uart N] [--log DIR] [--speed X] [--link PATH]
- *                            [--seconds S]
+ *                            [--seconds S] [--lockstep]
  *
  *   --uart N     the UART the firmware talks on (default 1: Serial1, as the XBee)
  *   --log DIR    write pulses.csv, rx.csv, tx.csv and events.csv there (emulated cycles)
@@ -13,16 +13,31 @@
  *                as the host can (faster than real time)
  *   --link PATH  also make a symlink PATH to the pty
  *   --seconds S  stop after S emulated seconds (default: never)
+ *   --lockstep   no pty and no clock of its own: the emulation stands still until a `run`
+ *                command moves it, and the UART's bytes come and go on standard input and
+ *                output (`rx`, the answer to `run`). For a caller that locks emulated time
+ *                to its own (hexgait.hardware.virtual.firmware: the board of the MuJoCo
+ *                body, cycles per physics step).
  *
  * Standard output: simavr's own chatter, and lines starting with "@ " that answer the
  * commands read from standard input, one per line:
  *   touch MASK   bit i set: foot hexgait.names.LEGS[i] touches (drives the touch pins)
  *   adc VALUE    the distance sensor's pin at the voltage that reads VALUE (0-1023)
+ *   mv MILLIVOLTS  the distance sensor's pin at this voltage (0-5000; what `adc` sets too)
+ *   rx HEX       bytes for the firmware's UART (hex, 2 digits a byte), queued behind the
+ *                pty's and fed at the link's byte rate as they are
+ *   run CYCLE    emulate up to the absolute cycle CYCLE (at once, whatever --speed), then
+ *                answer "@ run <cycle> <tx> <widths> <delimiters>": <tx> the bytes the
+ *                firmware wrote to its UART since the last `run` (hex; "-" none), <widths>
+ *                12 comma-separated widths in cycles of the last completed pulse of each
+ *                servo channel (0: none yet), <delimiters> the cycles at which the frame
+ *                delimiters (0x00) fed since the last `run` reached the UART ("-" none)
  *   time         the emulated cycle count
  *   sync         flush the logs
  *   quit         stop (also on end of input, SIGINT or SIGTERM)
- * Every answer is "@ <command> <cycle>" with the emulated cycle at which it took effect.
- * The first line is "@ pty <path>"; the last one "@ exit cycles=... max_lag_ms=...
+ * Every other answer is "@ <command> <cycle>" with the emulated cycle at which it took
+ * effect.
+ * The first line is "@ pty <path>" ("@ pty -" with --lockstep); the last one "@ exit cycles=... max_lag_ms=...
  * pty_in=... uart_in=..." (bytes read from the pty, bytes fed into the UART).
  *
  * Logs (all times in emulated cycles at 16 MHz):
@@ -89,6 +104,7 @@ static int pty_master = -1, pty_slave = -1;
 static char pty_name[256];
 
 static FILE *f_pulses, *f_rx, *f_tx, *f_events;
+static int lockstep;
 
 /* -- pty -> firmware: read from the pty when there is room, fed at the byte rate ----------- */
 #define QSIZE 65536
@@ -138,10 +154,16 @@ static void uart_xoff(struct avr_irq_t *irq, uint32_t value, void *param) {
     if (value) uart_ready = 0;
 }
 
+/* the cycles at which fed delimiters reached the UART, since the last `run` answer */
+#define DSIZE 4096
+static uint64_t delim_at[DSIZE];
+static unsigned delim_n;
+
 static void rx_interrupt(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq; (void)param;
     if (!value || fed_tail == fed_head) return;
     unsigned k = fed_tail++ % FEDSIZE;
+    if (fed[k].byte == 0 && delim_n < DSIZE) delim_at[delim_n++] = avr->cycle;
     if (f_rx) fprintf(f_rx, "%llu,%llu,%u\n", (unsigned long long)fed[k].cycle,
                       (unsigned long long)avr->cycle, fed[k].byte);
 }
@@ -171,6 +193,7 @@ static void pty_write(void) {
 /* -- servo pins ----------------------------------------------------------------------- */
 static uint64_t rise[HEXGAIT_SERVO_COUNT];
 static uint8_t level[HEXGAIT_SERVO_COUNT];
+static uint64_t last_width[HEXGAIT_SERVO_COUNT]; /* cycles; 0: no pulse completed yet */
 
 static void servo_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq;
@@ -180,9 +203,11 @@ static void servo_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     level[ch] = v;
     if (v) {
         rise[ch] = avr->cycle;
-    } else if (rise[ch] && f_pulses) {
-        fprintf(f_pulses, "%d,%llu,%llu\n", ch, (unsigned long long)rise[ch],
-                (unsigned long long)(avr->cycle - rise[ch]));
+    } else if (rise[ch]) {
+        last_width[ch] = avr->cycle - rise[ch];
+        if (f_pulses)
+            fprintf(f_pulses, "%d,%llu,%llu\n", ch, (unsigned long long)rise[ch],
+                    (unsigned long long)last_width[ch]);
     }
 }
 
@@ -217,18 +242,40 @@ static void set_touch(unsigned mask) {
     if (f_events) fprintf(f_events, "%llu,touch,%u\n", (unsigned long long)avr->cycle, mask);
 }
 
+static void set_mv(unsigned mv) {
+    avr_raise_irq(avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ,
+                                ADC_IRQ_ADC0 + HEXGAIT_DISTANCE_ADC_PIN), mv);
+}
+
 static void set_adc(unsigned value) {
     /* the lowest millivolt count simavr converts to `value` (it floors mV * 1023 / AVCC) */
     uint32_t mv = 0;
     while (mv < avr->avcc && (uint64_t)mv * 0x3FF / avr->avcc < value) mv++;
-    avr_raise_irq(avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ,
-                                ADC_IRQ_ADC0 + HEXGAIT_DISTANCE_ADC_PIN), mv);
+    set_mv(mv);
     if (f_events) fprintf(f_events, "%llu,adc,%u\n", (unsigned long long)avr->cycle, value);
 }
 
+/* bytes for the UART from a hex string, behind whatever the pty queued */
+static int queue_hex(const char *hex) {
+    while (*hex == ' ') hex++;
+    int n = 0;
+    for (;;) {
+        unsigned byte;
+        if (hex[0] == 0 || hex[0] == '\n' || hex[0] == '\r') return n;
+        if (sscanf(hex, "%2x", &byte) != 1 || !hex[1]) return -1;
+        if (q_head - q_tail >= QSIZE) return -1;
+        q_buf[q_head++ % QSIZE] = (uint8_t)byte;
+        hex += 2;
+        n++;
+    }
+}
+
+static void run_to(uint64_t cycle);
+
 /* -- commands from stdin -------------------------------------------------------------- */
 static pthread_mutex_t cmd_lock = PTHREAD_MUTEX_INITIALIZER;
-static char cmd_line[64][128];
+#define LINE_MAX_LEN 8192
+static char cmd_line[64][LINE_MAX_LEN];
 static unsigned cmd_head, cmd_tail;
 static volatile int input_closed;
 static volatile sig_atomic_t stop_requested;
@@ -240,7 +287,7 @@ static void on_signal(int sig) {
 
 static void *stdin_thread(void *arg) {
     (void)arg;
-    char line[128];
+    static char line[LINE_MAX_LEN];
     while (fgets(line, sizeof(line), stdin)) {
         pthread_mutex_lock(&cmd_lock);
         if (cmd_head - cmd_tail < 64) {
@@ -259,10 +306,63 @@ static void flush_logs(void) {
         if (all[i]) fflush(all[i]);
 }
 
-/* returns 0 to quit */
+/* the answer to `run`: what the firmware sent, the pulse widths, the delimiters' arrival */
+static void answer_run(void) {
+    static char out[2 * OSIZE + DSIZE * 21 + 512];
+    size_t at = (size_t)sprintf(out, "@ run %llu ", (unsigned long long)avr->cycle);
+    if (o_head == o_tail) out[at++] = '-';
+    while (o_head != o_tail) at += (size_t)sprintf(out + at, "%02x", o_buf[o_tail++ % OSIZE]);
+    for (int i = 0; i < HEXGAIT_SERVO_COUNT; i++)
+        at += (size_t)sprintf(out + at, "%c%llu", i ? ',' : ' ',
+                              (unsigned long long)last_width[i]);
+    out[at++] = ' ';
+    if (!delim_n) out[at++] = '-';
+    for (unsigned i = 0; i < delim_n; i++)
+        at += (size_t)sprintf(out + at, "%s%llu", i ? "," : "", (unsigned long long)delim_at[i]);
+    delim_n = 0;
+    out[at++] = '\n';
+    fwrite(out, 1, at, stdout);
+}
+
+/* one command line; returns 0 to quit */
+static int run_command(const char *line) {
+    unsigned long long now = (unsigned long long)avr->cycle;
+    unsigned v;
+    unsigned long long c;
+    if (sscanf(line, "touch %i", &v) == 1) {
+        set_touch(v);
+        printf("@ touch %llu\n", now);
+    } else if (sscanf(line, "adc %u", &v) == 1) {
+        set_adc(v);
+        printf("@ adc %llu\n", now);
+    } else if (sscanf(line, "mv %u", &v) == 1) {
+        set_mv(v);
+        printf("@ mv %llu\n", now);
+    } else if (!strncmp(line, "rx ", 3)) {
+        int n = queue_hex(line + 3);
+        if (n < 0) printf("@ error rx: not hex bytes, or the queue is full\n");
+        else printf("@ rx %llu\n", now);
+    } else if (sscanf(line, "run %llu", &c) == 1) {
+        run_to(c);
+        answer_run();
+    } else if (!strncmp(line, "time", 4)) {
+        printf("@ time %llu\n", now);
+    } else if (!strncmp(line, "sync", 4)) {
+        flush_logs();
+        printf("@ sync %llu\n", now);
+    } else if (!strncmp(line, "quit", 4)) {
+        return 0;
+    } else {
+        printf("@ error unknown command: %s", line);
+    }
+    fflush(stdout);
+    return 1;
+}
+
+/* the commands the stdin thread queued; returns 0 to quit */
 static int run_commands(void) {
     for (;;) {
-        char line[128];
+        static char line[LINE_MAX_LEN];
         pthread_mutex_lock(&cmd_lock);
         int have = cmd_head != cmd_tail;
         if (have) {
@@ -271,26 +371,16 @@ static int run_commands(void) {
         }
         pthread_mutex_unlock(&cmd_lock);
         if (!have) return !input_closed;
-        unsigned long long now = (unsigned long long)avr->cycle;
-        unsigned v;
-        if (sscanf(line, "touch %i", &v) == 1) {
-            set_touch(v);
-            printf("@ touch %llu\n", now);
-        } else if (sscanf(line, "adc %u", &v) == 1) {
-            set_adc(v);
-            printf("@ adc %llu\n", now);
-        } else if (!strncmp(line, "time", 4)) {
-            printf("@ time %llu\n", now);
-        } else if (!strncmp(line, "sync", 4)) {
-            flush_logs();
-            printf("@ sync %llu\n", now);
-        } else if (!strncmp(line, "quit", 4)) {
-            return 0;
-        } else {
-            printf("@ error unknown command: %s", line);
-        }
-        fflush(stdout);
+        if (!run_command(line)) return 0;
     }
+}
+
+static int cpu_state = cpu_Running;
+
+/* emulate up to `cycle` (lockstep) */
+static void run_to(uint64_t cycle) {
+    while (avr->cycle < cycle && cpu_state != cpu_Done && cpu_state != cpu_Crashed)
+        cpu_state = avr_run(avr);
 }
 
 static double wall_now(void) {
@@ -313,7 +403,7 @@ static FILE *open_log(const char *dir, const char *name, const char *header) {
 
 static void usage(void) {
     fprintf(stderr, "usage: hexgait_sim FIRMWARE.elf [--uart N] [--log DIR] [--speed X] "
-                    "[--link PATH] [--seconds S]\n");
+                    "[--link PATH] [--seconds S] [--lockstep]\n");
     exit(2);
 }
 
@@ -326,6 +416,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--speed") && i + 1 < argc) speed = atof(argv[++i]);
         else if (!strcmp(argv[i], "--link") && i + 1 < argc) link_path = argv[++i];
         else if (!strcmp(argv[i], "--seconds") && i + 1 < argc) seconds = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--lockstep")) lockstep = 1;
         else if (argv[i][0] == '-' || elf) usage();
         else elf = argv[i];
     }
@@ -373,18 +464,22 @@ int main(int argc, char **argv) {
 
     /* The pty, raw. A pty whose slave side was opened and closed again reads as EIO: the
      * slave descriptor stays open for the whole run (never read from), so a PC can open and
-     * close the port as often as it likes. */
-    if (openpty(&pty_master, &pty_slave, pty_name, NULL, NULL) < 0) {
+     * close the port as often as it likes. None in lockstep: the UART's bytes go through
+     * standard input and output. */
+    if (lockstep) {
+        strcpy(pty_name, "-");
+    } else if (openpty(&pty_master, &pty_slave, pty_name, NULL, NULL) < 0) {
         fprintf(stderr, "hexgait_sim: cannot create a pty: %s\n", strerror(errno));
         return 2;
+    } else {
+        struct termios tio;
+        tcgetattr(pty_slave, &tio);
+        cfmakeraw(&tio);
+        tcsetattr(pty_slave, TCSANOW, &tio);
+        fcntl(pty_master, F_SETFL, fcntl(pty_master, F_GETFL) | O_NONBLOCK);
+        fcntl(pty_slave, F_SETFL, fcntl(pty_slave, F_GETFL) | O_NONBLOCK);
     }
-    struct termios tio;
-    tcgetattr(pty_slave, &tio);
-    cfmakeraw(&tio);
-    tcsetattr(pty_slave, TCSANOW, &tio);
-    fcntl(pty_master, F_SETFL, fcntl(pty_master, F_GETFL) | O_NONBLOCK);
-    fcntl(pty_slave, F_SETFL, fcntl(pty_slave, F_GETFL) | O_NONBLOCK);
-    if (link_path) {
+    if (link_path && !lockstep) {
         unlink(link_path);
         if (symlink(pty_name, link_path) != 0)
             fprintf(stderr, "hexgait_sim: cannot link %s: %s\n", link_path, strerror(errno));
@@ -403,15 +498,32 @@ int main(int argc, char **argv) {
     fflush(stdout);
     signal(SIGINT, on_signal); /* stop cleanly: flush the logs, remove the link */
     signal(SIGTERM, on_signal);
+    double wall0 = wall_now(), last_flush = wall0, max_lag = 0.0;
+    if (lockstep) {
+        /* the caller's clock: nothing moves between its commands */
+        static char line[LINE_MAX_LEN];
+        while (!stop_requested && fgets(line, sizeof(line), stdin) && run_command(line)) {
+            if (cpu_state == cpu_Done || cpu_state == cpu_Crashed) break;
+            double wall = wall_now();
+            if (wall - last_flush > 0.5) {
+                flush_logs();
+                last_flush = wall;
+            }
+        }
+        flush_logs();
+        printf("@ exit cycles=%llu wall_s=%.3f max_lag_ms=0.0 state=%d pty_in=0 uart_in=%u\n",
+               (unsigned long long)avr->cycle, wall_now() - wall0, cpu_state, fed_head);
+        fflush(stdout);
+        _exit(cpu_state == cpu_Crashed ? 1 : 0);
+    }
     pthread_t reader;
     pthread_create(&reader, NULL, stdin_thread, NULL);
 
-    double wall0 = wall_now(), last_flush = wall0, max_lag = 0.0;
     uint64_t end = seconds > 0 ? (uint64_t)(seconds * (double)FREQ) : UINT64_MAX;
     uint64_t next_check = 0;
     int state = cpu_Running;
     while (avr->cycle < end) {
-        state = avr_run(avr);
+        state = cpu_state = avr_run(avr);
         if (state == cpu_Done || state == cpu_Crashed) break;
         if (avr->cycle < next_check) continue;
         next_check = avr->cycle + FREQ / 2000; /* every 0.5 ms of emulated time */

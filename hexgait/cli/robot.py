@@ -197,6 +197,16 @@ def virtual_robot(
     sessions: Annotated[int | None, typer.Option("--sessions", min=1, help="Exit after this "
                                                  "many armed sessions ended (default: run "
                                                  "until Ctrl-C).", show_default=False)] = None,
+    board: Annotated[str, typer.Option("--board", help="python: the Python model of the "
+                                       "firmware; firmware: the firmware ELF itself on an "
+                                       "emulated ATmega2560 (simavr, in lockstep with the "
+                                       "physics; docs/hardware.md section 8).")] = "python",
+    elf: Annotated[Path | None, typer.Option("--elf", help="With --board firmware: the ELF "
+                                             "(default firmware/build/avr/"
+                                             "hexgait_bridge.elf).", show_default=False)] = None,
+    harness: Annotated[Path | None, typer.Option("--harness", help="With --board firmware: "
+                                                 "the emulator (default firmware/build/"
+                                                 "hexgait_sim).", show_default=False)] = None,
     calibration: CalibrationOpt = None,
     out: OutOpt = Path("results"),
     protocol_version: Annotated[int, typer.Option("--protocol-version", hidden=True)] = 0,
@@ -204,14 +214,25 @@ def virtual_robot(
     """A simulated robot on a pty, for rehearsing run-robot without hardware.
 
     It speaks the link protocol (docs/protocol.md) and walks the MuJoCo simulation of the
-    config; walk it with `hexgait run-robot --port <its path>`."""
+    config; walk it with `hexgait run-robot --port <its path>`. With --board firmware the
+    board is the robot's own firmware (the ELF that would be flashed) on an emulated
+    ATmega2560; the run folder then also has the board's pulse and UART logs (board/)."""
+    if board not in ("python", "firmware"):
+        raise fail(f"--board {board}: one of python, firmware", 2)
+    if board == "python" and (elf is not None or harness is not None):
+        raise fail(f"{'--elf' if elf is not None else '--harness'}: only with --board "
+                   "firmware", 2)
+    if board == "firmware" and protocol_version:
+        raise fail("--protocol-version: only with --board python (the firmware has its own)",
+                   2)
     cfg = load_config(config)
     _, cal = _load_hardware(None, calibration)
     from hexgait.hardware import protocol as p
     from hexgait.hardware.virtual.faults import LinkFaults
+    from hexgait.hardware.virtual.firmware import FirmwareError, firmware_files
     from hexgait.hardware.virtual.robot import sim_virtual_robot
     from hexgait.hardware.virtual.server import PtyTransport, TcpTransport, serve
-    from hexgait.runs import open_run
+    from hexgait.runs import file_sha256, open_run
     from hexgait.sim.model import model_file
     from hexgait.study.experiments.rehearsal import write_virtual_run
 
@@ -219,6 +240,13 @@ def virtual_robot(
         faults = LinkFaults(drop, corrupt, delay, delay_s, fault_seed, silence_after, deaf_after)
     except ValueError as exc:
         raise fail(str(exc), 2) from None
+    firmware: dict[str, Any] | None = None
+    if board == "firmware":
+        try:
+            elf, harness = firmware_files(elf, harness)
+        except FirmwareError as exc:
+            raise fail(str(exc), 2) from None
+        firmware = {"elf": str(elf), "elf_sha256": file_sha256(elf), "harness": str(harness)}
     if tcp is not None:
         host, _, port_text = tcp.rpartition(":")
         try:
@@ -242,27 +270,52 @@ def virtual_robot(
         transport.close()
         raise fail(f"--link {link}: only for a pty; with --tcp, run-robot takes "
                    f"--port {transport.path}", 2)
-    robot = sim_virtual_robot(cfg, cal, faults,
-                              protocol_version=protocol_version or p.PROTOCOL_VERSION)
     where = f"{transport.path}" + (f" (link {link})" if made_link else "")
-    typer.echo(f"virtual robot: serving on {where}")
-    typer.echo(f"walk it with: hexgait run-robot --port {link if made_link else transport.path}"
-               + (f" {config}" if config else ""))
-    sys.stdout.flush()
+
+    def announce() -> None:
+        typer.echo(f"virtual robot: serving on {where}"
+                   + (" (board: the firmware ELF, emulated)" if firmware else ""))
+        typer.echo("walk it with: hexgait run-robot --port "
+                   f"{link if made_link else transport.path}" + (f" {config}" if config else ""))
+        sys.stdout.flush()
+
     extra = {"device": transport.path, "link": str(link) if made_link else None,
-             "speed": speed, "faults": faults.__dict__, "calibration": cal.as_dict()}
+             "speed": speed, "faults": faults.__dict__, "calibration": cal.as_dict(),
+             "board": board, "firmware": firmware}
+    robot = None
+    if firmware is None:
+        robot = sim_virtual_robot(cfg, cal, faults,
+                                  protocol_version=protocol_version or p.PROTOCOL_VERSION)
+        announce()
     _sigterm_as_interrupt()
     try:
         with open_run(out, "virtual-robot", cfg, model_path=model_file(), extra=extra) as run:
-            result = serve(robot, transport, speed=speed, sessions=sessions)
+            if robot is None:
+                robot = _firmware_robot(cfg, cal, faults, elf, harness, run.path / "board")
+                announce()
+            try:
+                result = serve(robot, transport, speed=speed, sessions=sessions)
+            finally:
+                robot.close()  # the emulator flushes its logs into the run folder
             summary = write_virtual_run(run.path, cfg, robot)
             run.update(summary=summary, serve=result.__dict__)
+    except FirmwareError as exc:
+        raise fail(str(exc)) from None
     finally:
         transport.close()
         if made_link and link is not None:
             remove_link(link, transport.path)
     lines = [f"stopped: {result.ended_by} after {result.wall_seconds:.1f} s "
              f"({result.sim_seconds:.1f} s simulated, {result.lag_resyncs} lag resyncs)"]
+    if result.real_time_factor is not None:
+        lines.append(f"real-time factor: {result.real_time_factor:.2f} (simulated seconds per "
+                     f"wall second of work; {result.busy_seconds:.1f} s busy)")
+    timing = summary.get("firmware")
+    if timing:
+        lines.append(f"firmware: {timing['emulated_s']:.1f} s emulated in "
+                     f"{timing['cycles_per_step']} cycles per physics step, the emulator "
+                     f"alone {timing['emulator_real_time_factor']}x real time; pulse and UART "
+                     f"logs in {run.path / 'board'}")
     if summary.get("first_arm_s") is not None:
         lines.append(f"walked {summary['distance_walked_m']:.2f} m since the first ARM, net "
                      f"{summary['net_displacement_m']:.2f} m; collision: "
@@ -276,6 +329,17 @@ def virtual_robot(
     for line in lines:
         typer.echo(line)
     typer.echo(f"run folder: {run.path}")
+
+
+def _firmware_robot(cfg: Any, cal: Any, faults: Any, elf: Path | None, harness: Path | None,
+                    log_dir: Path) -> Any:
+    """The MuJoCo body with the firmware ELF on the emulated board as its board."""
+    from hexgait.hardware.virtual.bodies import SimBody
+    from hexgait.hardware.virtual.firmware import FirmwareBoard
+    from hexgait.hardware.virtual.robot import VirtualRobot
+
+    body = SimBody.from_config(cfg, cal)
+    return VirtualRobot(FirmwareBoard.start(cal, elf, harness, log_dir), body, faults)
 
 
 @app.command("compare")

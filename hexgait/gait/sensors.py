@@ -81,24 +81,36 @@ class DistanceSensor:
     hold_s: float = 0.0
     _hold: NearestHold = field(init=False, repr=False)
     _next_sample_t: float = field(default=0.0, repr=False)
-    _adc: int = field(default=0, repr=False)
+    _volts: float = field(default=0.0, repr=False)
     _have: bool = field(default=False, repr=False)
 
     def __post_init__(self) -> None:
         self._hold = NearestHold(self.hold_s)
 
-    def measure(self, range_m: float, rng: np.random.Generator) -> int:
-        volts = psd_voltage(range_m) + self.noise_v * rng.standard_normal()
+    def measure_volts(self, range_m: float, rng: np.random.Generator) -> float:
+        """One measurement: the sensor's output voltage, with its noise."""
+        return psd_voltage(range_m) + self.noise_v * rng.standard_normal()
+
+    def adc_of(self, volts: float) -> int:
+        """The 10-bit ADC value of an output voltage (rounded, clipped to 0-1023)."""
         return int(np.clip(round(volts / self.vref * 1023.0), 0, 1023))
 
-    def read_adc(self, t: float, range_m: float, rng: np.random.Generator) -> int:
+    def measure(self, range_m: float, rng: np.random.Generator) -> int:
+        return self.adc_of(self.measure_volts(range_m, rng))
+
+    def read_volts(self, t: float, range_m: float, rng: np.random.Generator) -> float:
+        """The output voltage at time t (the board's ADC pin; the firmware-in-the-loop
+        board puts it there)."""
         # A measurement is due at every multiple of the period; between them the output holds.
         if not self._have or t >= self._next_sample_t:
-            self._adc = self.measure(range_m, rng)
+            self._volts = self.measure_volts(range_m, rng)
             self._have = True
             periods = np.floor(t / self.period_s) + 1
             self._next_sample_t = float(periods * self.period_s)
-        return self._adc
+        return self._volts
+
+    def read_adc(self, t: float, range_m: float, rng: np.random.Generator) -> int:
+        return self.adc_of(self.read_volts(t, range_m, rng))
 
     def read(self, t: float, range_m: float, rng: np.random.Generator) -> float:
         """Distance (m) the robot computes at time t; inf when beyond the window. With

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -63,6 +64,22 @@ class VirtualBoard:
     @property
     def rx_errors(self) -> int:
         return min(self.decoder.stats.bad, 0xFFFF)
+
+    @property
+    def first_arm_ms(self) -> int | None:
+        """The board's time of its first ARM (None: never armed)."""
+        return self._armed_at_ms
+
+    def step(self, now_ms: int, body: Any) -> bytes:
+        """`tick` with the body's sensors (the `Board` seam of `VirtualRobot`)."""
+        return self.tick(now_ms, body.read_sensors)
+
+    def stats(self) -> dict[str, Any]:
+        return {"board": "python", "board_decoder": self.decoder.stats.as_dict(),
+                "board_frames_sent": self.frames_sent, "sessions_ended": self.sessions_ended}
+
+    def close(self) -> None:
+        """Nothing to release (a firmware board stops its emulator)."""
 
     def _event(self, now_ms: int, what: str, detail: str = "") -> None:
         self.events.append((now_ms, what, detail))

@@ -19,7 +19,10 @@ if TYPE_CHECKING:
 
 
 class Body(Protocol):
-    """What the board drives and reads."""
+    """What the board drives and reads: `set_pulses` the servo pulses (None: relaxed),
+    `read_sensors` the touch bits and the distance sensor's ADC value (what the Python
+    board reports), `read_inputs` the touch bits and the sensor's output voltage (what a
+    firmware board's pins see)."""
 
     time: float
     dt: float
@@ -29,6 +32,8 @@ class Body(Protocol):
     def step(self) -> None: ...
 
     def read_sensors(self) -> tuple[int, int]: ...
+
+    def read_inputs(self) -> tuple[int, float]: ...
 
 
 def touch_bits(states: np.ndarray) -> int:
@@ -59,6 +64,11 @@ class KinematicBody:
     def read_sensors(self) -> tuple[int, int]:
         lifts = np.degrees(self.angles[1::2])
         return touch_bits(lifts < self.touch_below_deg), self.adc
+
+    def read_inputs(self) -> tuple[int, float]:
+        """The fixed ADC value as the voltage in the middle of its step (5 V reference)."""
+        touch, adc = self.read_sensors()
+        return touch, (adc + 0.5) * 5.0 / 1023.0
 
 
 class SimBody:
@@ -102,3 +112,11 @@ class SimBody:
         adc = world.distance[0].read_adc(world.time, float(world.range_ahead()[0]),
                                          world.noise_rng[0])
         return touch_bits(world.touch[0]), int(adc)
+
+    def read_inputs(self) -> tuple[int, float]:
+        """The touch switches and the GP2Y0A21YK's output voltage (the same sensor model,
+        noise stream and 38 ms update as `read_sensors`, before the ADC)."""
+        world = self.robot.world
+        volts = world.distance[0].read_volts(world.time, float(world.range_ahead()[0]),
+                                             world.noise_rng[0])
+        return touch_bits(world.touch[0]), float(volts)

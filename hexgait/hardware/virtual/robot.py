@@ -1,16 +1,17 @@
 """`VirtualRobot`: the board and its body on the body's clock, with a faulty link on both
-sides; `Lockstep` runs it and the PC side in one process on one simulated clock."""
+sides; `Lockstep` runs it and the PC side in one process on one simulated clock. The board is
+a `Board`: the Python model of the firmware (`VirtualBoard`, the default) or the firmware ELF
+itself on an emulated ATmega2560 (`hexgait.hardware.virtual.firmware.FirmwareBoard`)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from hexgait.config import ExperimentConfig
-from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import Calibration
 from hexgait.hardware.link import PipeEnd, pipe_pair
 from hexgait.hardware.virtual.board import VirtualBoard
@@ -18,11 +19,38 @@ from hexgait.hardware.virtual.bodies import Body, SimBody
 from hexgait.hardware.virtual.faults import FaultyChannel, LinkFaults
 
 
+class Board(Protocol):
+    """What `VirtualRobot` runs on the body's clock (the one seam between the loop and a
+    board): bytes in at a time, one body step of the board at a time, the servo pulses it
+    drives the body with."""
+
+    #: the pulse widths (us) the body follows over the next step; None: relaxed (or none yet)
+    outputs_us: np.ndarray | None
+    sessions_ended: int  # times the board left ARMED
+    events: list[tuple[int, str, str]]  # (board ms, what, detail)
+
+    @property
+    def first_arm_ms(self) -> int | float | None: ...
+
+    def receive(self, data: bytes, now_ms: int) -> bytes:
+        """Bytes from the PC at board time now_ms; returns bytes to answer at once."""
+        ...
+
+    def step(self, now_ms: int, body: Body) -> bytes:
+        """The board over the body's next step (its watchdog, pulses, sensors from `body`,
+        reports); returns the bytes it sends; `outputs_us` is then what the body follows."""
+        ...
+
+    def stats(self) -> dict[str, Any]: ...
+
+    def close(self) -> None: ...
+
+
 @dataclass
 class VirtualRobot:
     """The board and its body on the body's clock, with a faulty link on both sides."""
 
-    board: VirtualBoard
+    board: Board
     body: Body
     faults: LinkFaults = field(default_factory=LinkFaults)
     first_arm_s: float | None = None
@@ -60,10 +88,10 @@ class VirtualRobot:
             incoming = self.to_board.pull(body.time)
             if incoming:
                 self.to_pc.push(board.receive(incoming, now_ms), body.time)
-                if self.first_arm_s is None and board.state == p.BoardState.ARMED:
-                    self.first_arm_s = body.time
-            self.to_pc.push(board.tick(now_ms, body.read_sensors), body.time)
-            body.set_pulses(None if board.outputs_us is None else board.outputs_us)
+            self.to_pc.push(board.step(now_ms, body), body.time)
+            if self.first_arm_s is None and board.first_arm_ms is not None:
+                self.first_arm_s = board.first_arm_ms / 1000.0
+            body.set_pulses(board.outputs_us)
             body.step()
         out = self.to_pc.pull(body.time)
         silence = self.faults.silence_after_s
@@ -73,11 +101,12 @@ class VirtualRobot:
         return out
 
     def stats(self) -> dict[str, Any]:
-        return {"board_decoder": self.board.decoder.stats.as_dict(),
-                "board_frames_sent": self.board.frames_sent,
+        return {**self.board.stats(),
                 "to_board": self.to_board.as_dict(), "to_pc": self.to_pc.as_dict(),
-                "silenced_bytes": self.silenced_bytes,
-                "sessions_ended": self.board.sessions_ended}
+                "silenced_bytes": self.silenced_bytes}
+
+    def close(self) -> None:
+        self.board.close()
 
 
 
@@ -132,9 +161,14 @@ class Lockstep:
 
 
 def sim_virtual_robot(config: ExperimentConfig, calibration: Calibration,
-                      faults: LinkFaults | None = None, **board_options: Any) -> VirtualRobot:
-    """A virtual robot on the MuJoCo simulation of `config` (world, start pose, sensors)."""
+                      faults: LinkFaults | None = None, board: Board | None = None,
+                      **board_options: Any) -> VirtualRobot:
+    """A virtual robot on the MuJoCo simulation of `config` (world, start pose, sensors);
+    `board` (default: a `VirtualBoard` with `board_options`) on that body."""
     body = SimBody.from_config(config, calibration)
-    return VirtualRobot(VirtualBoard(calibration, **board_options), body,
-                        faults or LinkFaults())
+    if board is None:
+        board = VirtualBoard(calibration, **board_options)
+    elif board_options:
+        raise ValueError(f"board options {sorted(board_options)} are for the Python board")
+    return VirtualRobot(board, body, faults or LinkFaults())
 

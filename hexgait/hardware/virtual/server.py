@@ -104,6 +104,10 @@ class ServeResult:
     sim_seconds: float
     lag_resyncs: int  # times the simulation fell behind the wall clock and skipped ahead
     ended_by: str
+    busy_seconds: float = 0.0  # wall time spent running the robot (not waiting for the clock)
+    #: simulated seconds per busy wall second: how much faster than real time the robot
+    #: (board and body) could run on this machine; below 1 it cannot keep real time
+    real_time_factor: float | None = None
 
 
 def serve(robot: VirtualRobot, transport: Any, *, speed: float = 1.0,
@@ -112,7 +116,9 @@ def serve(robot: VirtualRobot, transport: Any, *, speed: float = 1.0,
     """Run the virtual robot in (scaled) real time on a transport until `stop()`, Ctrl-C or
     `sessions` sessions have ended (plus `linger_s` to answer the PC's last frames)."""
     wall0, sim0 = time.monotonic(), robot.time
+    start_sim = sim0
     resyncs = 0
+    busy = 0.0
     ended_at: float | None = None
     ended_by = "stopped"
     try:
@@ -123,7 +129,9 @@ def serve(robot: VirtualRobot, transport: Any, *, speed: float = 1.0,
                 resyncs += 1
                 sim0 = robot.time - (time.monotonic() - wall0) * speed
                 target = robot.time + robot.body.dt
+            t_busy = time.monotonic()
             out = robot.advance_to(target)
+            busy += time.monotonic() - t_busy
             if out:
                 transport.write(out)
             if sessions is not None and ended_at is None \
@@ -135,6 +143,7 @@ def serve(robot: VirtualRobot, transport: Any, *, speed: float = 1.0,
             time.sleep(0.0005)
     except KeyboardInterrupt:
         ended_by = "interrupted (Ctrl-C)"
-    return ServeResult(round(time.monotonic() - wall0, 3), round(robot.time - sim0, 3), resyncs,
-                       ended_by)
+    simulated = robot.time - start_sim
+    return ServeResult(round(time.monotonic() - wall0, 3), round(simulated, 3), resyncs,
+                       ended_by, round(busy, 3), round(simulated / busy, 2) if busy > 0 else None)
 
