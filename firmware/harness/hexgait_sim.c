@@ -45,7 +45,7 @@
  *   rx.csv      fed,delivered,byte   a byte put on the firmware's RX line, and the cycle
  *                                    its receive interrupt was raised (the byte in UDR)
  *   tx.csv      cycle,byte        a byte the firmware wrote to its UART
- *   events.csv  cycle,kind,value  touch and adc changes; lag_ms: a new largest lag behind
+ *   events.csv  cycle,kind,value  touch, adc and mv changes; lag_ms: a new largest lag behind
  *                                 the wall clock (the host was too busy), over 20 ms
  *
  * The pty: this program opens it and moves the bytes itself, in simavr's thread (no
@@ -247,6 +247,10 @@ static void set_mv(unsigned mv) {
                                 ADC_IRQ_ADC0 + HEXGAIT_DISTANCE_ADC_PIN), mv);
 }
 
+static void log_mv(unsigned mv) {
+    if (f_events) fprintf(f_events, "%llu,mv,%u\n", (unsigned long long)avr->cycle, mv);
+}
+
 static void set_adc(unsigned value) {
     /* the lowest millivolt count simavr converts to `value` (it floors mV * 1023 / AVCC) */
     uint32_t mv = 0;
@@ -337,6 +341,7 @@ static int run_command(const char *line) {
         printf("@ adc %llu\n", now);
     } else if (sscanf(line, "mv %u", &v) == 1) {
         set_mv(v);
+        log_mv(v);
         printf("@ mv %llu\n", now);
     } else if (!strncmp(line, "rx ", 3)) {
         int n = queue_hex(line + 3);

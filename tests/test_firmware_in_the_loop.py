@@ -1,0 +1,296 @@
+"""The robot's own firmware in the loop (issue 24): the ELF that would be flashed, on simavr's
+ATmega2560 in lockstep with the MuJoCo body (`FirmwareBoard`, `hexgait_sim --lockstep`), as
+the board `run-robot` walks through, in one process on one clock (`Lockstep`).
+
+- a short walk through the ELF: a confirmed disarm, no collision or fall, every pulse on
+  the pins as the Python model of the firmware makes it (slew, clamp, safe stance), every
+  report's touch bits and distance value as the body put them on the pins, and the torso
+  path of the same session against the Python board;
+- the same walk through a firmware with one constant changed (the slew, a touch pin), built
+  here from a copy: the checks catch it;
+- link loss mid-walk: the ELF's watchdog puts the safe stance on the pins within 350 ms of
+  the last valid frame, and the robot comes to rest without falling.
+
+The numbers are printed (pytest -s); docs/hardware.md section 8 has the full basic motion."""
+
+from __future__ import annotations
+
+import bisect
+import csv
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexgait.config import load_config
+from hexgait.hardware import protocol as p
+from hexgait.hardware.calibration import HardwareSettings, load_calibration
+from hexgait.hardware.link import RobotDisarmed
+from hexgait.hardware.session import run_robot
+from hexgait.hardware.virtual.faults import LinkFaults
+from hexgait.hardware.virtual.firmware import FirmwareBoard
+from hexgait.hardware.virtual.robot import Lockstep, VirtualRobot, sim_virtual_robot
+from hexgait.runs import COMPLETED, read_manifest
+from hexgait.study.measures.deviation import path_distance, time_aligned
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "firmware" / "harness"))
+import emulator as em  # noqa: E402
+
+MS = em.F_CPU // 1000
+STEPS = 10  # recalls: with standing up, about 3.7 s of robot time
+TOL_US = 10.0
+
+
+@pytest.fixture(scope="module")
+def cal():
+    return load_calibration()
+
+
+def short_config(steps: int = STEPS):
+    cfg = load_config()
+    return cfg.model_copy(update={"simulation": cfg.simulation.model_copy(
+        update={"recall_steps": steps})})
+
+
+@dataclass
+class Walk:
+    robot: VirtualRobot
+    run_dir: Path
+    error: BaseException | None = None
+
+    @property
+    def path(self) -> np.ndarray:
+        """The torso path, t = 0 at the first ARM."""
+        path = self.robot.body.robot.path.copy()
+        path[:, 0] -= self.robot.first_arm_s
+        return path[path[:, 0] >= 0]
+
+    @property
+    def summary(self) -> dict:
+        return read_manifest(self.run_dir)["summary"]
+
+
+def walk(cal, out: Path, board=None, faults: LinkFaults | None = None, steps: int = STEPS,
+         linger_s: float = 0.0) -> Walk:
+    """run-robot in lockstep with a virtual robot (board None: the Python board), then
+    `linger_s` more of the robot alone."""
+    cfg = short_config(steps)
+    robot = sim_virtual_robot(cfg, cal, faults, board=board)
+    ls = Lockstep(robot)
+    error = None
+    try:
+        try:
+            run_robot(cfg, HardwareSettings(), cal, "lockstep", out_dir=out,
+                      transport=ls.pc_end, clock=ls.clock, sleep=ls.sleep, echo=lambda _: None)
+        except RobotDisarmed as exc:
+            error = exc
+        if linger_s:
+            robot.advance_to(robot.time + linger_s)
+    finally:
+        robot.close()
+    (run_dir,) = out.glob("run-robot-*")
+    return Walk(robot, run_dir, error)
+
+
+def firmware_board(build: Path, cal, log: Path, elf: Path | None = None) -> FirmwareBoard:
+    return FirmwareBoard.start(cal, elf or build / "avr" / "hexgait_bridge.elf",
+                               build / "hexgait_sim", log)
+
+
+# -- what the firmware must have done -------------------------------------------------------------
+
+
+def _inputs(log: Path) -> dict[str, tuple[list[int], list[int]]]:
+    """The input changes the emulator logged: kind -> (cycles, values)."""
+    out: dict[str, tuple[list[int], list[int]]] = {}
+    with (log / "events.csv").open() as handle:
+        for row in csv.DictReader(handle):
+            cycles, values = out.setdefault(row["kind"], ([], []))
+            cycles.append(int(row["cycle"]))
+            values.append(int(row["value"]))
+    return out
+
+
+def _values_in(change: tuple[list[int], list[int]], start: int, end: int) -> set[int]:
+    """The values an input had at some time in [start, end] (cycles)."""
+    cycles, values = change
+    first = max(bisect.bisect_right(cycles, start) - 1, 0)
+    last = bisect.bisect_right(cycles, end)
+    return set(values[first:last])
+
+
+def adc_of_mv(mv: int) -> int:
+    """What simavr's ADC converts a pin voltage to (10 bits of AVCC = 5000 mV, floored)."""
+    return mv * 1023 // 5000
+
+
+def firmware_problems(log: Path, cal, since_ms: float = 40.0) -> list[str]:
+    """What the firmware did against what it must do, from the emulator's logs: the pulses
+    against the Python model of the firmware replaying the received frames (slew, clamp,
+    safe stance: within 10 us, from `since_ms` on: simavr starts Timer1's first compare
+    only after the timer's first wrap, 32.8 ms after power-up); each report's touch bits
+    and distance value against what the body put on the pins (debounce 3 ms; median of
+    5 samples 2 ms apart)."""
+    problems = []
+    rx = em.read_rx(log)
+    changes = em.replay_targets(rx, cal)
+    check = em.check_pulses(em.read_pulses(log), changes, [int(v) for v in cal.safe_pulses_us],
+                            cal.slew_us_per_period, since=int(since_ms * MS))
+    bad = sum(1 for e in check.errors_us if e > TOL_US)
+    if bad or check.checked < 12 * 50:
+        problems.append(f"pulses: {bad} of {check.checked} off the model of the firmware "
+                        f"(slew {cal.slew_us_per_period} us a period, the clamp, the safe "
+                        f"stance) by more than {TOL_US:g} us; worst (channel, rise, width, "
+                        f"expected): {check.worst}")
+    inputs = _inputs(log)
+    touch_wrong, adc_wrong, reports = [], [], 0
+    for _cycle, frame in em.read_tx(log):
+        if not isinstance(frame.msg, p.Report):
+            continue
+        reports += 1
+        made = frame.msg.board_ms * MS
+        # the touch pins 2..5 ms before the report (the debounce's 3 samples, 1 ms apart)
+        if frame.msg.touch not in _values_in(inputs["touch"], made - 5 * MS, made - 1 * MS):
+            touch_wrong.append((frame.msg.board_ms, frame.msg.touch))
+        adcs = {adc_of_mv(mv) for mv in _values_in(inputs["mv"], made - 12 * MS, made)}
+        if "mv" in inputs and frame.msg.distance_adc not in adcs:
+            adc_wrong.append((frame.msg.board_ms, frame.msg.distance_adc, sorted(adcs)))
+    if touch_wrong:
+        problems.append(f"touch: {len(touch_wrong)} of {reports} reports do not show the "
+                        f"switches the body put on the pins; first (board ms, bits): "
+                        f"{touch_wrong[:3]}")
+    if adc_wrong:
+        problems.append(f"distance: {len(adc_wrong)} of {reports} reports do not show the "
+                        f"voltage on the ADC pin; first (board ms, adc, expected): "
+                        f"{adc_wrong[:3]}")
+    return problems
+
+
+# -- a walk through the ELF -----------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def python_walk(cal, tmp_path_factory):
+    """The same session against the Python board."""
+    return walk(cal, tmp_path_factory.mktemp("python-board"))
+
+
+def test_run_robot_walks_through_the_elf(build, cal, python_walk, tmp_path):
+    log = tmp_path / "board"
+    fw = walk(cal, tmp_path, firmware_board(build, cal, log))
+    summary = fw.summary
+    assert read_manifest(fw.run_dir)["status"] == COMPLETED
+    assert summary["recall_steps"] == STEPS and summary["disarmed_confirmed"] is True
+    assert summary["decoder"]["bad"] == 0 and summary["board_rx_errors"] == 0
+    body = fw.robot.body.robot
+    assert not body.collided and not body.fell
+    assert firmware_problems(log, cal) == []
+
+    stats = fw.robot.stats()
+    assert stats["board"] == "firmware" and stats["sessions_ended"] == 1
+    assert stats["board_decoder"]["frames"] == summary["link"]["tx_frames"]
+    timing = stats["firmware"]
+    assert timing["cycles_per_step"] == 160_000  # 10 ms of the body, 16 MHz
+    assert [e[1] for e in fw.robot.board.events][:2] == ["hello", "arm"]
+    # armed at the ARM frame's arrival (its last byte, at the link's byte rate)
+    assert 0 <= fw.robot.first_arm_s - python_walk.robot.first_arm_s < 0.004
+
+    aligned = time_aligned(python_walk.path, fw.path)
+    shape = path_distance(python_walk.path, fw.path)
+    print(f"\nthrough the ELF, {STEPS} recalls: against the Python board time-aligned mean "
+          f"{aligned.mean_m * 100:.1f} cm (max {aligned.max_m * 100:.1f}), path shape mean "
+          f"{shape.mean_m * 100:.1f} cm; emulator {timing['emulator_real_time_factor']}x "
+          "real time")
+    assert aligned.mean_m < 0.03 and aligned.max_m < 0.06
+
+
+# -- a firmware constant changed: the same walk catches it ----------------------------------------
+
+HEADER = "hexgait_bridge/hexgait_config.h"
+PLANTS = {
+    "slew": ("#define HEXGAIT_SLEW_US_PER_PERIOD 76", "#define HEXGAIT_SLEW_US_PER_PERIOD 38",
+             "pulses:"),
+    "touch_pin": ("HEXGAIT_TOUCH_PIN[6] = {34, 35,", "HEXGAIT_TOUCH_PIN[6] = {35, 34,",
+                  "touch:"),
+}
+
+
+def planted_elf(tmp: Path, old: str, new: str) -> Path:
+    """The firmware built from a copy of firmware/ with `old` replaced by `new` in its
+    header (the harness stays the shipped one: the wiring of the calibration)."""
+    copy = tmp / "firmware"
+    shutil.copytree(ROOT / "firmware", copy, ignore=shutil.ignore_patterns("build", "build-*"))
+    header = copy / HEADER
+    text = header.read_text()
+    assert text.count(old) == 1, f"{old!r} is not in {HEADER} once"
+    header.write_text(text.replace(old, new))
+    out = tmp / "build"
+    done = subprocess.run(["make", "-C", str(copy), f"BUILD={out}", "firmware"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    return out / "avr" / "hexgait_bridge.elf"
+
+
+@pytest.mark.parametrize("plant", sorted(PLANTS))
+def test_a_changed_firmware_constant_is_caught(build, cal, tmp_path, plant):
+    old, new, caught_by = PLANTS[plant]
+    elf = planted_elf(tmp_path, old, new)
+    log = tmp_path / "board"
+    fw = walk(cal, tmp_path, firmware_board(build, cal, log, elf), steps=4)
+    assert fw.summary["recall_steps"] == 4  # it still walks: only the checks can tell
+    problems = firmware_problems(log, cal)
+    print(f"\nplanted {plant} ({new!r}): " + " | ".join(problems))
+    assert any(problem.startswith(caught_by) for problem in problems), problems
+
+
+# -- link loss mid-walk ---------------------------------------------------------------------------
+
+
+def test_link_loss_watchdog_brings_the_safe_stance(build, cal, tmp_path):
+    """The robot goes deaf 2.5 s after arming (walking since ~0.7 s): the PC's frames stop
+    reaching it; the ELF's watchdog (300 ms, tripping 30 ms early) takes it to the safe
+    stance, the PC sees that in the reports and stops; the robot then stands."""
+    log = tmp_path / "board"
+    fw = walk(cal, tmp_path, firmware_board(build, cal, log),
+              LinkFaults(deaf_after_s=2.5), steps=20, linger_s=1.5)
+    assert isinstance(fw.error, RobotDisarmed) and "watchdog fired" in str(fw.error)
+    summary = fw.summary
+    assert summary["disarmed_confirmed"] is True  # the report said SAFE_STANCE + WATCHDOG
+    assert next(e for e in fw.robot.board.events if e[1] == "disarmed")[2] == "watchdog"
+
+    rx = em.read_rx(log)
+    last = max(r.cycle for r in rx.frames if r.frame is not None)
+    safe = [int(v) for v in cal.safe_pulses_us]
+    pulses = em.read_pulses(log)
+    on_pins = []  # per channel: the end of the first pulse from which on it stays safe
+    for ch, train in pulses.items():
+        k = len(train)
+        while k > 0 and abs(train[k - 1].width_us - safe[ch]) <= TOL_US:
+            k -= 1
+        assert k < len(train), f"channel {ch} never reached the safe stance"
+        on_pins.append(max(train[k].end, last))  # a lift already at 0: there all along
+    pins_ms = (max(on_pins) - last) / MS
+
+    body = fw.robot.body.robot
+    motion = body.motion
+    t = motion["t"]
+    joints = motion["qpos"][:, body.world.joint_qpos]
+    off_deg = np.degrees(np.abs(joints - cal.safe_angles_rad)).max(axis=1)
+    after = t > last / em.F_CPU
+    late = np.flatnonzero(after & (off_deg > 2.0))
+    joints_ms = (t[late[-1] + 1] - last / em.F_CPU) * 1000 if late.size else 0.0
+    tail = body.path[body.path[:, 0] > body.path[-1, 0] - 1.0]
+    speed = float(np.linalg.norm(np.diff(tail[:, 1:3], axis=0), axis=1).sum()
+                  / (tail[-1, 0] - tail[0, 0]))
+    print(f"\nlink loss: last valid frame -> safe stance on every pin {pins_ms:.0f} ms, the "
+          f"joints within 2 deg of it {joints_ms:.0f} ms; torso speed in the last second "
+          f"{speed * 1000:.2f} mm/s; fell: {body.fell}")
+    assert pins_ms <= 350
+    assert joints_ms <= 500  # the simulated servos' own speed and position loop after that
+    assert not body.fell and not body.collided
+    assert speed < 0.002 and off_deg[-1] < 2.0
