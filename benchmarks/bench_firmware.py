@@ -138,8 +138,8 @@ def main() -> int:
             emulator["steps_10ms"]["wall_s"] + body["wall_s"]),
     }
     walk = firmware["walk_s"]
-    print(f"basic motion, {firmware['recall_steps']} recalls ({walk:.1f} s walked, "
-          f"{firmware['robot_s']:.1f} s of robot time); load average before "
+    print(f"basic motion, {firmware['recall_steps']} recalls ({walk:.1f} s from the first "
+          f"ARM, {firmware['robot_s']:.1f} s of robot time); load average before "
           f"{load_before}, after {load_after} ({os.cpu_count()} cpus)\n")
     print(f"{'what':<58} {'wall s':>8} {'x real time':>11} {'ratio':>7}")
     rows = [("run-robot through the firmware ELF (lockstep)", firmware["wall_s"],

@@ -179,6 +179,60 @@ def deviation(a: np.ndarray, b: np.ndarray) -> dict:
             "final_cm": round(t.final_m * 100, 2), "shape_mean_cm": round(s.mean_m * 100, 2)}
 
 
+def replay_paths(cfg, cal, log: Path, first_arm_s: float, end_s: float) -> dict:
+    """The PC's frames as they reached the firmware's UART (rx.csv), replayed open loop into
+    a fresh body of the same world, stepped as in the run (10 ms): the servo targets from
+    (a) the firmware's own pulses (pulses.csv: each channel's last complete pulse before the
+    step, as FirmwareBoard does) and (b) the Python board's servo model on the same frames
+    at the same times (all 12 channels one slew step every 20 ms, at once). The PC's poses
+    do not depend on the body's motion here (the same recalls in both runs), so (a) must
+    give the firmware's path and the difference (a) - (b) is what the pins' timing alone
+    does to the walk."""
+    import bisect
+
+    import emulator as em
+
+    from hexgait.hardware.virtual.bodies import SimBody
+
+    changes = em.replay_targets(em.read_rx(log), cal)
+    change_ms = [c.cycle * 1000 / em.F_CPU for c in changes]
+    pulses = em.read_pulses(log)
+    trains = {ch: ([q.end * 1000 / em.F_CPU for q in train], [q.width_us for q in train])
+              for ch, train in pulses.items()}
+    slew = cal.slew_us_per_period
+    out = {}
+    for kind in ("firmware_pins", "python_servo_model"):
+        body = SimBody.from_config(cfg, cal, keep_motion=False)
+        positions = np.full(12, np.nan)
+        model = None  # the Python board's outputs; None: relaxed
+        next_servo = 0.0
+        while body.time + 0.5 * body.dt <= end_s:
+            now = body.time * 1000
+            if kind == "firmware_pins":
+                for ch, (ends, widths) in trains.items():
+                    k = bisect.bisect_right(ends, now) - 1
+                    if k >= 0 and widths[k] >= 300:
+                        positions[ch] = widths[k]
+                body.set_pulses(None if np.isnan(positions).any() else positions.copy())
+            else:
+                k = bisect.bisect_right(change_ms, now) - 1
+                targets = changes[k].targets
+                if targets is None:
+                    model = None
+                elif model is None:
+                    model = np.array(cal.safe_pulses_us, dtype=float)
+                if now >= next_servo:
+                    next_servo = now + 20.0
+                    if model is not None and targets is not None:
+                        model = model + np.clip(np.asarray(targets) - model, -slew, slew)
+                body.set_pulses(model)
+            body.step()
+        path = body.robot.path.copy()
+        path[:, 0] -= first_arm_s
+        out[kind] = path[path[:, 0] >= 0]
+    return out
+
+
 def walk_row(robot, summary) -> dict:
     from hexgait.gait.paths import path_summary
 
@@ -215,6 +269,13 @@ def basic_motion(cfg, cal, out: Path, phases: list[float]) -> dict:
         row["python_vs_python_phase0"] = deviation(paths["python"], walked(py))
         np.save(out / f"path-python-{pre:g}.npy", walked(py))
         np.save(out / f"path-firmware-{pre:g}.npy", walked(fw))
+        replayed = replay_paths(cfg, cal, folder / "board", fw.first_arm_s, fw.time)
+        row["replay"] = {
+            "firmware_pins_vs_firmware": deviation(walked(fw), replayed["firmware_pins"]),
+            "python_servo_model_vs_firmware": deviation(walked(fw),
+                                                        replayed["python_servo_model"]),
+            "python_servo_model_vs_python": deviation(walked(py),
+                                                      replayed["python_servo_model"])}
         delays = channel_delays_ms(fw, py)
         steps = [max(0, round(d / 10)) for d in delays]
         lagged, s3, _ = lockstep(cfg, cal, out / f"python-delayed-{pre:g}",

@@ -149,13 +149,16 @@ def firmware_problems(log: Path, cal, since_ms: float = 40.0) -> list[str]:
                         f"expected): {check.worst}")
     inputs = _inputs(log)
     touch_wrong, adc_wrong, reports = [], [], 0
-    for _cycle, frame in em.read_tx(log):
+    for cycle, frame in em.read_tx(log):
         if not isinstance(frame.msg, p.Report):
             continue
         reports += 1
-        made = frame.msg.board_ms * MS
-        # the touch pins 2..5 ms before the report (the debounce's 3 samples, 1 ms apart)
-        if frame.msg.touch not in _values_in(inputs["touch"], made - 5 * MS, made - 1 * MS):
+        # made when its first byte went out (board_ms is millis(), which runs up to ~2 ms
+        # behind the cycle count: Timer0 starts after power-up and ticks every 1.024 ms);
+        # simavr sends a byte as an 11-bit word
+        made = cycle - (p.wire_size(p.MsgType.REPORT) - 1) * 11 * em.F_CPU // 57600
+        # the touch pins up to 5 ms before (the debounce: 3 equal samples, 1 ms apart)
+        if frame.msg.touch not in _values_in(inputs["touch"], made - 5 * MS, made):
             touch_wrong.append((frame.msg.board_ms, frame.msg.touch))
         adcs = {adc_of_mv(mv) for mv in _values_in(inputs["mv"], made - 12 * MS, made)}
         if "mv" in inputs and frame.msg.distance_adc not in adcs:
