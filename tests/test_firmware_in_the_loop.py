@@ -9,7 +9,9 @@ the board `run-robot` walks through, in one process on one clock (`Lockstep`).
 - the same walk through a firmware with one constant changed (the slew, a touch pin), built
   here from a copy: the checks catch it;
 - link loss mid-walk: the ELF's watchdog puts the safe stance on the pins within 350 ms of
-  the last valid frame, and the robot comes to rest without falling.
+  the last valid frame, and the robot comes to rest without falling;
+- `hexgait virtual-robot --board firmware` and `hexgait run-robot` as two processes over a
+  pty, the run folder with the board's logs; one-line errors for bad board options.
 
 The numbers are printed (pytest -s); docs/hardware.md section 8 has the full basic motion."""
 
@@ -17,6 +19,9 @@ from __future__ import annotations
 
 import bisect
 import csv
+import json
+import os
+import select
 import shutil
 import subprocess
 import sys
@@ -42,6 +47,7 @@ sys.path.insert(0, str(ROOT / "firmware" / "harness"))
 import emulator as em  # noqa: E402
 
 MS = em.F_CPU // 1000
+HEXGAIT = [sys.executable, "-m", "hexgait.cli"]
 STEPS = 10  # recalls: with standing up, about 3.7 s of robot time
 TOL_US = 10.0
 
@@ -297,3 +303,66 @@ def test_link_loss_watchdog_brings_the_safe_stance(build, cal, tmp_path):
     assert joints_ms <= 500  # the simulated servos' own speed and position loop after that
     assert not body.fell and not body.collided
     assert speed < 0.002 and off_deg[-1] < 2.0
+
+
+# -- the command line -----------------------------------------------------------------------------
+
+
+def test_virtual_robot_serves_the_elf_to_run_robot(build, tmp_path):
+    """Two processes over a real pty, in real time; the run folder keeps the board's logs."""
+    link = tmp_path / "robot"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    robot = subprocess.Popen(
+        [*HEXGAIT, "virtual-robot", "--board", "firmware", "--elf",
+         str(build / "avr" / "hexgait_bridge.elf"), "--harness", str(build / "hexgait_sim"),
+         "--link", str(link), "--sessions", "1", "--out", str(tmp_path / "vr")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env)
+    # a busy host may stall the emulated board for a moment: the PC's timeouts get room
+    hardware = tmp_path / "hardware.yaml"
+    hardware.write_text("link_timeout_s: 2.0\nhandshake_timeout_s: 1.0\narm_timeout_s: 1.0\n")
+    try:
+        ready, _, _ = select.select([robot.stdout], [], [], 60)
+        assert ready, "the virtual robot printed nothing"
+        first = robot.stdout.readline()
+        assert first.startswith("virtual robot: serving on /dev/pts/"), first
+        assert "(board: the firmware ELF, emulated)" in first
+        pc = subprocess.run([*HEXGAIT, "run-robot", "--port", str(link), "--steps", "4",
+                             "--hardware", str(hardware), "--out", str(tmp_path / "rr")],
+                            capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
+        assert pc.returncode == 0, pc.stdout + pc.stderr
+        assert "disarmed to the safe stance: confirmed" in pc.stdout
+        out, err = robot.communicate(timeout=60)
+    finally:
+        if robot.poll() is None:
+            robot.kill()
+            robot.communicate()
+    assert robot.returncode == 0, err
+    assert "stopped: 1 session(s) ended" in out and "real-time factor: " in out
+    assert "160000 cycles per physics step" in out
+    (run_dir,) = (tmp_path / "vr").iterdir()
+    manifest = read_manifest(run_dir)
+    assert manifest["status"] == COMPLETED and manifest["board"] == "firmware"
+    assert len(manifest["firmware"]["elf_sha256"]) == 64
+    summary = manifest["summary"]
+    assert summary["board"] == "firmware" and summary["board_decoder"]["bad"] == 0
+    assert summary["firmware"]["cycles_per_step"] == 160_000
+    assert manifest["serve"]["real_time_factor"] > 0
+    for name in ("pulses.csv", "rx.csv", "tx.csv", "events.csv"):
+        assert f"board/{name}" in manifest["files"], name  # sealed with the run
+    assert len(em.read_pulses(run_dir / "board")) == 12
+    json.dumps(summary)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--board", "nope"], "error: --board nope: one of python, firmware"),
+    (["--elf", "x.elf"], "error: --elf: only with --board firmware"),
+    (["--board", "firmware", "--elf", "missing.elf"], "error: --elf missing.elf: no such file"),
+    (["--board", "firmware", "--elf", sys.executable], "an ELF for another machine"),
+])
+def test_bad_board_options_are_one_line_errors(tmp_path, args, message):
+    done = subprocess.run([*HEXGAIT, "virtual-robot", *args, "--out", str(tmp_path)],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=60)
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert done.returncode == 2, done.stderr
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], lines
+    assert not list(tmp_path.glob("virtual-robot-*"))  # refused before anything was made

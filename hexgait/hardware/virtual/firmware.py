@@ -42,6 +42,7 @@ F_CPU = 16_000_000
 POSITION_MIN_US = 300.0
 #: the emulated ADC's reference (the harness sets AVCC = AREF = 5000 mV)
 AVCC_MV = 5000
+EM_AVR = 83  # the ELF header's e_machine of an AVR program
 
 
 class FirmwareError(RuntimeError):
@@ -66,8 +67,13 @@ def firmware_files(elf: Path | None = None, harness: Path | None = None
             raise FirmwareError(f"{option} {path}: no such file (build it: make -C firmware; "
                                 "docs/hardware.md section 2)")
     with elf.open("rb") as handle:
-        if handle.read(4) != b"\x7fELF":
-            raise FirmwareError(f"--elf {elf}: not an ELF file")
+        head = handle.read(20)
+    if head[:4] != b"\x7fELF":
+        raise FirmwareError(f"--elf {elf}: not an ELF file")
+    machine = int.from_bytes(head[18:20], "little" if head[5:6] == b"\x01" else "big")
+    if machine != EM_AVR:
+        raise FirmwareError(f"--elf {elf}: an ELF for another machine (e_machine {machine}), "
+                            "not for the AVR")
     return elf, harness
 
 
@@ -103,7 +109,9 @@ class Emulator:
                 self.proc.wait(5)
                 err = (self.proc.stderr.read() if self.proc.stderr else "").strip()
                 tail = (err or " ".join(self.output[-3:])).splitlines()[-1:] or [""]
-                raise FirmwareError(f"the emulated board stopped (exit {self.proc.returncode})"
+                code = self.proc.returncode
+                how = f"killed by signal {-code}" if code < 0 else f"exit {code}"
+                raise FirmwareError(f"the emulated board stopped ({how})"
                                     + (f": {tail[0]}" if tail[0] else ""))
             if not line.startswith("@ "):
                 self.output.append(line.rstrip("\n"))
