@@ -4,7 +4,7 @@ against baselines measured in the same run.
     python benchmarks/bench_firmware.py [--steps 120] [--build firmware/build] [--json PATH]
 
 1. `run-robot` through the firmware ELF (`FirmwareBoard`: simavr in lockstep with the MuJoCo
-   body, 160 000 cycles a 10 ms physics step) in one process on one clock (`Lockstep`), the
+   body, 160 000 cycles a 10 ms body step) in one process on one clock (`Lockstep`), the
    basic motion (`--steps` recalls; 120: 36.8 s from the first ARM): wall seconds, robot
    seconds, real-time factor (robot seconds per wall second), and the part spent waiting for
    the emulator;

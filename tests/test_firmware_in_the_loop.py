@@ -305,6 +305,35 @@ def test_link_loss_watchdog_brings_the_safe_stance(build, cal, tmp_path):
     assert speed < 0.002 and off_deg[-1] < 2.0
 
 
+# -- a PC faster than the line --------------------------------------------------------------------
+
+
+def test_a_flood_from_the_pc_is_delayed_never_dropped(build, cal, tmp_path):
+    """10 kB at once (HEARTBEATs, then 2.5 kB of noise without a delimiter): the bytes wait
+    their turn at the line's byte rate (as in a pty), every one reaches the firmware, and it
+    counts what the reference decoder counts."""
+    from hexgait.hardware.virtual.bodies import KinematicBody
+
+    board = firmware_board(build, cal, tmp_path / "board")
+    robot = VirtualRobot(board, KinematicBody(cal, dt=0.01))
+    try:
+        robot.receive(b"\x00" + p.encode_frame(p.Hello(), 0))
+        robot.advance_to(0.1)
+        beats = b"".join(p.encode_frame(p.Heartbeat(), seq) for seq in range(1, 1200))
+        robot.receive(beats + bytes(range(1, 251)) * 10 + b"\x00")
+        robot.advance_to(0.2)
+        assert board._pending or board._queued  # not all of it fits the line at once
+        while board._pending or board._queued:
+            robot.advance_to(robot.time + 0.25)
+        robot.advance_to(robot.time + 0.1)
+    finally:
+        robot.close()
+    seconds = (len(beats) + 2501) * 10 / 57600
+    assert robot.time > 0.1 + seconds  # the byte rate held it back
+    assert board.decoder.stats.frames == 1200 and board.decoder.stats.bad == 1  # oversize
+    assert board.report.last_rx_seq == 1199 and board.rx_errors == 1
+
+
 # -- the command line -----------------------------------------------------------------------------
 
 
@@ -338,7 +367,7 @@ def test_virtual_robot_serves_the_elf_to_run_robot(build, tmp_path):
             robot.communicate()
     assert robot.returncode == 0, err
     assert "stopped: 1 session(s) ended" in out and "real-time factor: " in out
-    assert "160000 cycles per physics step" in out
+    assert "160000 cycles per body step (10 ms)" in out
     (run_dir,) = (tmp_path / "vr").iterdir()
     manifest = read_manifest(run_dir)
     assert manifest["status"] == COMPLETED and manifest["board"] == "firmware"

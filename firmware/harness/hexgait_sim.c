@@ -17,7 +17,7 @@
  *                command moves it, and the UART's bytes come and go on standard input and
  *                output (`rx`, the answer to `run`). For a caller that locks emulated time
  *                to its own (hexgait.hardware.virtual.firmware: the board of the MuJoCo
- *                body, cycles per physics step).
+ *                body, cycles per control chunk of the physics).
  *
  * Standard output: simavr's own chatter, and lines starting with "@ " that answer the
  * commands read from standard input, one per line:
@@ -27,11 +27,12 @@
  *   rx HEX       bytes for the firmware's UART (hex, 2 digits a byte), queued behind the
  *                pty's and fed at the link's byte rate as they are
  *   run CYCLE    emulate up to the absolute cycle CYCLE (at once, whatever --speed), then
- *                answer "@ run <cycle> <tx> <widths> <delimiters>": <tx> the bytes the
- *                firmware wrote to its UART since the last `run` (hex; "-" none), <widths>
- *                12 comma-separated widths in cycles of the last completed pulse of each
- *                servo channel (0: none yet), <delimiters> the cycles at which the frame
- *                delimiters (0x00) fed since the last `run` reached the UART ("-" none)
+ *                answer "@ run <cycle> <tx> <widths> <delimiters> <queued>": <tx> the bytes
+ *                the firmware wrote to its UART since the last `run` (hex; "-" none),
+ *                <widths> 12 comma-separated widths in cycles of the last completed pulse
+ *                of each servo channel (0: none yet), <delimiters> the cycles at which the
+ *                frame delimiters (0x00) fed since the last `run` reached the UART ("-"
+ *                none), <queued> the bytes still waiting to be fed (of 65536)
  *   time         the emulated cycle count
  *   sync         flush the logs
  *   quit         stop (also on end of input, SIGINT or SIGTERM)
@@ -324,6 +325,7 @@ static void answer_run(void) {
     for (unsigned i = 0; i < delim_n; i++)
         at += (size_t)sprintf(out + at, "%s%llu", i ? "," : "", (unsigned long long)delim_at[i]);
     delim_n = 0;
+    at += (size_t)sprintf(out + at, " %u", q_head - q_tail);
     out[at++] = '\n';
     fwrite(out, 1, at, stdout);
 }

@@ -313,7 +313,8 @@ def virtual_robot(
     timing = summary.get("firmware")
     if timing:
         lines.append(f"firmware: {timing['emulated_s']:.1f} s emulated in "
-                     f"{timing['cycles_per_step']} cycles per physics step, the emulator "
+                     f"{timing['cycles_per_step']} cycles per body step "
+                     f"({timing['cycles_per_step'] / 16000:g} ms), the emulator "
                      f"alone {timing['emulator_real_time_factor']}x real time; pulse and UART "
                      f"logs in {run.path / 'board'}")
     if summary.get("first_arm_s") is not None:

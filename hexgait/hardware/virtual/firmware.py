@@ -43,6 +43,8 @@ POSITION_MIN_US = 300.0
 #: the emulated ADC's reference (the harness sets AVCC = AREF = 5000 mV)
 AVCC_MV = 5000
 EM_AVR = 83  # the ELF header's e_machine of an AVR program
+#: bytes handed to the emulator's UART queue at most (it holds 65536), per `rx` command
+RX_QUEUE_BYTES, RX_CHUNK_BYTES = 16384, 2048
 
 
 class FirmwareError(RuntimeError):
@@ -185,6 +187,7 @@ class FirmwareBoard:
     _partial: bytearray = field(default_factory=bytearray)
     _fed: deque[_Fed] = field(default_factory=deque)
     _positions: np.ndarray = field(default_factory=lambda: np.full(len(JOINTS), np.nan))
+    _queued: int = 0  # bytes waiting in the emulator's queue after the last step
     _touch: int | None = None
     _mv: int | None = None
     _first_arm_ms: float | None = None
@@ -229,14 +232,19 @@ class FirmwareBoard:
         if mv != self._mv:
             commands.append(f"mv {mv}")
             self._mv = mv
-        if self._pending:
-            commands.append("rx " + self._pending.hex())
-            self._split_fed(bytes(self._pending))
-            self._pending.clear()
+        # what the emulator's queue has room for (the rest waits here, as in a pty: a PC
+        # writing faster than the line is delayed, never dropped), in command-sized pieces
+        room = max(0, RX_QUEUE_BYTES - self._queued)
+        send = bytes(self._pending[:room])
+        del self._pending[:len(send)]
+        for at in range(0, len(send), RX_CHUNK_BYTES):
+            commands.append("rx " + send[at:at + RX_CHUNK_BYTES].hex())
+        self._split_fed(send)
         target = round((body.time + body.dt) * F_CPU)
         commands.append(f"run {max(target, self.cycle)}")
-        _, cycle, tx, widths, delimiters = self.emulator.run(commands).split(" ")
+        _, cycle, tx, widths, delimiters, queued = self.emulator.run(commands).split(" ")
         self.cycle = int(cycle)
+        self._queued = int(queued)
         self.steps += 1
         for c in ([] if delimiters == "-" else delimiters.split(",")):
             self._arrived(int(c) * 1000.0 / F_CPU)
