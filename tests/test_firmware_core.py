@@ -447,7 +447,9 @@ def sessions(draw):
 
 
 def run_session(core, cal, evts, step_ms: int = 7) -> None:
-    v = VirtualBoard(cal)
+    # the core's hg_board_servo_period steps all 12 outputs at once: the Python board's
+    # all-at-once servo timing (the ELF's per-slot timing is checked in the loop)
+    v = VirtualBoard(cal, servo_slots=False)
     c = CBoard(core)
     now, seq, sensors = 0, 0, (0, 0)
 

@@ -34,8 +34,10 @@ import pytest
 from hexgait.config import load_config
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import HardwareSettings, load_calibration
+from hexgait.hardware.firmware_header import servo_slot_offsets_us
 from hexgait.hardware.link import RobotDisarmed
 from hexgait.hardware.session import run_robot
+from hexgait.hardware.virtual.board import EMULATED_PULSE_ORIGIN_US
 from hexgait.hardware.virtual.faults import LinkFaults
 from hexgait.hardware.virtual.firmware import FirmwareBoard
 from hexgait.hardware.virtual.robot import Lockstep, VirtualRobot, sim_virtual_robot
@@ -50,6 +52,7 @@ MS = em.F_CPU // 1000
 HEXGAIT = [sys.executable, "-m", "hexgait.cli"]
 STEPS = 10  # recalls: with standing up, about 3.7 s of robot time
 TOL_US = 10.0
+SLOT_TOL_US = 20.0  # a rise against its slot (other interrupts, setup time: ~3 us seen)
 
 
 @pytest.fixture(scope="module")
@@ -141,7 +144,8 @@ def firmware_problems(log: Path, cal, since_ms: float = 40.0) -> list[str]:
     safe stance: within 10 us, from `since_ms` on: simavr starts Timer1's first compare
     only after the timer's first wrap, 32.8 ms after power-up); each report's touch bits
     and distance value against what the body put on the pins (debounce 3 ms; median of
-    5 samples 2 ms apart)."""
+    5 samples 2 ms apart); every pulse's rise against its channel's slot in the Python
+    board's model of the pulse frame."""
     problems = []
     rx = em.read_rx(log)
     changes = em.replay_targets(rx, cal)
@@ -153,6 +157,16 @@ def firmware_problems(log: Path, cal, since_ms: float = 40.0) -> list[str]:
                         f"(slew {cal.slew_us_per_period} us a period, the clamp, the safe "
                         f"stance) by more than {TOL_US:g} us; worst (channel, rise, width, "
                         f"expected): {check.worst}")
+    period = cal.servo_file.period_us * MS // 1000
+    slot_at = [(EMULATED_PULSE_ORIGIN_US + off) * MS / 1000
+               for off in servo_slot_offsets_us(cal.servo_file.period_us)]
+    off_slot = [(q.ch, q.rise) for train in em.read_pulses(log).values() for q in train
+                if abs((q.rise - slot_at[q.ch] + period / 2) % period - period / 2)
+                > SLOT_TOL_US * MS / 1000]
+    if off_slot:
+        problems.append(f"slots: {len(off_slot)} pulses rise more than {SLOT_TOL_US:g} us off "
+                        f"the Python board's slot of their channel; first (channel, rise): "
+                        f"{off_slot[:3]}")
     inputs = _inputs(log)
     touch_wrong, adc_wrong, reports = [], [], 0
     for cycle, frame in em.read_tx(log):
@@ -224,6 +238,8 @@ HEADER = "hexgait_bridge/hexgait_config.h"
 PLANTS = {
     "slew": ("#define HEXGAIT_SLEW_US_PER_PERIOD 76", "#define HEXGAIT_SLEW_US_PER_PERIOD 38",
              "pulses:"),
+    "frame_start": ("#define HEXGAIT_SERVO_FRAME_START_US 100",
+                    "#define HEXGAIT_SERVO_FRAME_START_US 300", "slots:"),
     "touch_pin": ("HEXGAIT_TOUCH_PIN[6] = {34, 35,", "HEXGAIT_TOUCH_PIN[6] = {35, 34,",
                   "touch:"),
 }

@@ -21,6 +21,7 @@ from hexgait.config import default_config, load_config
 from hexgait.gait.paths import path_summary
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import HardwareSettings, load_calibration
+from hexgait.hardware.firmware_header import servo_slot_offsets_us
 from hexgait.hardware.link import open_port
 from hexgait.hardware.session import run_robot
 from hexgait.hardware.virtual.board import VirtualBoard
@@ -88,8 +89,9 @@ def test_arm_pose_and_stale_poses(cal):
     assert list(board.targets_us) == [1700] * 12
 
 
-def test_outputs_slew_towards_the_targets(cal):
-    board = VirtualBoard(cal)
+@pytest.mark.parametrize("slots", [True, False])
+def test_outputs_slew_towards_the_targets(cal, slots):
+    board = VirtualBoard(cal, servo_slots=slots)
     board.receive(p.encode_frame(p.Hello(), 0) + p.encode_frame(p.Arm(), 1), 0)
     board.receive(p.encode_frame(p.Pose([1900] * 12), 2), 0)
     outputs = []
@@ -98,7 +100,35 @@ def test_outputs_slew_towards_the_targets(cal):
         board.tick(ms, sensors)
         outputs.append(int(board.outputs_us[0]))
     assert board.slew_us == 76  # 428 deg/s * 8.89 us/deg * 20 ms
-    assert outputs[:6] == [1576, 1652, 1728, 1804, 1880, 1900]
+    steps = [1576, 1652, 1728, 1804, 1880, 1900]
+    if slots:  # channel 0's first slot is at 34.4 ms (the emulated ELF's pulse generator)
+        assert board.slot_ms[0] == pytest.approx(34.4068)
+        assert outputs[:8] == [1500, 1500, *steps]
+    else:  # all at once, every 20 ms from 0
+        assert outputs[:6] == steps
+
+
+def test_each_channel_takes_a_new_target_at_its_own_slot(cal):
+    """As hexgait_pulses.c: a channel's slew step is taken at its own slot of the 20 ms pulse
+    frame, and reaches the body when that pulse has ended (its last complete pulse)."""
+    board = VirtualBoard(cal)
+    board.receive(p.encode_frame(p.Hello(), 0) + p.encode_frame(p.Arm(), 1), 0)
+    board.tick(100, sensors)
+    assert list(board.outputs_us) == [1500] * 12
+    board.receive(p.encode_frame(p.Pose([1900] * 12), 2), 100)
+    seen: dict[int, int] = {}
+    for ms in range(100, 125):
+        board.tick(ms, sensors)
+        for ch in np.flatnonzero(board.outputs_us != 1500):
+            if int(ch) not in seen:
+                seen[int(ch)] = ms
+                assert board.outputs_us[ch] == 1576  # one slew step
+    offsets = servo_slot_offsets_us(cal.servo_file.period_us)
+    for ch in range(12):
+        slot = (board.pulse_origin_us + offsets[ch]) / 1000
+        slot += 20 * math.ceil((100 - slot) / 20)  # its first slot after the pose
+        assert seen[ch] == math.ceil(slot + 1.576), ch
+    assert len(set(seen.values())) >= 8  # spread over the frame, not all at once
 
 
 def test_a_new_hello_never_inherits_the_arming(cal):
@@ -379,3 +409,17 @@ def test_end_to_end_over_a_real_pty(cal, reference, tmp_path):
     assert deviations[2]["note"] == "no torso path to compare"  # the PC cannot know it
     assert {"trajectories.png", "gait.png", "similarity.png"} <= {p.name for p in
                                                                  folder.iterdir()}
+
+
+def test_the_uart_byte_time_delays_a_frame_until_its_last_byte(cal):
+    """`uart_byte_ms`: a frame is taken when its last byte has crossed the line."""
+    byte_ms = 10 * 1000 / HardwareSettings().baud  # start, 8 data, stop bits
+    board = VirtualBoard(cal, uart_byte_ms=byte_ms)
+    hello = p.encode_frame(p.Hello(), 0)
+    assert board.receive(hello, 0) == b""
+    assert not board.hello_done
+    board.tick(math.floor(len(hello) * byte_ms), sensors)
+    assert not board.hello_done
+    (ack,) = frames_of(board.tick(math.ceil(len(hello) * byte_ms), sensors))
+    assert board.hello_done and isinstance(ack.msg, p.HelloAck)
+    assert board.events[0][0] == pytest.approx(len(hello) * byte_ms)

@@ -45,6 +45,9 @@
 #define HEXGAIT_SERVO_COUNT 12
 #define HEXGAIT_SERVO_PERIOD_US 20000
 #define HEXGAIT_FREE_PULSE_US 50
+#define HEXGAIT_SERVO_GROUP_COUNT 2
+/* the pulse generator's first frame starts this long after its timer's 0 */
+#define HEXGAIT_SERVO_FRAME_START_US 100
 /* slew limit: at most this change of a pulse per servo period (428 deg/s) */
 #define HEXGAIT_SLEW_US_PER_PERIOD 76
 #define HEXGAIT_CALIBRATION_CRC 0x7376

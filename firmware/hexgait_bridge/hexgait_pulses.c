@@ -152,7 +152,8 @@ void hg_pulses_start(hg_board *board, volatile uint8_t *const ports[HEXGAIT_SERV
         for (uint8_t s = 0; s <= g->n; s++)
             g->slot_at[s] = (uint16_t)((uint32_t)PERIOD_TICKS * s / (g->n ? g->n : 1));
         /* group 1 half a slot after group 0, so that their rising edges never meet */
-        g->period_start = (uint16_t)(200 + (k ? PERIOD_TICKS / (g->n ? g->n : 1) / 2 : 0));
+        g->period_start = (uint16_t)(HEXGAIT_SERVO_FRAME_START_US * TICKS_PER_US +
+                                     (k ? PERIOD_TICKS / (g->n ? g->n : 1) / 2 : 0));
         g->edge = g->period_start;
         if (g->n) precompute(g);
     }

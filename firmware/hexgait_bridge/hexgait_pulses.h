@@ -17,7 +17,7 @@
 extern "C" {
 #endif
 
-#define HG_GROUP_COUNT 2
+#define HG_GROUP_COUNT HEXGAIT_SERVO_GROUP_COUNT
 
 /* ports[i], masks[i]: channel i's output register and bit (the sketch looks them up with
  * the Arduino core's pin tables). The pins must already be outputs, driven low. */

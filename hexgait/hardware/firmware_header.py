@@ -10,6 +10,38 @@ from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import Calibration, HardwareSettings
 from hexgait.names import JOINTS, LEGS
 
+#: the pulse generator's two channel groups (firmware/hexgait_bridge/hexgait_pulses.c)
+SERVO_GROUP_COUNT = 2
+#: Timer1 tick (F_CPU / 8 at 16 MHz): the unit of the pulse generator's slot arithmetic
+PULSE_TICK_US = 0.5
+#: where group 0's first pulse frame begins after the pulse generator starts (its timer at 0)
+SERVO_FRAME_START_US = 100
+
+
+def servo_groups(count: int = len(JOINTS)) -> list[int]:
+    """Channel i's pulse-generator group: the first half of the channels, then the second
+    (12 pulses of up to 2.5 ms do not fit one after another in a 20 ms period)."""
+    return [i * SERVO_GROUP_COUNT // count for i in range(count)]
+
+
+def servo_slot_offsets_us(period_us: int, count: int = len(JOINTS)) -> list[float]:
+    """When each channel's pulse starts in the pulse frame, after the pulse generator
+    started (its timer at 0), in microseconds: exactly hexgait_pulses.c's integer tick
+    arithmetic (a group's n channels get slot s at period * s / n ticks; group 1 starts half
+    a slot after group 0, both after SERVO_FRAME_START_US). The firmware asks a channel's
+    width (its next slew step towards the newest target) just before its slot."""
+    period = int(period_us / PULSE_TICK_US)
+    start = int(SERVO_FRAME_START_US / PULSE_TICK_US)
+    groups = servo_groups(count)
+    out = [0.0] * count
+    for k in range(SERVO_GROUP_COUNT):
+        chans = [i for i, g in enumerate(groups) if g == k]
+        n = len(chans) or 1
+        first = start + (period // n // 2 if k else 0)
+        for s, ch in enumerate(chans):
+            out[ch] = (first + period * s // n) * PULSE_TICK_US
+    return out
+
 
 def _c_array(ctype: str, name: str, values: list[int], comment: str = "") -> str:
     body = ", ".join(str(v) for v in values)
@@ -66,6 +98,9 @@ def firmware_header(calibration: Calibration, settings: HardwareSettings | None 
         f"#define HEXGAIT_SERVO_COUNT {len(JOINTS)}",
         f"#define HEXGAIT_SERVO_PERIOD_US {servo_file.period_us}",
         f"#define HEXGAIT_FREE_PULSE_US {p.FREE_PULSE_US}",
+        f"#define HEXGAIT_SERVO_GROUP_COUNT {SERVO_GROUP_COUNT}",
+        "/* the pulse generator's first frame starts this long after its timer's 0 */",
+        f"#define HEXGAIT_SERVO_FRAME_START_US {SERVO_FRAME_START_US}",
         f"/* slew limit: at most this change of a pulse per servo period "
         f"({servo_file.max_speed_deg_s:g} deg/s) */",
         f"#define HEXGAIT_SLEW_US_PER_PERIOD {slew}",
@@ -84,8 +119,7 @@ def firmware_header(calibration: Calibration, settings: HardwareSettings | None 
                         "+1: a longer pulse raises / swings forward; -1: mirrored"))
     out.append(_c_array("uint16_t", "HEXGAIT_SAFE_US",
                         [int(v) for v in calibration.safe_pulses_us], "the safe stance"))
-    out.append(_c_array("uint8_t", "HEXGAIT_SERVO_GROUP", [i * 2 // len(JOINTS)
-                                                           for i in range(len(JOINTS))],
+    out.append(_c_array("uint8_t", "HEXGAIT_SERVO_GROUP", servo_groups(),
                         "pulse-generator group: two 16-bit timers of 6 channels each, since "
                         "12 x 2.5 ms does not fit in one 20 ms period"))
     out += [

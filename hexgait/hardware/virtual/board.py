@@ -11,7 +11,16 @@ import numpy as np
 
 from hexgait.hardware import protocol as p
 from hexgait.hardware.calibration import Calibration
+from hexgait.hardware.firmware_header import servo_slot_offsets_us
 from hexgait.names import JOINTS, LEGS
+
+#: When the emulated ELF's pulse generator starts its timer, in board (body) microseconds:
+#: the firmware's setup() until hg_pulses_start (1538.8 us) plus Timer1's first wrap
+#: (65536 ticks, 32 768 us: simavr fires the first compare only after it, docs/hardware.md
+#: section 7), measured: channel 0's first pulse rises at cycle 550 509 = this + 100 us
+#: (HEXGAIT_SERVO_FRAME_START_US). tests/test_firmware_in_the_loop.py checks every pulse
+#: of a walk through the ELF against it. A real board starts at about 1.5 ms.
+EMULATED_PULSE_ORIGIN_US = 34306.8
 
 
 @dataclass
@@ -23,7 +32,15 @@ class VirtualBoard:
     have no effect), `ignore_disarm` (DISARM frames have no effect), `freeze_ack_after_arm_ms`
     (from this long after arming on, its reports keep the last_rx_seq they had: it reports
     ARMED but stops acknowledging), `flood` (this many extra REPORT frames on every tick,
-    whatever the period)."""
+    whatever the period).
+
+    Servo timing (`servo_slots`, the default): as the firmware's pulse generator
+    (hexgait_pulses.c), each channel c takes its next slew step towards the newest target
+    once per servo period, at its own slot of the pulse frame (`slot_ms`[c]: the origin
+    `pulse_origin_us` plus `servo_slot_offsets_us`), and `outputs_us`[c], what the body
+    follows, is that pulse once it has ended (the last complete pulse on the pin, as
+    `FirmwareBoard` reads them). `servo_slots=False`: all 12 outputs step at once every
+    period (the firmware core's `hg_board_servo_period`, as its host tests drive it)."""
 
     calibration: Calibration
     protocol_version: int = p.PROTOCOL_VERSION
@@ -46,6 +63,9 @@ class VirtualBoard:
     ignore_disarm: bool = False
     freeze_ack_after_arm_ms: int | None = None
     flood: int = 0
+    servo_slots: bool = True
+    pulse_origin_us: float = EMULATED_PULSE_ORIGIN_US
+    uart_byte_ms: float | None = None  # None: a frame is taken when it is received
     _armed_at_ms: int | None = None
     _frozen_ack: int | None = None
     _seq: int = 0
@@ -60,6 +80,14 @@ class VirtualBoard:
         self.servo_period_ms = sf.period_us / 1000.0
         self.slew_us = self.calibration.slew_us_per_period
         self.targets_us = self.safe_us.copy()
+        offsets = np.array(servo_slot_offsets_us(sf.period_us, len(JOINTS)))
+        self.slot_ms = (self.pulse_origin_us + offsets) / 1000.0  # each channel's first slot
+        self._slot_next_ms = self.slot_ms.copy()
+        self._slew_out: np.ndarray | None = None  # the firmware's output_us (None: relaxed)
+        self._pulse_end_ms = np.full(len(JOINTS), -np.inf)  # of each channel's last pulse
+        self._pulse_us = self.safe_us.copy()  # and its width
+        self._rx_line: list[tuple[float, int]] = []  # bytes on the UART line, their arrival
+        self._line_free_ms = 0.0
 
     @property
     def rx_errors(self) -> int:
@@ -91,8 +119,30 @@ class VirtualBoard:
         return data
 
     def receive(self, data: bytes, now_ms: int) -> bytes:
-        """Bytes from the PC; returns the bytes to answer at once (HELLO_ACK)."""
+        """Bytes from the PC; returns the bytes to answer at once (HELLO_ACK). With
+        `uart_byte_ms`, the bytes cross the line one after another (a frame is taken when
+        its last byte has arrived, as the firmware's UART does), from now_ms on."""
+        if self.uart_byte_ms is not None:
+            for byte in data:
+                self._line_free_ms = max(float(now_ms), self._line_free_ms) + self.uart_byte_ms
+                self._rx_line.append((self._line_free_ms, byte))
+            return self._take_line(now_ms)
+        return self._decode(data, now_ms)
+
+    def _take_line(self, now_ms: float) -> bytes:
+        """The bytes that have crossed the line by now_ms, each at its arrival time."""
+        out, taken = b"", 0
+        for at, byte in self._rx_line:
+            if at > now_ms:
+                break
+            out += self._decode(bytes([byte]), at)
+            taken += 1
+        del self._rx_line[:taken]
+        return out
+
+    def _decode(self, data: bytes, now_ms: float) -> bytes:
         out = b""
+        self._run_slots(now_ms)  # slots before the frame's arrival took the older targets
         for frame in self.decoder.feed(data):
             self.last_rx_seq = frame.seq
             self.last_valid_rx_ms = now_ms  # every valid frame feeds the watchdog
@@ -142,6 +192,7 @@ class VirtualBoard:
             if msg.mode == p.DisarmMode.RELAX:
                 self.state = p.BoardState.RELAXED
                 self.outputs_us = None
+                self._slew_out = None
             else:
                 self._to_safe_stance()
             self._event(now_ms, "disarm", p.DisarmMode(msg.mode).name)
@@ -162,6 +213,9 @@ class VirtualBoard:
         self.targets_us = self.safe_us.copy()
         if self.outputs_us is None:
             self.outputs_us = self.safe_us.copy()  # from relaxed: the servo finds its way
+            self._slew_out = self.safe_us.copy()
+            self._pulse_us = self.safe_us.copy()
+            self._pulse_end_ms[:] = -np.inf
 
     def _leave_armed(self, now_ms: int, why: str) -> None:
         self.sessions_ended += 1
@@ -169,28 +223,56 @@ class VirtualBoard:
 
     def tick(self, now_ms: int, read_sensors: Callable[[], tuple[int, int]]) -> bytes:
         """Watchdog, servo outputs and reports at time now_ms; returns the bytes to send."""
+        early = self._take_line(now_ms) if self._rx_line else b""
         if (self.state == p.BoardState.ARMED
                 and now_ms - self.last_valid_rx_ms > self.watchdog_ms):
             self._leave_armed(now_ms, "watchdog")
             self._to_safe_stance()
             self.flags |= p.ReportFlag.WATCHDOG
-        if now_ms >= self._next_servo_ms:
+        if self.servo_slots:
+            self._run_slots(now_ms)
+        elif now_ms >= self._next_servo_ms:
             self._next_servo_ms = now_ms + self.servo_period_ms
             if self.outputs_us is not None:
                 self.outputs_us = self.outputs_us + np.clip(self.targets_us - self.outputs_us,
                                                             -self.slew_us, self.slew_us)
         if not self.hello_done:
-            return b""
+            return early
         due = now_ms >= self._next_report_ms
         if not due and not self.flood:
-            return b""
+            return early
         if due:
             self._next_report_ms = max(self._next_report_ms + self.report_period_ms,
                                        now_ms + 1)
         touch, adc = read_sensors()
         report = p.Report(touch, adc, self._ack(now_ms), int(self.state), self.flags,
                           self.rx_errors, now_ms & 0xFFFFFFFF)
-        return b"".join(self._frame(report) for _ in range(int(due) + self.flood))
+        return early + b"".join(self._frame(report) for _ in range(int(due) + self.flood))
+
+    def _run_slots(self, now_ms: float) -> None:
+        """The pulse generator up to now_ms: every channel slot that has started takes a
+        slew step towards the targets in effect (the firmware asks a slot's width just
+        before it starts); `outputs_us` shows each channel's last pulse that has ended."""
+        if not self.servo_slots:
+            return
+        due = self._slot_next_ms <= now_ms
+        while due.any():
+            if self._slew_out is not None:
+                out = self._slew_out.copy()
+                out[due] += np.clip(self.targets_us[due] - out[due], -self.slew_us,
+                                    self.slew_us)
+                self._slew_out = out
+                self._pulse_end_ms[due] = self._slot_next_ms[due] + out[due] / 1000.0
+                self._pulse_us[due] = out[due]
+            self._slot_next_ms[due] += self.servo_period_ms
+            due = self._slot_next_ms <= now_ms
+        if self.outputs_us is None:
+            return
+        ended = self._pulse_end_ms <= now_ms
+        if np.any(self.outputs_us[ended] != self._pulse_us[ended]):
+            shown = self.outputs_us.copy()  # a new array: the body may keep the old one
+            shown[ended] = self._pulse_us[ended]
+            self.outputs_us = shown
 
     def _ack(self, now_ms: int) -> int:
         """The last_rx_seq a report carries (frozen by `freeze_ack_after_arm_ms`)."""
