@@ -19,6 +19,7 @@ from hexgait.cli.common import (
     QuietOpt,
     SchedulerOpt,
     fail,
+    run_or_fail,
 )
 
 _N = "N"
@@ -104,8 +105,6 @@ def search(
     table, the high lift and the cue's weight), stored beside the base memory's gaits and
     selected by a cue learned from what the sensors report there: learned.yaml, the
     search's history and its tables in a run folder (docs/learning_search.md)."""
-    from hexgait.reading import ConfigError
-    from hexgait.runs import RunFolderError
     from hexgait.study.engine.executors import ExecutorError
     from hexgait.study.experiments import learn_search as ls
     from hexgait.study.experiments.learn_record import OPTIONS
@@ -136,19 +135,10 @@ def search(
                                  base=None if base is None else str(base),
                                  suite=None if suite is None else str(suite), **values)
     echo = (lambda _: None) if quiet else typer.echo
-    try:
-        path, _ = ls.run_search(settings, out, save=save, executor=executor,
-                                scheduler=scheduler, workers=n_workers, timeout_s=timeout_s,
-                                threads=n_threads or None, echo=echo)
-    except (ConfigError, ExecutorError) as exc:
-        message = exc.problems[0] if isinstance(exc, ConfigError) and exc.problems else str(exc)
-        raise fail(message, 2) from None
-    except RunFolderError as exc:
-        raise fail(str(exc), 2) from None
-    except KeyboardInterrupt:
-        typer.echo("interrupted: the run folder's manifest says INCOMPLETE", err=True)
-        raise typer.Exit(130) from None
-    except OSError as exc:
-        raise fail(str(exc), 1) from None
+    found: list[Path] = []
+    run_or_fail(lambda: found.append(ls.run_search(
+        settings, out, save=save, executor=executor, scheduler=scheduler, workers=n_workers,
+        timeout_s=timeout_s, threads=n_threads or None, echo=echo)[0]), (ExecutorError,))
+    path = found[0]
     if quiet:
         typer.echo(str(path / "learned.yaml"))
