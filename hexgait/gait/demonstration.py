@@ -242,9 +242,9 @@ def servo_stride(demos: list[Demonstration], layout: LayoutConfig,
     which a servo moves between the layout's farthest levels (lift down to up or high,
     swing back to front) at `servo_speed_deg_s`, at least one. A controller faster than its
     servos (the CPG's 0.05 s ramps) changes its commanded pose at uneven times; a memory
-    commands whole poses at every recall, and a phase shorter than the servos' move would
-    recall from poses never reached. Measured on the CPG's demonstrations
-    (docs/learning.md), the periods' median (0.05 s) and mean (0.15 s) both walk worse."""
+    commands whole poses at every recall, and at this phase it recalls from poses the
+    servos reached. Conservative, not the fastest: docs/learning.md measures a shorter phase
+    (`--stride 1` on the CPG's demonstrations) walking farther."""
     a = layout.angles
     top = a.lift_high_deg if a.lift_high_deg is not None else a.lift_up_deg
     move_s = max(top - a.lift_down_deg, a.swing_front_deg - a.swing_back_deg) / servo_speed_deg_s
