@@ -6,12 +6,12 @@
 # input: /tmp/rec/cpg_heightfield/simulate-20261222T022822Z (seed 100; made by: learn record configs/learned/demos/cpg_heightfield.yaml --seeds 3 --first-seed 100 --out /tmp/rec/cpg_heightfield) joints.csv sha256 cb6aef7a82cbe7a2
 # input: /tmp/rec/cpg_heightfield/simulate-20261222T022830Z (seed 101; made by: learn record configs/learned/demos/cpg_heightfield.yaml --seeds 3 --first-seed 100 --out /tmp/rec/cpg_heightfield) joints.csv sha256 9bfe46ccdec61875
 # input: /tmp/rec/cpg_heightfield/simulate-20261222T022839Z (seed 102; made by: learn record configs/learned/demos/cpg_heightfield.yaml --seeds 3 --first-seed 100 --out /tmp/rec/cpg_heightfield) joints.csv sha256 ca708143ca589a5c
-# run folder: /tmp/learnruns/learn-demo-20261222T024625Z
-# 979 transitions in 7 cues
-# consistent: 3; split by touch: 0; by majority: 4 (200 transitions overruled)
-# distance thresholds grown: none m; dead ends dropped: 0; rare poses passed over: 213
-# angle elements grown: 0
-# memory: 7 patterns, N = 50, rank 7, 6 fixed points; phase 0.1 s (the median time between pose changes)
+# run folder: /tmp/learnruns/learn-demo-20261222T041850Z
+# 1219 transitions in 8 cues
+# consistent: 2; split by touch: 0; by majority: 6 (144 transitions overruled)
+# distance thresholds grown: none m; dead ends dropped: 0; rare poses passed over: 297
+# angle elements grown: 3; a_left_swing*a_right_swing*b_left_swing; a_right_swing*b_left_swing*b_right_swing; a_left_swing*b_right_swing*a_lift
+# memory: 8 patterns, N = 56, rank 8, 6 fixed points; phase 0.05 s (the median time between pose changes)
 # Laid over the embedded default; use it as any config (simulate, benchmark config_file, run-robot).
 memory: {learning: orthogonal, recall: iterated}
 layout:
@@ -58,6 +58,9 @@ layout:
   - [a_right_swing, b_left_swing]
   - [a_right_swing, b_right_swing]
   - [b_left_swing, b_right_swing]
+  - [a_left_swing, a_right_swing, b_left_swing]
+  - [a_right_swing, b_left_swing, b_right_swing]
+  - [a_left_swing, b_right_swing, a_lift]
   segments:
   - {name: current_angles, kind: angles, time: current}
   - {name: touch, kind: touch, time: current}
@@ -68,17 +71,17 @@ layout:
   - {name: next_angles, kind: angles, time: next}
 gaits:
 - name: walk
-  patterns: [walk1, walk2, walk3, walk4, walk5, walk6, walk7]
+  patterns: [walk1, walk2, walk3, walk4, walk5, walk6, walk7, walk8]
   distance_m: 0.72
   legs:
-    L1: [UB, UF, DF, DF, DB, DB, DB]
-    L2: [DF, DB, DB, UB, UF, DF, UF]
-    L3: [UB, UF, DF, DF, DB, DB, DF]
-    R1: [DF, DB, DB, UB, UF, DF, UF]
-    R2: [UB, UF, DF, DF, DB, DB, DB]
-    R3: [DF, DB, DB, UB, UF, DF, UF]
+    L1: [UB, UF, DF, DF, DB, DB, UF, DB]
+    L2: [DF, DB, DB, UB, UF, DF, DB, UF]
+    L3: [UB, UF, DF, DF, DB, DB, UF, DF]
+    R1: [DF, DB, DB, UB, UF, DF, DB, UF]
+    R2: [UB, UF, DF, DF, DB, DB, UF, DB]
+    R3: [DF, DB, DB, UB, UF, DF, DF, UF]
   mismatch_feet: 0
   side: 0
-  next: [walk2, walk3, walk4, walk6, walk6, walk1, walk6]
+  next: [walk2, walk3, walk4, walk5, walk6, walk1, walk2, walk5]
 start: {pose: walk1}
-simulation: {phase_s: 0.1, recall_steps: 360}
+simulation: {phase_s: 0.05, recall_steps: 720}

@@ -33,10 +33,10 @@ def demo(
     touch: Annotated[str, typer.Option(
         "--touch", help="Touch stored where it decides nothing: down (the pose's down feet, "
                         "as a gait table) or sensed (each foot's majority reading).")] = "down",
-    stride: Annotated[int | None, typer.Option(
-        "--stride", min=1, max=100, help="Recalls of the demonstration a learned phase spans; "
-                                         "default: the median time between its pose changes.",
-        show_default=False)] = None,
+    stride: Annotated[int, typer.Option(
+        "--stride", min=1, max=100, help="Recalls of the demonstration a learned phase spans "
+                                         "(the learned phase: this many control periods).")
+                      ] = 1,
     runs: Annotated[Path, typer.Option("--runs", metavar="DIR",
                                        help="Parent folder of the learning's run folder.")
                     ] = Path("results"),

@@ -9,9 +9,9 @@ patterns [current pose, touch, distance | next pose] in a layout's code:
 2. A transition is a change of pose: from the pose commanded before (what the robot stands
    in when it recalls, once the servos got there) to the one commanded now, with the touch
    and distance sensed at that recall. The demonstration is looked at every `stride`
-   recalls: the fewest control periods in which the servos move between the layout's
-   levels (`servo_stride`), so a controller faster than its servos is seen where a memory
-   can be. Repeats of a pose are no transitions (a memory cannot store "stay" under the
+   recalls (1: each; None: `servo_stride`, the fewest control periods in which the servos
+   move between the layout's levels), and the learned phase is that many control
+   periods. Repeats of a pose are no transitions (a memory cannot store "stay" under the
    cue that also says "go"), and a pose commanded rarely is a moment between poses, passed
    over.
 3. Where transitions from one pose demand different next poses, the distance code grows a
@@ -244,7 +244,7 @@ def servo_stride(demos: list[Demonstration], layout: LayoutConfig,
     servos (the CPG's 0.05 s ramps) changes its commanded pose at uneven times; a memory
     commands whole poses at every recall, and at this phase it recalls from poses the
     servos reached. Conservative, not the fastest: docs/learning.md measures a shorter phase
-    (`--stride 1` on the CPG's demonstrations) walking farther."""
+    (`--stride 1`, the default, on the CPG's demonstrations) walking farther."""
     a = layout.angles
     top = a.lift_high_deg if a.lift_high_deg is not None else a.lift_up_deg
     move_s = max(top - a.lift_down_deg, a.swing_front_deg - a.swing_back_deg) / servo_speed_deg_s
@@ -598,7 +598,7 @@ def learn_from_demonstrations(demos: list[Demonstration], layout: LayoutConfig, 
                               control_chunk_s: float = 0.01, touch: TouchRule = "down",
                               min_pose_count: int = MIN_POSE_COUNT,
                               min_pose_share: float = MIN_POSE_SHARE,
-                              memory: MemoryConfig | None = None, stride: int | None = None,
+                              memory: MemoryConfig | None = None, stride: int | None = 1,
                               servo_speed_deg_s: float = 428.0) -> LearnedMemory:
     """The learned memory of the demonstrations in the layout (module docstring)."""
     if not demos:

@@ -145,7 +145,7 @@ def learned_mapping(learned: LearnedMemory, duration_s: float) -> dict[str, Any]
 
 def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
                layout_file: str | Path | None = None, runs_dir: str | Path = "results",
-               touch: TouchRule = "down", stride: int | None = None, echo=print
+               touch: TouchRule = "down", stride: int = 1, echo=print
                ) -> tuple[Path, Path]:
     """Learn from the run folders and write the config `out` (never over an existing file)
     and a run folder under `runs_dir`; returns (config path, run folder)."""
@@ -177,7 +177,7 @@ def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
                                                  "--out", str(out)]
                        + (["--layout", str(layout_file)] if layout_file else [])
                        + (["--touch", touch] if touch != "down" else [])
-                       + (["--stride", str(stride)] if stride is not None else []))
+                       + (["--stride", str(stride)] if stride != 1 else []))
     inputs = []
     for d in run_dirs:
         manifest, _ = read_run_config(d)
