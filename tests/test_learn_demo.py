@@ -214,8 +214,8 @@ def test_a_virtual_robot_session_is_learned_back(tmp_path):
                         echo=lambda _: None)
     learned = in_world_of(load_config(out), cfg)
     second = session(learned, tmp_path / "b")
-    a, _ = read_demonstration(first)
-    b, _ = read_demonstration(second)
+    a, _, _ = read_demonstration(first)
+    b, _, _ = read_demonstration(second)
     codec = PatternCodec.from_layout(cfg.layout)
     # the same poses, in the same order, in the two sessions (the codes of the commands)
     assert len(a.command) == len(b.command) == 30
@@ -275,3 +275,33 @@ def test_null_removes_a_default_layout_variable(tmp_path):
     kept = tmp_path / "kept.yaml"
     kept.write_text("sensors:\n  touch_faults:\n    legs: null\n")
     assert load_config(kept).sensors.touch_faults.legs is None
+
+
+def test_learn_record_makes_one_randomized_run_a_seed(tmp_path):
+    ok = subprocess.run([*HEXGAIT, "learn", "record", "configs/learned/demos/tripod.yaml",
+                         "--seeds", "2", "--first-seed", "7", "--out", str(tmp_path)],
+                        capture_output=True, text=True, cwd=REPO)
+    assert ok.returncode == 0, ok.stderr
+    folders = sorted(p for p in tmp_path.iterdir() if p.is_dir())
+    assert len(folders) == 2 and "seed 7:" in ok.stdout and "seed 8:" in ok.stdout
+    (a, ca, ma), (b, cb, mb) = (read_demonstration(f) for f in folders)
+    assert (ma["seed"], mb["seed"]) == (7, 8)
+    assert ca.randomization.in_simulate and cb.randomization.in_simulate
+    assert len(a.t) == 120 and not np.array_equal(a.angles, b.angles)  # two robots
+
+
+def test_progress_ratio_pairs_seeds_and_brackets_the_ratio():
+    from hexgait.study.experiments.learning_targets import progress_ratio
+
+    rng = np.random.default_rng(3)
+    base = rng.uniform(0.4, 0.6, 30)
+    rows = [{"controller": c, "terrain": "flat", "fault": "none", "seed": str(s),
+             "progress_m": str(v)}
+            for s, b in enumerate(base) for c, v in (("ref", b), ("fast", 1.5 * b))]
+    rows.append({"controller": "fast", "terrain": "flat", "fault": "none", "seed": "99",
+                 "progress_m": "9.0"})  # no partner: left out
+    r = progress_ratio(rows, "fast", "ref", "flat")
+    assert r.seeds == 30 and r.ratio == pytest.approx(1.5)
+    assert r.low <= 1.5 <= r.high and r.high - r.low < 1e-6  # exactly 1.5x on every seed
+    with pytest.raises(ValueError, match="share 0 seed"):
+        progress_ratio(rows, "fast", "ref", "slope")

@@ -11,7 +11,7 @@
 # consistent: 2; split by touch: 0; by majority: 6 (144 transitions overruled)
 # distance thresholds grown: none m; dead ends dropped: 0; rare poses passed over: 297
 # angle elements grown: 3; a_left_swing*a_right_swing*b_left_swing; a_right_swing*b_left_swing*b_right_swing; a_left_swing*b_right_swing*a_lift
-# memory: 8 patterns, N = 56, rank 8, 6 fixed points; phase 0.05 s (the median time between pose changes)
+# memory: 8 patterns, N = 56, rank 8, 6 fixed points; phase 0.05 s (1 of the demonstrations' control periods: --stride)
 # Laid over the embedded default; use it as any config (simulate, benchmark config_file, run-robot).
 memory: {learning: orthogonal, recall: iterated}
 layout:

@@ -15,7 +15,7 @@
 # consistent: 9; split by touch: 0; by majority: 0 (0 transitions overruled)
 # distance thresholds grown: 0.350 m; dead ends dropped: 0; rare poses passed over: 0
 # angle elements grown: 0
-# memory: 9 patterns, N = 25, rank 9, 9 fixed points; phase 0.3 s (the median time between pose changes)
+# memory: 9 patterns, N = 25, rank 9, 9 fixed points; phase 0.3 s (1 of the demonstrations' control periods: --stride)
 # Laid over the embedded default; use it as any config (simulate, benchmark config_file, run-robot).
 memory: {learning: orthogonal, recall: iterated}
 layout:

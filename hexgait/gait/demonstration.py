@@ -150,7 +150,8 @@ class LearnedMemory:
     phase_s: float
     resolution: Resolution
     stride: int = 1  # the demonstrations' recalls a learned phase spans
-    poses: frozenset[Pose] | set[Pose] = frozenset()  # the poses kept as phases
+    #: the transitions learned from (rare poses passed over), in demonstration order
+    transitions: tuple[Transition, ...] = ()
 
 
 # ------------------------------------------------------------------------------- poses
@@ -216,12 +217,11 @@ def _control_period(demos: list[Demonstration]) -> float:
 
 def _kept_transitions(demos: list[Demonstration], layout: LayoutConfig, stride: int,
                       min_pose_count: int, min_pose_share: float
-                      ) -> tuple[list[Transition], set[Pose], int]:
+                      ) -> tuple[list[Transition], int]:
     """The transitions at `stride` between the poses that are phases of the gait: a pose
     commanded fewer than min_pose_count times, or less than min_pose_share as often as the
     most common one, is a moment between poses (a continuous controller's legs do not
-    change together), not a phase, and is passed over. Also the kept poses and how many
-    were passed over."""
+    change together), not a phase, and is passed over. Also how many were passed over."""
     every = [tr for demo in demos for tr in transitions_of(demo, layout, stride=stride)]
     counts = Counter(tr.next for tr in every)
     least = max(min_pose_count, min_pose_share * max(counts.values(), default=0))
@@ -229,7 +229,7 @@ def _kept_transitions(demos: list[Demonstration], layout: LayoutConfig, stride: 
     keep |= {joint_states(layout, demo.angles[:1])[0] for demo in demos}
     rare = len(counts) - len(keep & set(counts))
     kept = [tr for demo in demos for tr in transitions_of(demo, layout, keep, stride=stride)]
-    return kept, keep, rare
+    return kept, rare
 
 
 def _control_period(demos: list[Demonstration]) -> float:
@@ -608,8 +608,8 @@ def learn_from_demonstrations(demos: list[Demonstration], layout: LayoutConfig, 
                                  "sensed; learn in a layout without one")
     if stride is None:
         stride = servo_stride(demos, layout, servo_speed_deg_s)
-    transitions, keep, rare = _kept_transitions(demos, layout, stride, min_pose_count,
-                                                min_pose_share)
+    transitions, rare = _kept_transitions(demos, layout, stride, min_pose_count,
+                                          min_pose_share)
     if not transitions:
         raise DemonstrationError(f"{demos[0].source}: the commanded pose never changes; "
                                  "there is no gait to learn")
@@ -630,7 +630,8 @@ def learn_from_demonstrations(demos: list[Demonstration], layout: LayoutConfig, 
                        if tuple(g.legs[leg][k] for leg in LEGS) == start), gaits[0].patterns[0])
     phase = stride * _control_period(demos)
     phase_s = max(control_chunk_s, round(phase / control_chunk_s) * control_chunk_s)
-    return LearnedMemory(layout, gaits, start_pose, round(phase_s, 6), report, stride, keep)
+    return LearnedMemory(layout, gaits, start_pose, round(phase_s, 6), report, stride,
+                         tuple(transitions))
 
 
 __all__ = [

@@ -24,8 +24,8 @@ from hexgait.gait.demonstration import (
     DemonstrationError,
     LearnedMemory,
     TouchRule,
+    completed_from_cues,
     learn_from_demonstrations,
-    transitions_of,
 )
 from hexgait.names import COMMAND_COLUMNS, JOINTS, TOUCH_SENSORS
 from hexgait.runs import atomic_write, file_sha256, open_run
@@ -59,13 +59,14 @@ def _table(path: Path, columns: tuple[str, ...]) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, len(columns))
 
 
-def read_demonstration(run_dir: str | Path) -> tuple[Demonstration, ExperimentConfig]:
-    """A run folder's recalls as a demonstration, and the config it ran with."""
+def read_demonstration(run_dir: str | Path
+                       ) -> tuple[Demonstration, ExperimentConfig, dict[str, Any]]:
+    """A run folder's recalls as a demonstration, the config it ran with and its manifest."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise DemonstrationError(f"{run_dir}: no such run folder")
     try:
-        _, config = read_run_config(run_dir)
+        manifest, config = read_run_config(run_dir)
     except RunDataError as exc:
         raise DemonstrationError(str(exc)) from None
     if not (run_dir / "joints.csv").is_file():
@@ -86,7 +87,7 @@ def read_demonstration(run_dir: str | Path) -> tuple[Demonstration, ExperimentCo
         raise DemonstrationError(f"{run_dir / 'joints.csv'}: a sensed angle is not finite")
     demo = Demonstration(str(run_dir), joints[:n, 0], joints[:n, 1:13], joints[:n, 13:25],
                          sensed[:n, 1:7] > 0.5, sensed[:n, 7])
-    return demo, config
+    return demo, config, manifest
 
 
 def record_demonstrations(config: ExperimentConfig, seeds: range, out_dir: str | Path, *,
@@ -116,15 +117,13 @@ class MemoryCheck:
 
 
 def check_memory(config: ExperimentConfig) -> MemoryCheck:
-    """Recall every stored pattern from its cue (current part only)."""
-    from hexgait.gait.memory import GaitMemory
+    """Recall every stored pattern from its cue (current part only): the learner's own
+    completion check (`demonstration.completed_from_cues`), and the patterns' rank."""
+    from hexgait.gait.patterns import PatternCodec, build_patterns
 
-    memory = GaitMemory.from_config(config)
-    stored = memory.patterns.matrix
-    cues = np.array([memory.cue_of(i) for i in range(len(stored))])
-    done = memory.recall_batch(cues)
-    fixed = int((done.states == stored).all(axis=1).sum())
-    return MemoryCheck(len(stored), memory.size, int(np.linalg.matrix_rank(stored)), fixed)
+    stored = build_patterns(config.gaits, PatternCodec.from_layout(config.layout)).matrix
+    fixed, _ = completed_from_cues(config.layout, config.gaits, config.memory)
+    return MemoryCheck(len(stored), stored.shape[1], int(np.linalg.matrix_rank(stored)), fixed)
 
 
 def learned_mapping(learned: LearnedMemory, duration_s: float) -> dict[str, Any]:
@@ -154,11 +153,12 @@ def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
         raise DemonstrationError(f"--out: {out} exists; a learned config is never written "
                                  "over another (choose a new name)")
     layout: LayoutConfig = load_config(layout_file).layout
-    demos, configs = [], []
+    demos, configs, manifests = [], [], []
     for run_dir in run_dirs:
-        demo, config = read_demonstration(run_dir)
+        demo, config, manifest = read_demonstration(run_dir)
         demos.append(demo)
         configs.append(config)
+        manifests.append(manifest)
     learned = learn_from_demonstrations(
         demos, layout, control_chunk_s=configs[0].simulation.timestep_s
         * configs[0].simulation.control_substeps, touch=touch,
@@ -179,8 +179,7 @@ def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
                        + (["--touch", touch] if touch != "down" else [])
                        + (["--stride", str(stride)] if stride != 1 else []))
     inputs = []
-    for d in run_dirs:
-        manifest, _ = read_run_config(d)
+    for d, manifest in zip(run_dirs, manifests, strict=True):
         argv = manifest.get("argv") or []
         inputs.append({"run": str(d), "seed": manifest.get("seed"),
                        "made_by": " ".join(map(str, argv[1:])) if len(argv) > 1 else None,
@@ -194,13 +193,10 @@ def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
             writer = csv.writer(handle)
             writer.writerow(("source", "row", "current", "next", "touch", "distance_m",
                              "dwell_s"))
-            for demo in demos:
-                for tr in transitions_of(demo, learned.layout, set(learned.poses),
-                                         learned.stride):
-                    writer.writerow((tr.source, tr.row, " ".join(tr.current),
-                                     " ".join(tr.next),
-                                     "".join("1" if b else "0" for b in tr.touch),
-                                     f"{tr.distance_m:.4f}", f"{tr.dwell_s:.4f}"))
+            for tr in learned.transitions:
+                writer.writerow((tr.source, tr.row, " ".join(tr.current), " ".join(tr.next),
+                                 "".join("1" if b else "0" for b in tr.touch),
+                                 f"{tr.distance_m:.4f}", f"{tr.dwell_s:.4f}"))
         text = _config_text(mapping, command, inputs, learned, check, run.path)
         with atomic_write(run.path / "learned.yaml") as handle:
             handle.write(text)
@@ -226,8 +222,8 @@ def _config_text(mapping: dict[str, Any], command: str, inputs: list[dict[str, s
              f"# run folder: {run_path}",
              *(f"# {line}" for line in learned.resolution.lines()),
              f"# memory: {check.patterns} patterns, N = {check.size}, rank {check.rank}, "
-             f"{check.fixed_points} fixed points; phase {learned.phase_s:g} s (the median "
-             "time between pose changes)",
+             f"{check.fixed_points} fixed points; phase {learned.phase_s:g} s ({learned.stride} "
+             "of the demonstrations' control periods: --stride)",
              "# Laid over the embedded default; use it as any config (simulate, benchmark "
              "config_file, run-robot)."]
     body = yaml.safe_dump(mapping, sort_keys=False, default_flow_style=None, width=100)
