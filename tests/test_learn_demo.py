@@ -231,6 +231,14 @@ def test_a_cli_learns_and_refuses_bad_input(tripod_runs, tmp_path):
     assert "fixed points" in ok.stdout and out.is_file()
     valid = subprocess.run([*HEXGAIT, "validate", str(out)], capture_output=True, text=True)
     assert valid.returncode == 0, valid.stderr
+    slow = tmp_path / "slow.yaml"
+    ok = subprocess.run([*HEXGAIT, "learn", "demo", str(tripod_runs[0]), "--out", str(slow),
+                         "--runs", str(tmp_path), "--stride", "2", "--touch", "sensed"],
+                        capture_output=True, text=True, cwd=REPO)
+    assert ok.returncode == 0, ok.stderr
+    recorded = rebuild_command(slow)
+    assert "--touch sensed" in recorded and "--stride 2" in recorded
+    assert load_config(slow).simulation.phase_s == pytest.approx(0.6)  # 2 periods of 0.3 s
     cases = [
         (["learn", "demo", str(tripod_runs[0]), "--out", str(out)], "exists"),
         (["learn", "demo", str(tmp_path / "nowhere"), "--out", str(tmp_path / "n.yaml")],
