@@ -2,7 +2,7 @@
 
     make -C firmware
     PYTHONPATH=. python scripts/firmware_targets.py [--steps 120] [--phases 0,0.01,0.02,0.03]
-        [--losses 2.0,2.15,2.3,2.45,2.6] [--rehearsal] [--json PATH] [--out DIR]
+        [--losses 2.0,2.1,...,3.1] [--rehearsal] [--json PATH] [--out DIR]
 
 1. The basic motion (`--steps` recalls) by `run-robot` in lockstep (one process, one clock)
    through the firmware ELF and through the Python board (the same session: the same
@@ -289,6 +289,61 @@ def basic_motion(cfg, cal, out: Path, phases: list[float]) -> dict:
     return result
 
 
+def one_step_late_board(cal, channel: int, at_ms: float):
+    """The Python board with one pin-level difference: channel `channel`'s first slew step
+    at or after `at_ms` is not taken (it is one step behind from then until it reaches its
+    target), the size of the differences between the firmware's pins and the Python
+    board's model measured in the replay (0.8 % of samples, one slew step for one period)."""
+    from hexgait.hardware.virtual.board import VirtualBoard
+
+    class OneStepLate(VirtualBoard):
+        def __post_init__(self) -> None:
+            super().__post_init__()
+            self.skipped_at_ms: float | None = None
+
+        def _run_slots(self, now_ms: float) -> None:
+            if (self.skipped_at_ms is None and self._slew_out is not None
+                    and self._slot_next_ms[channel] <= now_ms
+                    and self._slot_next_ms[channel] >= at_ms
+                    and self.targets_us[channel] != self._slew_out[channel]):
+                self.skipped_at_ms = float(self._slot_next_ms[channel])
+                self._slot_next_ms[channel] += self.servo_period_ms  # the step not taken
+                self._pulse_end_ms[channel] = self.skipped_at_ms + self._pulse_us[channel] / 1000
+            super()._run_slots(now_ms)
+
+    return OneStepLate(cal)
+
+
+def sensitivity(cfg, cal, out: Path, count: int, seed: int = 0) -> dict:
+    """How far one pin-level difference moves the basic motion: the Python board against
+    itself with a single slew step of a single channel one period late, at a random moment
+    (uniform over the walk, and over the straight walk before the turn) and channel; the
+    time-aligned distance of the torso paths, whole and before the turn. If one step moves
+    the whole path by more than 5 cm, no board short of pin-exact can stay within 5 cm of
+    another through the turn (issue 24, target 1)."""
+    rng = np.random.default_rng(seed)
+    ref, ref_summary, _ = lockstep(cfg, cal, out / "reference")
+    end_ms = 1000 * (ref.time - 0.5)
+    rows = []
+    for k in range(count):
+        ch = int(rng.integers(12))
+        at_ms = float(rng.uniform(1000 * ref.first_arm_s + 500, end_ms))
+        late, summary, _ = lockstep(cfg, cal, out / f"late-{k}",
+                                    one_step_late_board(cal, ch, at_ms))
+        row = {"channel": ch, "at_s": round(at_ms / 1000 - ref.first_arm_s, 2),
+               "skipped": late.board.skipped_at_ms is not None,
+               "first_turn_step": summary["first_turn_step"],
+               "whole": deviation(walked(ref), walked(late)),
+               "before_turn": deviation(before(walked(ref)), before(walked(late)))}
+        print("one step late:", row, flush=True)
+        rows.append(row)
+    whole = np.array([r["whole"]["time_aligned_mean_cm"] for r in rows])
+    return {"reference_first_turn_step": ref_summary["first_turn_step"], "runs": rows,
+            "whole_mean_cm": {"median": float(np.median(whole)), "min": float(whole.min()),
+                              "max": float(whole.max()),
+                              "share_over_5cm": float(np.mean(whole > 5.0))}}
+
+
 def link_losses(cal, out: Path, losses: list[float]) -> list[dict]:
     import emulator as em
 
@@ -384,8 +439,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=None)
     parser.add_argument("--phases", default="0,0.01,0.02,0.03")
-    parser.add_argument("--losses", default="2.0,2.15,2.3,2.45,2.6")
+    parser.add_argument("--losses", default=",".join(f"{2.0 + 0.1 * k:.1f}" for k in range(12)))
     parser.add_argument("--rehearsal", action="store_true")
+    parser.add_argument("--sensitivity", type=int, default=0,
+                        help="runs of the Python board with one slew step one period late")
     parser.add_argument("--out", type=Path, default=Path("results") / "firmware-targets")
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
@@ -399,6 +456,9 @@ def main() -> int:
     if args.losses:
         result["link_loss"] = link_losses(cal, args.out / "loss",
                                           [float(v) for v in args.losses.split(",")])
+    if args.sensitivity:
+        result["sensitivity"] = sensitivity(config(args.steps), cal, args.out / "sensitivity",
+                                            args.sensitivity)
     if args.rehearsal:
         result["rehearsal"] = rehearsal(args.out / "rehearsal")
     result["loadavg_after"] = Path("/proc/loadavg").read_text().split()[:3]

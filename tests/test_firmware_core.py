@@ -91,6 +91,7 @@ def core(tmp_path_factory):
         "hg_board_init": (None, [ctypes.POINTER(Board)]),
         "hg_board_rx": (u8, [ctypes.POINTER(Board), u8, u32, ctypes.c_void_p]),
         "hg_board_tick": (u8, [ctypes.POINTER(Board), u32]),
+        "hg_watchdog_reach_ms": (u16, [ctypes.POINTER(Board)]),
         "hg_board_report": (u8, [ctypes.POINTER(Board), u8, u16, u32, ctypes.c_void_p]),
         "hg_servo_next_us": (u16, [ctypes.POINTER(Board), u8]),
         "hg_board_servo_period": (None, [ctypes.POINTER(Board)]),
@@ -372,11 +373,12 @@ def test_decode_body_matches_python(core, encoded, accept):
 
 
 class CBoard:
-    def __init__(self, core, lead_ms: int = 0) -> None:
+    def __init__(self, core, lead_ms: int | None = None) -> None:
         self.core = core
         self.b = Board()
-        core.hg_board_init(ctypes.byref(self.b))
-        self.b.watchdog_lead_ms = lead_ms
+        core.hg_board_init(ctypes.byref(self.b))  # None: the firmware's own
+        if lead_ms is not None:
+            self.b.watchdog_lead_ms = lead_ms
         self.buf = ctypes.create_string_buffer(64)
 
     def receive(self, data: bytes, now_ms: int) -> bytes:
@@ -510,21 +512,49 @@ def test_board_session_by_hand(core, cal):
     run_session(core, cal, evts, step_ms=1)
 
 
-def test_watchdog_lead(core):
-    """With the default lead, the watchdog trips HEXGAIT_WATCHDOG_LEAD_MS before watchdog_ms,
-    so the safe stance is on the pins (within one servo period) by watchdog_ms."""
-    defines, _ = parse_header(HEADER.read_text())
-    lead = defines["HEXGAIT_SERVO_PERIOD_US"] // 1000 + 10
-    c = CBoard(core, lead_ms=lead)
+def test_watchdog_reach(core, cal):
+    """The firmware trips early by the fixed lead (a channel takes a new value at its next
+    pulse) and the slew from the farthest output to the safe stance in whole servo periods,
+    so that the safe stance is on the pins within watchdog_ms from any pose; VirtualBoard's
+    arithmetic is the same."""
+    defines, arrays = parse_header(HEADER.read_text())
+    period_ms = defines["HEXGAIT_SERVO_PERIOD_US"] // 1000
+    lead, slew = period_ms + 10, defines["HEXGAIT_SLEW_US_PER_PERIOD"]
+    assert slew == cal.slew_us_per_period
+    c = CBoard(core)
+    v = VirtualBoard(cal, servo_slots=False)
+    assert c.b.watchdog_lead_ms == lead == v.watchdog_lead_ms
     assert c.receive(p.encode_frame(p.Hello(1, 20), 0), 0)
     c.receive(p.encode_frame(p.Arm(300), 1), 10)
     assert c.b.state == p.BoardState.ARMED
-    for ms in range(11, 10 + 300 - lead + 1):
+    assert core.hg_watchdog_reach_ms(ctypes.byref(c.b)) == lead  # at the safe stance
+    safe = np.array(arrays["HEXGAIT_SAFE_US"])
+    for far_us in (1, slew, slew + 1, 5 * slew - 3, 400):
+        out = safe.copy()
+        out[7] = safe[7] - far_us  # one channel away: the farthest decides
+        out[3] = safe[3] + far_us // 2
+        for i, us in enumerate(out):
+            c.b.output_us[i] = int(us)
+        v.outputs_us = out.astype(float)
+        want = lead + -(-far_us // slew) * period_ms
+        assert core.hg_watchdog_reach_ms(ctypes.byref(c.b)) == want == v.watchdog_reach_ms()
+    # the trip, 400 us away (6 periods of slew): the last slew step is on the pins by the
+    # deadline (a period plus the 2.5 ms pulse after it is asked for)
+    reach = lead + 6 * period_ms
+    for ms in range(11, 10 + 300 - reach + 1):
         c.tick(ms, False, (0, 0))
         assert c.b.state == p.BoardState.ARMED, ms
-    c.tick(10 + 300 - lead + 1, False, (0, 0))
+    c.tick(10 + 300 - reach + 1, False, (0, 0))
     assert c.b.state == p.BoardState.SAFE_STANCE and c.b.flags & p.ReportFlag.WATCHDOG
-    assert 300 - lead + 1 + 20 + 2.5 < 300
+    assert 300 - reach + 1 + 6 * period_ms + period_ms + 2.5 < 300
+    # a reach longer than the deadline trips at the first tick after a silent millisecond
+    c = CBoard(core, lead_ms=400)
+    assert c.receive(p.encode_frame(p.Hello(1, 20), 0), 0)
+    c.receive(p.encode_frame(p.Arm(300), 1), 10)
+    c.tick(10, False, (0, 0))
+    assert c.b.state == p.BoardState.ARMED
+    c.tick(11, False, (0, 0))
+    assert c.b.state == p.BoardState.SAFE_STANCE
 
 
 # -- clamp, slew, sensors, sequence numbers -----------------------------------------------------

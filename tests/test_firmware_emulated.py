@@ -7,7 +7,8 @@ Debian's avr toolchain and arduino-mk) runs on simavr's ATmega2560 at 16 MHz beh
   and distance inputs come back in the reports;
 - pulse widths and the time from a POSE frame's last byte to the new widths on the pins;
 - the watchdog: safe stance on the pins within 300 ms of emulated time after the last valid
-  frame, stays there until re-armed, configurable;
+  frame (from a near and a far pose: it trips early by the slew), stays there until
+  re-armed, configurable;
 - garbage on the line never wedges it; the radio on UART0 (a build option) works too.
 
 All times are emulated (CPU cycles / 16 MHz). The measured numbers are printed (pytest -s)
@@ -375,8 +376,10 @@ def test_watchdog_safe_stance(build, cal, tmp_path, metrics):
     assert safe1 - t1 <= 300 * MS
     assert held_until - t1 >= 200 * MS  # it did not trip at the first missing frame
     assert moved2 - t2 <= 300 * MS
-    # 300 us away: four slew steps of 76 us, one per period
-    assert safe2 - t2 <= (300 + 4 * 20) * MS
+    # 300 us away: four slew steps of 76 us, one per period, and the watchdog trips earlier
+    # by them (its reach), so the safe stance is on the pins by the deadline from here too
+    assert safe2 - t2 <= 300 * MS
+    assert safe2 - moved2 >= 2.5 * 20 * MS  # the slew took its 3 more periods: not one jump
     assert safe3 - t3 <= 150 * MS
 
 

@@ -278,8 +278,10 @@ def test_a_changed_firmware_constant_is_caught(build, cal, tmp_path, plant):
 
 def test_link_loss_watchdog_brings_the_safe_stance(build, cal, tmp_path):
     """The robot goes deaf 2.5 s after arming (walking since ~0.7 s): the PC's frames stop
-    reaching it; the ELF's watchdog (300 ms, tripping 30 ms early) takes it to the safe
-    stance, the PC sees that in the reports and stops; the robot then stands."""
+    reaching it; the ELF's watchdog (run-robot's ARM: 230 ms; it trips early by its lead and
+    the slew from the pose) puts the safe stance on every pin within 230 ms and the servos
+    settle in the rest of the 350 ms (issue 24, target 2); the PC sees that in the reports and
+    stops; the robot then stands."""
     log = tmp_path / "board"
     fw = walk(cal, tmp_path, firmware_board(build, cal, log),
               LinkFaults(deaf_after_s=2.5), steps=20, linger_s=1.5)
@@ -315,8 +317,10 @@ def test_link_loss_watchdog_brings_the_safe_stance(build, cal, tmp_path):
     print(f"\nlink loss: last valid frame -> safe stance on every pin {pins_ms:.0f} ms, the "
           f"joints within 2 deg of it {joints_ms:.0f} ms; torso speed in the last second "
           f"{speed * 1000:.2f} mm/s; fell: {body.fell}")
-    assert pins_ms <= 350
-    assert joints_ms <= 500  # the simulated servos' own speed and position loop after that
+    watchdog_ms = HardwareSettings().watchdog_ms
+    assert pins_ms <= watchdog_ms
+    # then the simulated servos' position loop: within 2 deg in settle_ms (servos.yaml)
+    assert joints_ms <= watchdog_ms + cal.servo_file.settle_ms <= 350
     assert not body.fell and not body.collided
     assert speed < 0.002 and off_deg[-1] < 2.0
 

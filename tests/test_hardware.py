@@ -337,7 +337,7 @@ def test_link_loss_disarms_within_the_timeout(cal, tmp_path):
 
 def test_board_watchdog_fires_and_the_pc_stops(cal, tmp_path):
     robot, ls = kinematic(cal, LinkFaults(deaf_after_s=1.0))
-    with pytest.raises(RobotDisarmed, match="watchdog fired: it got no valid frame for 300 ms"):
+    with pytest.raises(RobotDisarmed, match=r"watchdog fired: .* safe stance within 230 ms"):
         run_robot(_short_config(tmp_path, 30), HardwareSettings(), cal, "lockstep",
                   out_dir=tmp_path, transport=ls.pc_end, clock=ls.clock, sleep=ls.sleep,
                   echo=lambda _: None)
@@ -346,7 +346,12 @@ def test_board_watchdog_fires_and_the_pc_stops(cal, tmp_path):
     deaf = robot.first_arm_s + 1.0
     last_heard = robot.board.last_valid_rx_ms / 1000
     assert last_heard <= deaf + 1e-9
-    assert 0.3 < fired - last_heard <= 0.3 + 0.004  # 300 ms, to the body's 2 ms step
+    # the deadline is for the body: it trips early by the reach (lead, slew, settling)
+    ((trip, why),) = [(ms / 1000, why) for ms, kind, why in robot.board.events
+                      if kind == "watchdog"]
+    reach = int(why.removeprefix("reach_ms=")) / 1000
+    assert trip == fired and 0.03 < reach < 0.23
+    assert 0.23 - reach < fired - last_heard <= 0.23 - reach + 0.004  # to the body's 2 ms step
     assert robot.board.state == p.BoardState.SAFE_STANCE
     assert robot.board.flags & p.ReportFlag.WATCHDOG
 

@@ -159,9 +159,11 @@ def test_watchdog_to_the_millisecond(cal):
     board = VirtualBoard(cal)
     board.receive(p.encode_frame(p.Hello(), 0) + p.encode_frame(p.Arm(300), 1), 1000)
     board.receive(p.encode_frame(p.Heartbeat(), 2), 1100)
-    board.tick(1400, sensors)
-    assert board.state == p.BoardState.ARMED  # 300 ms since the last frame: not yet
-    board.tick(1401, sensors)
+    # at the safe stance the reach is the lead alone (a period + 10 ms): it trips 30 ms early
+    assert board.watchdog_reach_ms() == 30
+    board.tick(1370, sensors)
+    assert board.state == p.BoardState.ARMED  # 270 ms since the last frame: not yet
+    board.tick(1371, sensors)
     assert board.state == p.BoardState.SAFE_STANCE and board.flags & p.ReportFlag.WATCHDOG
     board.receive(p.encode_frame(p.Pose([1800] * 12), 3), 1402)
     assert list(board.targets_us) == [1500] * 12  # disarmed until re-armed

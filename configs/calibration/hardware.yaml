@@ -4,7 +4,9 @@ port: null                    # e.g. /dev/ttyUSB0, /dev/serial/by-id/..., socket
 baud: 57600                   # must match the XBees and the firmware (57600 or 115200)
 pose_rate_hz: 50              # POSE frames per second while armed (heartbeats when not)
 report_period_ms: 20          # the board reports every 20 ms (sent in HELLO)
-watchdog_ms: 300              # the board's watchdog: no valid frame -> safe stance (in ARM)
+watchdog_ms: 230              # the board's watchdog (in ARM): frames stop -> the safe stance on the
+                              # pins within this long; + the servos' settle_ms (servos.yaml, 120) = 350 ms
+                              # to the body at rest (docs/hardware.md section 8)
 link_timeout_s: 0.5           # no valid report for this long -> link lost, disarm, stop
 handshake_timeout_s: 0.25     # wait this long for HELLO_ACK ...
 handshake_tries: 8            # ... this many times (a new HELLO each time)

@@ -13,6 +13,8 @@
 # lifted off the ground, find the pulse of its neutral and of two known angles.
 period_us: 20000              # servo pulse period (KRS PWM: 8-20 ms)
 max_speed_deg_s: 428.0        # joint speed limit: the KRS-784 assumption, 0.14 s per 60 deg
+settle_ms: 120                # servo settling: last pulse change -> joint within 2 deg (the simulated
+                              # KRS-784 under the robot's weight: 90-110 ms, docs/hardware.md section 8)
 servos:
   #         Mega pin   neutral     direction    mapping           pulse limits             joint limits (deg)        safe stance
   L1_swing: {pin: 22, neutral_us: 1500, direction:  1, us_per_deg: 8.89, min_us: 1050, max_us: 1950, min_deg: -45, max_deg: 45, safe_deg: 0}

@@ -15,8 +15,17 @@
         (dst) = (value);             \
         SREG = hg_sreg_;             \
     } while (0)
+/* and around a load of a 16-bit value the interrupts write (two bytes on the AVR) */
+#define HG_ATOMIC_LOAD(dst, src)     \
+    do {                             \
+        uint8_t hg_sreg_ = SREG;     \
+        cli();                       \
+        (dst) = (src);               \
+        SREG = hg_sreg_;             \
+    } while (0)
 #else
 #define HG_ATOMIC_STORE(dst, value) ((dst) = (value))
+#define HG_ATOMIC_LOAD(dst, src) ((dst) = (src))
 #endif
 
 #define HG_NOTHING 0xFF
@@ -340,10 +349,26 @@ uint8_t hg_board_rx(hg_board *b, uint8_t byte, uint32_t now_ms, uint8_t *tx) {
     return hg_board_handle(b, &f, now_ms, tx);
 }
 
+uint16_t hg_watchdog_reach_ms(const hg_board *b) {
+    uint16_t far = 0; /* the largest distance of an output from the safe stance (us) */
+    if (!b->relaxed) {
+        for (uint8_t i = 0; i < HEXGAIT_SERVO_COUNT; i++) {
+            uint16_t out, safe = HEXGAIT_SAFE_US[i];
+            HG_ATOMIC_LOAD(out, b->output_us[i]);
+            uint16_t d = out > safe ? (uint16_t)(out - safe) : (uint16_t)(safe - out);
+            if (d > far) far = d;
+        }
+    }
+    /* whole servo periods of slew: the last step may be a part of one */
+    uint32_t periods = ((uint32_t)far + HEXGAIT_SLEW_US_PER_PERIOD - 1) / HEXGAIT_SLEW_US_PER_PERIOD;
+    uint32_t reach = (uint32_t)b->watchdog_lead_ms + periods * (HEXGAIT_SERVO_PERIOD_US / 1000);
+    return reach > 0xFFFF ? 0xFFFF : (uint16_t)reach;
+}
+
 uint8_t hg_board_tick(hg_board *b, uint32_t now_ms) {
-    /* never a limit that cannot be reached: a lead of the whole period trips at once */
-    uint16_t limit = b->watchdog_ms > b->watchdog_lead_ms
-                         ? (uint16_t)(b->watchdog_ms - b->watchdog_lead_ms) : 0;
+    /* never a limit that cannot be reached: a reach of the whole period trips at once */
+    uint16_t reach = b->state == HEXGAIT_STATE_ARMED ? hg_watchdog_reach_ms(b) : 0;
+    uint16_t limit = b->watchdog_ms > reach ? (uint16_t)(b->watchdog_ms - reach) : 0;
     if (b->state == HEXGAIT_STATE_ARMED && (uint32_t)(now_ms - b->last_valid_rx_ms) > limit) {
         leave_armed(b);
         to_safe_stance(b);

@@ -59,10 +59,13 @@ enum hg_result {
 #define HEXGAIT_RELAXED_PULSE_US HEXGAIT_FREE_PULSE_US
 #endif
 
-/* The watchdog trips this much before watchdog_ms of silence, so that a pulse of the safe
- * stance is on every pin within watchdog_ms of the last valid frame: a channel takes a
- * new value at its next pulse, up to one servo period (20 ms) plus that pulse (2.5 ms)
- * later; the rest covers millis()' 1 ms steps and the loop. */
+/* The watchdog trips early by what the safe stance takes to reach the pins from where the
+ * outputs are (hg_watchdog_reach_ms), so that the safe stance is on every pin within
+ * watchdog_ms of the last valid frame, from any pose: this fixed lead (a channel takes a new
+ * value at its next pulse, up to one servo period (20 ms) plus that pulse (2.5 ms) later;
+ * the rest covers millis()' 1 ms steps and the loop) plus the slew from the farthest output
+ * to the safe stance at HEXGAIT_SLEW_US_PER_PERIOD. (The servos then settle: the PC's ARM
+ * asks for a watchdog_ms that leaves them time, docs/hardware.md section 8.) */
 #ifndef HEXGAIT_WATCHDOG_LEAD_MS
 #define HEXGAIT_WATCHDOG_LEAD_MS (HEXGAIT_SERVO_PERIOD_US / 1000 + 10)
 #endif
@@ -152,6 +155,9 @@ uint8_t hg_board_rx(hg_board *b, uint8_t byte, uint32_t now_ms, uint8_t *tx);
 /* Act on one valid frame (hg_board_rx calls it); same return as hg_board_rx. */
 uint8_t hg_board_handle(hg_board *b, const hg_frame *f, uint32_t now_ms, uint8_t *tx);
 /* The watchdog at time now_ms; returns 1 when a report is due (the next is scheduled). */
+/* How long the safe stance takes to reach the pins from the outputs now (ms): the fixed
+ * lead and the slew; the watchdog trips this much before watchdog_ms. */
+uint16_t hg_watchdog_reach_ms(const hg_board *b);
 uint8_t hg_board_tick(hg_board *b, uint32_t now_ms);
 /* The REPORT frame (HG_REPORT_WIRE_SIZE bytes) with these sensor values. */
 uint8_t hg_board_report(hg_board *b, uint8_t touch, uint16_t adc, uint32_t now_ms,

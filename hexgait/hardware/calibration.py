@@ -50,8 +50,10 @@ class HardwareSettings(FrozenModel):
     pose_rate_hz: Annotated[float, Field(ge=1.0, le=200.0)] = 50.0
     report_period_ms: Annotated[int, Field(ge=p.REPORT_PERIOD_MIN_MS,
                                            le=p.REPORT_PERIOD_MAX_MS)] = 20
-    watchdog_ms: Annotated[int, Field(ge=p.WATCHDOG_MIN_MS, le=p.WATCHDOG_MAX_MS)] = \
-        p.WATCHDOG_DEFAULT_MS
+    # the ARM's watchdog: the safe stance on the board's pins within this long of the last
+    # valid frame; the servos settle in servos.yaml's settle_ms after it: 230 + 120 = 350 ms
+    # to the body at rest (docs/hardware.md section 8)
+    watchdog_ms: Annotated[int, Field(ge=p.WATCHDOG_MIN_MS, le=p.WATCHDOG_MAX_MS)] = 230
     link_timeout_s: Annotated[float, Field(ge=0.05, le=10.0)] = 0.5
     handshake_timeout_s: Annotated[float, Field(ge=0.05, le=10.0)] = 0.25  # per try
     handshake_tries: Annotated[int, Field(ge=1, le=20)] = 8
@@ -85,6 +87,9 @@ class ServoCalibration(FrozenModel):
 class ServoFile(FrozenModel):
     period_us: Annotated[int, Field(ge=8000, le=30000)] = 20000
     max_speed_deg_s: Annotated[float, Field(gt=0.0, le=2000.0)] = 428.0
+    # from the last pulse change to the joint within 2 deg of it: the watchdog's deadline
+    # (watchdog_ms) is for the body, so the firmware trips this much earlier as well
+    settle_ms: Annotated[int, Field(ge=0, le=1000)] = 120
     servos: dict[str, ServoCalibration]
 
 

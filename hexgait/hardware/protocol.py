@@ -68,7 +68,7 @@ class DisarmMode(IntEnum):
 class ReportFlag:
     """Bits of REPORT.flags; the other bits are 0 in version 1."""
 
-    WATCHDOG = 0x01  # the watchdog fired since the last ARM (no valid frame for watchdog_ms)
+    WATCHDOG = 0x01  # the watchdog fired since the last ARM (safe stance by watchdog_ms)
     CLAMPED = 0x02  # a target of the last accepted POSE lay outside its pulse limits
     ALL = 0x03
 

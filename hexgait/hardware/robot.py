@@ -366,7 +366,8 @@ class HardwareRobot:
                 raise LinkLost(late)
         r = self.report
         if check_state and self.armed and r is not None and r.state != p.BoardState.ARMED:
-            why = ("its watchdog fired: it got no valid frame for "
-                   f"{self.settings.watchdog_ms} ms" if r.flags & p.ReportFlag.WATCHDOG
+            why = ("its watchdog fired: it got no valid frame for too long to reach the safe "
+                   f"stance within {self.settings.watchdog_ms} ms"
+                   if r.flags & p.ReportFlag.WATCHDOG
                    else f"it reports state {p.BoardState(r.state).name}")
             raise RobotDisarmed(f"the robot disarmed itself ({why})")

@@ -66,6 +66,9 @@ class VirtualBoard:
     servo_slots: bool = True
     pulse_origin_us: float = EMULATED_PULSE_ORIGIN_US
     uart_byte_ms: float | None = None  # None: a frame is taken when it is received
+    # the watchdog trips early by the time the safe stance takes to reach the pins
+    # (`watchdog_reach_ms`); None: the firmware's HEXGAIT_WATCHDOG_LEAD_MS (a period + 10 ms)
+    watchdog_lead_ms: int | None = None
     _armed_at_ms: int | None = None
     _frozen_ack: int | None = None
     _seq: int = 0
@@ -79,6 +82,8 @@ class VirtualBoard:
         sf = self.calibration.servo_file
         self.servo_period_ms = sf.period_us / 1000.0
         self.slew_us = self.calibration.slew_us_per_period
+        if self.watchdog_lead_ms is None:  # HEXGAIT_WATCHDOG_LEAD_MS
+            self.watchdog_lead_ms = sf.period_us // 1000 + 10
         self.targets_us = self.safe_us.copy()
         offsets = np.array(servo_slot_offsets_us(sf.period_us, len(JOINTS)))
         self.slot_ms = (self.pulse_origin_us + offsets) / 1000.0  # each channel's first slot
@@ -221,11 +226,23 @@ class VirtualBoard:
         self.sessions_ended += 1
         self._event(now_ms, "disarmed", why)
 
+    def watchdog_reach_ms(self) -> int:
+        """How long the safe stance takes to reach the pins from the outputs now (ms), as
+        the firmware's hg_watchdog_reach_ms: the fixed lead and whole servo periods of slew
+        from the farthest output. The watchdog trips this much before `watchdog_ms`, so the
+        safe stance is on the pins by then from any pose."""
+        out = self._slew_out if self.servo_slots else self.outputs_us
+        far = 0 if out is None else int(np.max(np.abs(np.asarray(out) - self.safe_us)))
+        periods = -(-far // self.slew_us)
+        return min(self.watchdog_lead_ms
+                   + periods * (self.calibration.servo_file.period_us // 1000), 0xFFFF)
+
     def tick(self, now_ms: int, read_sensors: Callable[[], tuple[int, int]]) -> bytes:
         """Watchdog, servo outputs and reports at time now_ms; returns the bytes to send."""
         early = self._take_line(now_ms) if self._rx_line else b""
-        if (self.state == p.BoardState.ARMED
-                and now_ms - self.last_valid_rx_ms > self.watchdog_ms):
+        if (self.state == p.BoardState.ARMED and now_ms - self.last_valid_rx_ms
+                > max(self.watchdog_ms - self.watchdog_reach_ms(), 0)):
+            self._event(now_ms, "watchdog", f"reach_ms={self.watchdog_reach_ms()}")
             self._leave_armed(now_ms, "watchdog")
             self._to_safe_stance()
             self.flags |= p.ReportFlag.WATCHDOG
