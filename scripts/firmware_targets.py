@@ -244,13 +244,15 @@ def walk_row(robot, summary) -> dict:
 
 
 def basic_motion(cfg, cal, out: Path, phases: list[float]) -> dict:
+    from hexgait.hardware.virtual.board import VirtualBoard
     from hexgait.hardware.virtual.firmware import FirmwareBoard
 
     result: dict = {"phases": []}
     paths: dict[str, np.ndarray] = {}
     sim = simulate_path(cfg)
     for pre in phases:
-        py, py_summary, _ = lockstep(cfg, cal, out / f"python-{pre:g}", pre_s=pre)
+        py, py_summary, _ = lockstep(cfg, cal, out / f"python-{pre:g}",
+                                     VirtualBoard.beside_emulator(cal), pre_s=pre)
         folder = out / f"firmware-{pre:g}"
         t = time.perf_counter()
         fw, summary, _ = lockstep(cfg, cal, folder,

@@ -37,7 +37,7 @@ from hexgait.hardware.calibration import HardwareSettings, load_calibration
 from hexgait.hardware.firmware_header import servo_slot_offsets_us
 from hexgait.hardware.link import RobotDisarmed
 from hexgait.hardware.session import run_robot
-from hexgait.hardware.virtual.board import EMULATED_PULSE_ORIGIN_US
+from hexgait.hardware.virtual.board import EMULATED_PULSE_ORIGIN_US, VirtualBoard
 from hexgait.hardware.virtual.faults import LinkFaults
 from hexgait.hardware.virtual.firmware import FirmwareBoard
 from hexgait.hardware.virtual.robot import Lockstep, VirtualRobot, sim_virtual_robot
@@ -199,8 +199,8 @@ def firmware_problems(log: Path, cal, since_ms: float = 40.0) -> list[str]:
 
 @pytest.fixture(scope="module")
 def python_walk(cal, tmp_path_factory):
-    """The same session against the Python board."""
-    return walk(cal, tmp_path_factory.mktemp("python-board"))
+    """The same session against the Python board (with the emulator's UART timing)."""
+    return walk(cal, tmp_path_factory.mktemp("python-board"), VirtualBoard.beside_emulator(cal))
 
 
 def test_run_robot_walks_through_the_elf(build, cal, python_walk, tmp_path):

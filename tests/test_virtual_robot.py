@@ -98,12 +98,14 @@ def test_outputs_slew_towards_the_targets(cal, slots):
     for ms in range(0, 200, 20):
         board.receive(p.encode_frame(p.Heartbeat(), 3 + ms), ms)
         board.tick(ms, sensors)
-        outputs.append(int(board.outputs_us[0]))
+        outputs.append(None if board.outputs_us is None else int(board.outputs_us[0]))
     assert board.slew_us == 76  # 428 deg/s * 8.89 us/deg * 20 ms
     steps = [1576, 1652, 1728, 1804, 1880, 1900]
-    if slots:  # channel 0's first slot is at 34.4 ms (the emulated ELF's pulse generator)
+    if slots:  # channel 0's first slot is at 34.4 ms (the emulated ELF's pulse generator);
+        # the body sees the pins once every channel has sent a pulse (as FirmwareBoard reads
+        # them): channel 11's first ends at 54.3 ms, by when channel 0 has sent two
         assert board.slot_ms[0] == pytest.approx(34.4068)
-        assert outputs[:8] == [1500, 1500, *steps]
+        assert outputs[:8] == [None, None, None, *steps[1:]]
     else:  # all at once, every 20 ms from 0
         assert outputs[:6] == steps
 
@@ -149,9 +151,10 @@ def test_disarm_modes_and_bad_frames_counted(cal):
     board.receive(p.encode_frame(p.Disarm(p.DisarmMode.RELAX), 2), 5)
     assert board.state == p.BoardState.RELAXED and board.outputs_us is None
     board.receive(p.encode_frame(p.Disarm(p.DisarmMode.SAFE_STANCE), 3), 6)
-    assert board.state == p.BoardState.SAFE_STANCE and list(board.outputs_us) == [1500] * 12
+    assert board.state == p.BoardState.SAFE_STANCE and not board.relaxed
     board.receive(b"\x01\x02\x00" + p.encode_frame(p.Report(), 4), 7)
     (report,) = frames_of(board.tick(100, sensors))
+    assert list(board.outputs_us) == [1500] * 12  # each channel's first pulse has ended
     assert report.msg.rx_errors == 2 and report.msg.last_rx_seq == 3
 
 

@@ -280,7 +280,7 @@ def replay_targets(rx: RxLog, calibration) -> list[Targets]:
         if r.frame is None:
             continue
         board.receive(p.encode_frame(r.frame.msg, r.frame.seq), r.cycle * 1000 // F_CPU)
-        now = None if board.outputs_us is None else tuple(int(v) for v in board.targets_us)
+        now = None if board.relaxed else tuple(int(v) for v in board.targets_us)
         if now != out[-1].targets:
             out.append(Targets(r.cycle, now, r.frame.seq, r.frame.type.name))
     return out

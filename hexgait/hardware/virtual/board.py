@@ -22,6 +22,33 @@ from hexgait.names import JOINTS, LEGS
 #: of a walk through the ELF against it. A real board starts at about 1.5 ms.
 EMULATED_PULSE_ORIGIN_US = 34306.8
 
+#: The firmware's sensing (hexgait_bridge.ino, hexgait_core.h; tests/test_firmware_core.py
+#: reads them there): a touch switch's new level counts after this many equal 1 ms samples;
+#: the distance is sampled every ADC_EVERY_MS and reported as the median of the last
+#: ADC_SAMPLES; the ADC converts the pin's millivolts as simavr does (floor(mV * 1023 / 5000);
+#: a real ATmega2560 floors mV * 1024 / 5000, at most 1 count more).
+TOUCH_DEBOUNCE_SAMPLES = 3
+ADC_EVERY_MS = 2
+ADC_SAMPLES = 5
+AVCC_MV = 5000
+
+#: What the emulated board's UART takes per received byte: simavr 1.6 paces its receiver at
+#: 11 bit times of the firmware's 57600 setting (UBRR 16: 272 cycles a bit), 2992 cycles,
+#: 0.187 ms (measured in rx.csv), where the line itself (and a real board) takes 10 bits at
+#: 57600 baud, 0.174 ms. The Python board uses this when it stands beside the emulated ELF.
+EMULATED_UART_BYTE_MS = 2992 / 16000.0
+#: A byte on the robot's line: 10 bits at the link's 57600 baud.
+LINE_BYTE_MS = 10 * 1000.0 / 57600
+#: and the emulator's harness feeds the PC's bytes into that UART on a free-running timer of
+#: one 57600-baud byte time, 2777 cycles (hexgait_sim.c's byte_cycles), from cycle 0
+EMULATED_UART_FEED_CYCLES = 16_000_000 * 10 // 57600
+
+#: From a frame's last byte reaching the UART to its targets being what the pulse generator
+#: asks for: the firmware's loop reads and decodes the frame (COBS, CRC) and a slot asks for
+#: its width 24 us ahead: 0.23-0.29 ms measured on the emulated ELF (frames arriving that
+#: close before a slot go out one period later), 0.26 ms in the middle.
+FIRMWARE_DECODE_MS = 0.26
+
 
 @dataclass
 class VirtualBoard:
@@ -65,7 +92,19 @@ class VirtualBoard:
     flood: int = 0
     servo_slots: bool = True
     pulse_origin_us: float = EMULATED_PULSE_ORIGIN_US
-    uart_byte_ms: float | None = None  # None: a frame is taken when it is received
+    # the time a byte takes on the UART line (a frame is taken when its last byte is in);
+    # None: a frame is taken when it is received
+    uart_byte_ms: float | None = None
+    # bytes enter the UART only at ticks of a timer of this many cycles (16 MHz) from 0, as
+    # the emulator's harness feeds them (EMULATED_UART_FEED_CYCLES); None: when they come
+    uart_feed_cycles: int | None = None
+    # from a frame's last byte to its targets in the pulse generator's hands (the firmware's
+    # loop decodes it, then a slot asks 24 us ahead); None: at once
+    decode_ms: float | None = None
+    # the firmware's sensing in `step` (the body's read_inputs: touch debounced a millisecond
+    # at a time, the distance voltage converted, sampled every 2 ms, the median of 5
+    # reported); False: reports carry the body's read_sensors as they are
+    firmware_sensing: bool = False
     # the watchdog trips early by the time the safe stance takes to reach the pins
     # (`watchdog_reach_ms`); None: the firmware's HEXGAIT_WATCHDOG_LEAD_MS (a period + 10 ms)
     watchdog_lead_ms: int | None = None
@@ -75,6 +114,24 @@ class VirtualBoard:
     _last_pose_seq: int = 0
     _next_report_ms: int = 0
     _next_servo_ms: int = 0
+
+    @classmethod
+    def like_firmware(cls, calibration: Calibration, **options: Any) -> VirtualBoard:
+        """The Python board as the firmware meets the world: frames cross the UART line a
+        byte at a time and are decoded (FIRMWARE_DECODE_MS), the switches are debounced and
+        the distance sampled and filtered as the firmware does. What `virtual-robot` runs;
+        the plain constructor takes frames at once (the protocol's logic alone)."""
+        return cls(calibration, **({"uart_byte_ms": LINE_BYTE_MS,
+                                   "decode_ms": FIRMWARE_DECODE_MS,
+                                   "firmware_sensing": True} | options))
+
+    @classmethod
+    def beside_emulator(cls, calibration: Calibration, **options: Any) -> VirtualBoard:
+        """`like_firmware` with the emulated ELF's UART timing (simavr's receiver pace,
+        the harness's feeding timer): the reference `FirmwareBoard` is compared with."""
+        return cls.like_firmware(calibration, **({
+            "uart_byte_ms": EMULATED_UART_BYTE_MS,
+            "uart_feed_cycles": EMULATED_UART_FEED_CYCLES} | options))
 
     def __post_init__(self) -> None:
         self.safe_us = self.calibration.safe_pulses_us.copy()
@@ -89,14 +146,31 @@ class VirtualBoard:
         self.slot_ms = (self.pulse_origin_us + offsets) / 1000.0  # each channel's first slot
         self._slot_next_ms = self.slot_ms.copy()
         self._slew_out: np.ndarray | None = None  # the firmware's output_us (None: relaxed)
-        self._pulse_end_ms = np.full(len(JOINTS), -np.inf)  # of each channel's last pulse
-        self._pulse_us = self.safe_us.copy()  # and its width
+        self._pulse_end_ms = np.full(len(JOINTS), np.inf)  # of each channel's last pulse
+        self._pulse_us = np.full(len(JOINTS), np.nan)  # and its width (nan: none yet)
+        # each channel's last complete position pulse, as FirmwareBoard reads the pins
+        # (nan: none since power-up; kept while relaxed, where the pins carry free pulses)
+        self._shown_us = np.full(len(JOINTS), np.nan)
+        self._prev_end_ms = np.full(len(JOINTS), np.inf)
+        self._prev_us = np.full(len(JOINTS), np.nan)
         self._rx_line: list[tuple[float, int]] = []  # bytes on the UART line, their arrival
         self._line_free_ms = 0.0
+        self._line_fed_cycles = -(self.uart_feed_cycles or 0)
+        self._sense_in = (0, 0)  # the body's touch bits and ADC count of this step
+        self._adc_samples: list[int] | None = None  # None: before the firmware's setup()
+        self._adc_next = 0
+        self._last_adc_ms = 0
+        self._touch_stable = 0
+        self._touch_count = [0] * len(LEGS)
 
     @property
     def rx_errors(self) -> int:
         return min(self.decoder.stats.bad, 0xFFFF)
+
+    @property
+    def relaxed(self) -> bool:
+        """The firmware's outputs are relaxed (free pulses), whatever the pins show yet."""
+        return (self._slew_out if self.servo_slots else self.outputs_us) is None
 
     @property
     def first_arm_ms(self) -> int | None:
@@ -104,8 +178,50 @@ class VirtualBoard:
         return self._armed_at_ms
 
     def step(self, now_ms: int, body: Any) -> bytes:
-        """`tick` with the body's sensors (the `Board` seam of `VirtualRobot`)."""
-        return self.tick(now_ms, body.read_sensors)
+        """`tick` with the body's sensors (the `Board` seam of `VirtualRobot`). The body
+        then runs a step of `body.dt` on the outputs of now: bytes that cross the UART line
+        within that step are decoded in it and answered at its end, as the emulated
+        firmware does (their targets still wait for their arrival and decoding)."""
+        if not self.firmware_sensing:
+            read: Callable[[], tuple[int, int]] = body.read_sensors
+        else:
+            touch_raw, volts = body.read_inputs()
+            mv = int(min(max(round(volts * 1000.0), 0), AVCC_MV))
+            self._sense_in = (touch_raw, mv * 1023 // AVCC_MV)
+
+            def read() -> tuple[int, int]:
+                return self._touch_stable, int(np.median(self._adc_samples))
+        out = b""
+        end_ms = now_ms + 1000.0 * body.dt
+        ms = now_ms
+        while ms < end_ms - 1e-9:  # the firmware's loop within the step, a tick a millisecond
+            if self.firmware_sensing:
+                self._sense(ms)
+            out += self.tick(ms, read, show=ms == now_ms)
+            ms += 1
+        return out
+
+    def _sense(self, now_ms: int) -> None:
+        """The firmware's sampling at now_ms (hexgait_bridge.ino's loop): the touch
+        debounce (hg_touch_update) every millisecond, an ADC sample every ADC_EVERY_MS."""
+        touch_raw, adc = self._sense_in
+        if self._adc_samples is None:  # setup(): ADC_SAMPLES samples, the switches as they are
+            self._adc_samples = [adc] * ADC_SAMPLES
+            self._touch_stable, self._last_adc_ms = touch_raw, now_ms
+            return
+        for i in range(len(LEGS)):
+            bit = 1 << i
+            if (touch_raw ^ self._touch_stable) & bit:
+                self._touch_count[i] += 1
+                if self._touch_count[i] >= TOUCH_DEBOUNCE_SAMPLES:
+                    self._touch_stable ^= bit
+                    self._touch_count[i] = 0
+            else:
+                self._touch_count[i] = 0
+        if now_ms - self._last_adc_ms >= ADC_EVERY_MS:
+            self._last_adc_ms = now_ms
+            self._adc_samples[self._adc_next] = adc
+            self._adc_next = (self._adc_next + 1) % ADC_SAMPLES
 
     def stats(self) -> dict[str, Any]:
         return {"board": "python", "board_decoder": self.decoder.stats.as_dict(),
@@ -128,8 +244,15 @@ class VirtualBoard:
         `uart_byte_ms`, the bytes cross the line one after another (a frame is taken when
         its last byte has arrived, as the firmware's UART does), from now_ms on."""
         if self.uart_byte_ms is not None:
+            grid = self.uart_feed_cycles
             for byte in data:
-                self._line_free_ms = max(float(now_ms), self._line_free_ms) + self.uart_byte_ms
+                fed = float(now_ms)
+                if grid:  # the next tick of the feeding timer, one a tick
+                    cycles = max(-(-round(now_ms * 16000) // grid) * grid,
+                                 self._line_fed_cycles + grid)
+                    self._line_fed_cycles = cycles
+                    fed = cycles / 16000.0
+                self._line_free_ms = max(fed, self._line_free_ms) + self.uart_byte_ms
                 self._rx_line.append((self._line_free_ms, byte))
             return self._take_line(now_ms)
         return self._decode(data, now_ms)
@@ -147,7 +270,8 @@ class VirtualBoard:
 
     def _decode(self, data: bytes, now_ms: float) -> bytes:
         out = b""
-        self._run_slots(now_ms)  # slots before the frame's arrival took the older targets
+        # slots before the frame's arrival (and its decoding) took the older targets
+        self._run_slots(now_ms + (self.decode_ms or 0.0), show=False)
         for frame in self.decoder.feed(data):
             self.last_rx_seq = frame.seq
             self.last_valid_rx_ms = now_ms  # every valid frame feeds the watchdog
@@ -216,11 +340,11 @@ class VirtualBoard:
     def _to_safe_stance(self) -> None:
         self.state = p.BoardState.SAFE_STANCE
         self.targets_us = self.safe_us.copy()
-        if self.outputs_us is None:
+        if self.servo_slots:
+            if self._slew_out is None:  # from relaxed the firmware's outputs start here; the
+                self._slew_out = self.safe_us.copy()  # pins show it slot by slot
+        elif self.outputs_us is None:
             self.outputs_us = self.safe_us.copy()  # from relaxed: the servo finds its way
-            self._slew_out = self.safe_us.copy()
-            self._pulse_us = self.safe_us.copy()
-            self._pulse_end_ms[:] = -np.inf
 
     def _leave_armed(self, now_ms: int, why: str) -> None:
         self.sessions_ended += 1
@@ -237,8 +361,11 @@ class VirtualBoard:
         return min(self.watchdog_lead_ms
                    + periods * (self.calibration.servo_file.period_us // 1000), 0xFFFF)
 
-    def tick(self, now_ms: int, read_sensors: Callable[[], tuple[int, int]]) -> bytes:
-        """Watchdog, servo outputs and reports at time now_ms; returns the bytes to send."""
+    def tick(self, now_ms: int, read_sensors: Callable[[], tuple[int, int]],
+             show: bool = True) -> bytes:
+        """Watchdog, servo outputs and reports at time now_ms; returns the bytes to send.
+        `show`: `outputs_us` shows the pulses ended by now (not inside a body step, whose
+        pins are those of its start)."""
         early = self._take_line(now_ms) if self._rx_line else b""
         if (self.state == p.BoardState.ARMED and now_ms - self.last_valid_rx_ms
                 > max(self.watchdog_ms - self.watchdog_reach_ms(), 0)):
@@ -247,7 +374,7 @@ class VirtualBoard:
             self._to_safe_stance()
             self.flags |= p.ReportFlag.WATCHDOG
         if self.servo_slots:
-            self._run_slots(now_ms)
+            self._run_slots(now_ms, show)
         elif now_ms >= self._next_servo_ms:
             self._next_servo_ms = now_ms + self.servo_period_ms
             if self.outputs_us is not None:
@@ -266,10 +393,11 @@ class VirtualBoard:
                           self.rx_errors, now_ms & 0xFFFFFFFF)
         return early + b"".join(self._frame(report) for _ in range(int(due) + self.flood))
 
-    def _run_slots(self, now_ms: float) -> None:
+    def _run_slots(self, now_ms: float, show: bool = True) -> None:
         """The pulse generator up to now_ms: every channel slot that has started takes a
         slew step towards the targets in effect (the firmware asks a slot's width just
-        before it starts); `outputs_us` shows each channel's last pulse that has ended."""
+        before it starts); `outputs_us` shows each channel's last pulse that has ended
+        (`show`: not when looking ahead of the body's clock)."""
         if not self.servo_slots:
             return
         due = self._slot_next_ms <= now_ms
@@ -279,17 +407,22 @@ class VirtualBoard:
                 out[due] += np.clip(self.targets_us[due] - out[due], -self.slew_us,
                                     self.slew_us)
                 self._slew_out = out
+                # the pulse before (ended by this slot) stays the one on show until this ends
+                self._prev_end_ms[due] = self._pulse_end_ms[due]
+                self._prev_us[due] = self._pulse_us[due]
                 self._pulse_end_ms[due] = self._slot_next_ms[due] + out[due] / 1000.0
                 self._pulse_us[due] = out[due]
             self._slot_next_ms[due] += self.servo_period_ms
             due = self._slot_next_ms <= now_ms
-        if self.outputs_us is None:
-            return
-        ended = self._pulse_end_ms <= now_ms
-        if np.any(self.outputs_us[ended] != self._pulse_us[ended]):
-            shown = self.outputs_us.copy()  # a new array: the body may keep the old one
-            shown[ended] = self._pulse_us[ended]
-            self.outputs_us = shown
+        if self._slew_out is None or not show:
+            return  # relaxed: free pulses (the body holds where it was)
+        last = np.where(self._pulse_end_ms <= now_ms, self._pulse_us,
+                        np.where(self._prev_end_ms <= now_ms, self._prev_us, self._shown_us))
+        fresh = ~np.isnan(last) & (last != self._shown_us)
+        if fresh.any():
+            self._shown_us = np.where(fresh, last, self._shown_us)
+        if (fresh.any() or self.outputs_us is None) and not np.isnan(self._shown_us).any():
+            self.outputs_us = self._shown_us.copy()  # a new array: the body may keep the old
 
     def _ack(self, now_ms: int) -> int:
         """The last_rx_seq a report carries (frozen by `freeze_ack_after_arm_ms`)."""

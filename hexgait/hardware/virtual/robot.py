@@ -164,10 +164,10 @@ def sim_virtual_robot(config: ExperimentConfig, calibration: Calibration,
                       faults: LinkFaults | None = None, board: Board | None = None,
                       **board_options: Any) -> VirtualRobot:
     """A virtual robot on the MuJoCo simulation of `config` (world, start pose, sensors);
-    `board` (default: a `VirtualBoard` with `board_options`) on that body."""
+    `board` (default: `VirtualBoard.like_firmware` with `board_options`) on that body."""
     body = SimBody.from_config(config, calibration)
     if board is None:
-        board = VirtualBoard(calibration, **board_options)
+        board = VirtualBoard.like_firmware(calibration, **board_options)
     elif board_options:
         raise ValueError(f"board options {sorted(board_options)} are for the Python board")
     return VirtualRobot(board, body, faults or LinkFaults())
