@@ -7,7 +7,7 @@ file holds (`hexgait.reading`); every number of a config is finite and inside it
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -1345,6 +1345,49 @@ def with_overrides(config: ExperimentConfig, overrides: Mapping[str, Any],
         node[last] = copy.deepcopy(value)  # later keys write into it: never the caller's
     _follow_control_period(data, base, given)
     return config_from_mapping(data, source)
+#: The config keys `--seed N` sets: the root of every seed a run draws (episode s of an
+#: experiment is seeded (seed, s)); world.terrain.seed and world.obstacle_field.seed follow it
+#: while they are null.
+SEED_KEY = "seed"
+
+
+def with_arguments(config: ExperimentConfig, set_texts: Sequence[str] = (),
+                   seed: int | None = None) -> tuple[ExperimentConfig, dict[str, Any]]:
+    """The config with the command line's overrides laid over it: each `--set KEY=VALUE`
+    (`parse_override`), then `--seed N` (the key SEED_KEY), validated together as one file
+    is (`with_overrides`). Returns (the config, {dotted key: value} in the order given: what
+    a run's manifest records). A ConfigError's lines name the argument that caused each
+    problem (`--set simulation.recall_steps=-4: simulation.recall_steps: ...`)."""
+    arguments: dict[str, str] = {}  # dotted key -> the argument as typed
+    overrides: dict[str, Any] = {}
+    for text in set_texts:
+        key, value = parse_override(text, f"--set {text}")
+        overrides[key], arguments[key] = value, f"--set {text}"
+    if seed is not None:
+        overrides[SEED_KEY], arguments[SEED_KEY] = seed, f"--seed {seed}"
+    if not overrides:
+        return config, {}
+    try:
+        return with_overrides(config, overrides, "--set"), overrides
+    except ConfigError as exc:
+        raise ConfigError([_named_argument(line, arguments) for line in exc.problems]
+                          ) from None
+
+
+def _named_argument(line: str, arguments: Mapping[str, str]) -> str:
+    """A problem line of `with_overrides(..., "--set")` with `--set` replaced by the argument
+    whose key the problem is about (the longest key the problem's key starts with)."""
+    prefix = "--set: "
+    if not line.startswith(prefix):
+        return line
+    where = line[len(prefix):].split(":", 1)[0].replace("[", ".").replace("]", "")
+    owners = [key for key in arguments if where == key or where.startswith(key + ".")]
+    if owners:
+        return f"{arguments[max(owners, key=len)]}: {line[len(prefix):]}"
+    given = ", ".join(arguments.values())
+    return f"{line} (with {given})"
+
+
 # ---------------------------------------------------------------------------------------------
 # The example configs (configs/ in the checkout; hexgait/examples in the wheel)
 

@@ -25,8 +25,9 @@ import stat
 import subprocess
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager, suppress
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -362,18 +363,71 @@ class Run:
         _write_json_atomic(self.path / MANIFEST, self.manifest)
 
 
+@dataclass(frozen=True)
+class RunNaming:
+    """How the runs opened in a `labelled` block were made: their label (a name for people:
+    compare-runs' legends, the tables' `label` column, figure titles) and the command line's
+    config overrides (`--set`, `--seed`: {dotted key: value})."""
+
+    label: str | None = None
+    overrides: Mapping[str, Any] = field(default_factory=dict)
+
+
+_NAMING: ContextVar[RunNaming] = ContextVar("hexgait_run_naming", default=RunNaming())
+
+#: The longest label a run may have.
+MAX_LABEL = 100
+
+
+def label_problem(label: str) -> str | None:
+    """Why `label` cannot name a run (one line), or None: 1..MAX_LABEL characters on one
+    line, printable."""
+    if not label.strip():
+        return "must not be empty"
+    if len(label) > MAX_LABEL:
+        return f"{len(label)} characters; at most {MAX_LABEL} are allowed"
+    if not label.isprintable():
+        return "must be one line of printable characters"
+    return None
+
+
+@contextmanager
+def labelled(label: str | None, overrides: Mapping[str, Any] | None = None
+             ) -> Iterator[RunNaming]:
+    """Every run opened inside (`open_run`) records `label` and `overrides` in its manifest
+    (`label`, `overrides`): what the CLI's --label, --set and --seed give, and what a script
+    sets around a library call. A bad label is a ValueError naming it."""
+    if label is not None and (problem := label_problem(label)):
+        raise ValueError(f"--label {label!r}: {problem}")
+    token = _NAMING.set(RunNaming(label, dict(overrides or {})))
+    try:
+        yield _NAMING.get()
+    finally:
+        _NAMING.reset(token)
+
+
+def current_naming() -> RunNaming:
+    """The label and overrides of the enclosing `labelled` block (none: no label)."""
+    return _NAMING.get()
+
+
 @contextmanager
 def open_run(parent: str | Path, command: str, config: ExperimentConfig, *,
-             model_path: Path | None = None, extra: dict[str, Any] | None = None
-             ) -> Iterator[Run]:
+             model_path: Path | None = None, extra: dict[str, Any] | None = None,
+             label: str | None = None) -> Iterator[Run]:
     """Create a run folder, write its manifest as RUNNING, and on leaving mark it COMPLETED,
     FAILED (an exception) or INCOMPLETE (KeyboardInterrupt / SystemExit), sealed (`Run.end`).
-    A status the body set itself (FAILED, INCOMPLETE) is kept."""
+    A status the body set itself (FAILED, INCOMPLETE) is kept. The manifest's `label` is
+    `label`, else the enclosing `labelled` block's, else the command's name; `overrides` the
+    block's."""
+    naming = current_naming()
     path = new_run_dir(parent, command)
     lock = _lock(path)
     run = Run(path)
-    run.update(
+    run.update(**{**dict(
         command=command,
+        label=label or naming.label or command,
+        overrides=dict(naming.overrides),
         status=RUNNING,
         started=_now(),
         argv=sys.argv,
@@ -383,8 +437,7 @@ def open_run(parent: str | Path, command: str, config: ExperimentConfig, *,
         git_commit=git_commit(),
         model_file=str(model_path) if model_path else None,
         model_sha256=file_sha256(model_path) if model_path else None,
-        **(extra or {}),
-    )
+    ), **(extra or {})})  # a command's own label (robustness: the layout's) wins
     try:
         with _tracked(run):
             yield run

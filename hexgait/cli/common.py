@@ -32,6 +32,21 @@ WorkersOpt = Annotated[int | None, typer.Option(
 TimeoutOpt = Annotated[float | None, typer.Option(
     "--timeout", min=0.1, max=86400.0, help="Seconds to reach the Dask scheduler and get a "
                                             "worker (default 30).", show_default=False)]
+SetOpt = Annotated[list[str] | None, typer.Option(
+    "--set", metavar="KEY=VALUE",
+    help="Set a dotted config key over the config (repeatable; the value read as YAML, lists "
+         "as [a, b]), e.g. --set simulation.recall_steps=40; checked as a config file is. "
+         "Recorded in the manifest (overrides).", show_default=False)]
+SeedOpt = Annotated[int | None, typer.Option(
+    "--seed", metavar="N",
+    help="The config's seed (key `seed`, 0..4294967295): the root of every episode's seed "
+         "(episode s: (seed, s)) and of world.terrain.seed and world.obstacle_field.seed "
+         "while those are null. Same as --set seed=N.", show_default=False)]
+LabelOpt = Annotated[str | None, typer.Option(
+    "--label", metavar="TEXT",
+    help="The run's name, in its manifest, compare-runs, tables and figure titles "
+         "(default: the config file's stem; `default` for the embedded default).",
+    show_default=False)]
 CalibrationOpt = Annotated[
     Path | None,
     typer.Option("--calibration", help="Folder with servos.yaml, distance.yaml, board.yaml "
@@ -112,6 +127,44 @@ def load_config(path: Path | None):
             source = str(path) if path is not None else "<embedded default>"
             raise problems(ConfigError([f"{source}: {line}" for line in exc.problems])) from None
     return config
+
+
+def with_run_options(config, set_texts: list[str] | None, seed: int | None):
+    """The loaded config with --set and --seed laid over it (`config.with_arguments`) and the
+    overrides {dotted key: value}, or exit 2 with one line per problem, each naming the
+    argument, the key, the bad value and what is allowed. Every command that runs episodes
+    applies its options here, so all do it the same way."""
+    from hexgait.config import with_arguments
+    from hexgait.reading import ConfigError
+
+    try:
+        return with_arguments(config, set_texts or (), seed)
+    except ConfigError as exc:
+        raise problems(exc) from None
+
+
+def load_run_config(path: Path | None, set_texts: list[str] | None, seed: int | None):
+    """`load_config(path)` with --set and --seed applied (`with_run_options`): (the config,
+    the overrides)."""
+    return with_run_options(load_config(path), set_texts, seed)
+
+
+def default_label(path: Path | None) -> str:
+    """A run's label when --label is not given: the config (or suite) file's stem, or
+    `default` for the embedded default."""
+    return Path(path).stem if path is not None else "default"
+
+
+def labelled(label: str | None, path: Path | None, overrides=None):
+    """The block in which the command's runs are opened: each manifest records the label
+    (--label, else `default_label(path)`) and the overrides (`runs.labelled`); a bad
+    --label exits 2 with one line."""
+    from hexgait.runs import label_problem
+    from hexgait.runs import labelled as naming
+
+    if label is not None and (problem := label_problem(label)):
+        raise fail(f"--label {label!r}: {problem}", 2)
+    return naming(label if label is not None else default_label(path), overrides)
 
 
 def progress(total: int, quiet: bool, label: str, unit: str = "recall steps"):

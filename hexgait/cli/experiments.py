@@ -11,15 +11,19 @@ import typer
 from hexgait.cli.common import (
     ConfigArg,
     ExecutorOpt,
+    LabelOpt,
     OutOpt,
     QuietOpt,
     SchedulerOpt,
+    SeedOpt,
+    SetOpt,
     ThreadsOpt,
     TimeoutOpt,
     WorkersOpt,
     fail,
     grid_run_errors,
-    load_config,
+    labelled,
+    load_run_config,
     new_app,
 )
 from hexgait.cli.common import progress as _progress
@@ -36,9 +40,10 @@ def simulate(
                                                           "video.mp4 (headless MuJoCo "
                                                           "renderer, EGL or OSMesa).")] = False,
     quiet: QuietOpt = False,
+    set_: SetOpt = None, seed: SeedOpt = None, label: LabelOpt = None,
 ) -> None:
     """Walk the robot through the config in MuJoCo (default: the paper's basic motion)."""
-    cfg = load_config(config)
+    cfg, overrides = load_run_config(config, set_, seed)
     if render:
         from hexgait.study.views.video import RenderUnavailable, gl_backend
 
@@ -48,7 +53,8 @@ def simulate(
             raise fail(f"--render: {exc}") from None
     from hexgait.study.experiments.simulate import simulate as run_simulation
 
-    with _progress(cfg.simulation.recall_steps, quiet, "simulate") as advance:
+    with _progress(cfg.simulation.recall_steps, quiet, "simulate") as advance, \
+            labelled(label, config, overrides):
         try:
             run_simulation(cfg, out, render=render, echo=typer.echo, progress=advance,
                            )
@@ -75,17 +81,23 @@ ResumeOpt = Annotated[Path | None, typer.Option(
                      "CONFIG is given: then it must be the same).")]
 
 
-def _config_or_resumed(config: Path | None, resume: Path | None):
-    """The CONFIG, or without one the config of the run folder given to --resume."""
+def _config_or_resumed(config: Path | None, resume: Path | None, set_: list[str] | None,
+                       seed: int | None, label: str | None):
+    """(the config, the overrides): the CONFIG with --set and --seed, or without one the
+    config of the run folder given to --resume (which keeps its config and label)."""
+    if resume is not None and (set_ or seed is not None or label is not None):
+        given = "--set" if set_ else "--seed" if seed is not None else "--label"
+        raise fail(f"{given}: not with --resume (the run it finishes keeps its config and "
+                   "label)", 2)
     if resume is not None and config is None:
         from hexgait.runs import MANIFEST, RunFolderError, read_manifest
         from hexgait.study.engine.records import manifest_config
 
         try:
-            return manifest_config(read_manifest(resume), str(resume / MANIFEST))
+            return manifest_config(read_manifest(resume), str(resume / MANIFEST)), {}
         except RunFolderError as exc:
             raise fail(f"--resume {resume}: {exc}", 2) from None
-    return load_config(config)
+    return load_run_config(config, set_, seed)
 
 
 def _resume_message(resume: Path | None):
@@ -101,16 +113,18 @@ def _resume_message(resume: Path | None):
 def recall(config: ConfigArg = None, out: OutOpt = Path("results"), threads: ThreadsOpt = 0,
            quiet: QuietOpt = False, executor: ExecutorOpt = "local",
            scheduler: SchedulerOpt = None, workers: WorkersOpt = None,
-           timeout: TimeoutOpt = None, resume: ResumeOpt = None) -> None:
+           timeout: TimeoutOpt = None, resume: ResumeOpt = None, set_: SetOpt = None,
+           seed: SeedOpt = None, label: LabelOpt = None) -> None:
     """Paper E1 (Fig. 5): closed-loop recall from random initial poses."""
-    cfg = _config_or_resumed(config, resume)
+    cfg, overrides = _config_or_resumed(config, resume, set_, seed, label)
     from hexgait.study.engine.executors import bind
     from hexgait.study.experiments.recall import run_recall, total_episodes
 
     with grid_run_errors("similarity.csv", _resume_message(resume)):
         run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
                       echo=None if quiet else typer.echo)
-        with _progress(total_episodes(cfg), quiet, "recall", unit="poses") as advance:
+        with _progress(total_episodes(cfg), quiet, "recall", unit="poses") as advance, \
+                labelled(label, config, overrides):
             run_recall(cfg, out, threads=threads or None, progress=advance, echo=typer.echo,
                        resume=resume, executor=run_on)
 
@@ -120,10 +134,11 @@ def sweep_sensor_errors(
     config: ConfigArg = None, out: OutOpt = Path("results"), threads: ThreadsOpt = 0,
     quiet: QuietOpt = False, executor: ExecutorOpt = "local", scheduler: SchedulerOpt = None,
     workers: WorkersOpt = None, timeout: TimeoutOpt = None, resume: ResumeOpt = None,
+    set_: SetOpt = None, seed: SeedOpt = None, label: LabelOpt = None,
 ) -> None:
     """Paper E3 and E4 (Figs. 7, 8): touch-sensor faults by count and by interval, under
     each fault model (periodic, random, burst, stuck)."""
-    cfg = _config_or_resumed(config, resume)
+    cfg, overrides = _config_or_resumed(config, resume, set_, seed, label)
     from hexgait.study.engine.executors import bind
     from hexgait.study.experiments.sensor_sweep import run_sweep, total_episodes
 
@@ -131,7 +146,8 @@ def sweep_sensor_errors(
     with grid_run_errors("episodes/", _resume_message(resume)):
         run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
                       echo=None if quiet else typer.echo)
-        with _progress(total_episodes(cfg), quiet, "sweep", unit="episodes") as advance:
+        with _progress(total_episodes(cfg), quiet, "sweep", unit="episodes") as advance, \
+                labelled(label, config, overrides):
             run_sweep(cfg, out, resume=resume, threads=threads or None, progress=advance,
                       echo=typer.echo, executor=run_on)
 
