@@ -373,7 +373,7 @@ class RunNaming:
     overrides: Mapping[str, Any] = field(default_factory=dict)
 
 
-_NAMING: ContextVar[RunNaming] = ContextVar("hexgait_run_naming", default=RunNaming())
+_NAMING: ContextVar[RunNaming | None] = ContextVar("hexgait_run_naming", default=None)
 
 #: The longest label a run may have.
 MAX_LABEL = 100
@@ -401,14 +401,14 @@ def labelled(label: str | None, overrides: Mapping[str, Any] | None = None
         raise ValueError(f"--label {label!r}: {problem}")
     token = _NAMING.set(RunNaming(label, dict(overrides or {})))
     try:
-        yield _NAMING.get()
+        yield current_naming()
     finally:
         _NAMING.reset(token)
 
 
 def current_naming() -> RunNaming:
     """The label and overrides of the enclosing `labelled` block (none: no label)."""
-    return _NAMING.get()
+    return _NAMING.get() or RunNaming()
 
 
 @contextmanager

@@ -9,7 +9,17 @@ from typing import Annotated
 
 import typer
 
-from hexgait.cli.common import OutOpt, fail, load_config, new_app, run_or_fail
+from hexgait.cli.common import (
+    LabelOpt,
+    OutOpt,
+    SeedOpt,
+    SetOpt,
+    fail,
+    labelled,
+    load_run_config,
+    new_app,
+    run_or_fail,
+)
 
 app = new_app()
 
@@ -19,6 +29,7 @@ def tune_baseline(
         "--spec", metavar="FILE", help="Tuning spec; default: configs/benchmark/tuning.yaml.",
         show_default=False)] = None,
     out: OutOpt = Path("results"),
+    label: LabelOpt = None,
 ) -> None:
     """Tune every baseline of the spec with the same budget of episodes on its training
     terrains and seeds (one grid tuner): tuning.csv, tuning.md and tuned.yaml (the record to
@@ -34,7 +45,8 @@ def tune_baseline(
         benchmark_tuning.plan_tuning(loaded)  # a bad entry: one line, before any folder
     except ConfigError as exc:
         raise fail(first_problem(exc), 2) from None
-    run_or_fail(lambda: benchmark_tuning.run_tuning(loaded, out, path, echo=typer.echo))
+    with labelled(label, spec, {}):  # the spec's own keys set every config: no --set here
+        run_or_fail(lambda: benchmark_tuning.run_tuning(loaded, out, path, echo=typer.echo))
 
 
 @app.command("rough-gaits")
@@ -50,6 +62,7 @@ def rough_gaits(
         "--terrain", help="A terrain of the table (repeat for several); default: all of "
                           "them.", show_default=False)] = None,
     out: OutOpt = Path("results"),
+    set_: SetOpt = None, seed: SeedOpt = None, label: LabelOpt = None,
 ) -> None:
     """The share of recalls per gait, the touch-against-lift readings, progress and falls of
     each config on flat and rough open ground: rough_gaits.csv, rough_gaits.md
@@ -61,5 +74,12 @@ def rough_gaits(
         raise fail(f"--terrain {unknown[0]!r}: one of {', '.join(map(repr, rough.TERRAINS))}", 2)
     chosen = {t: rough.TERRAINS[t] for t in dict.fromkeys(terrain)} if terrain else None
     named = [(str(p), p) for p in configs] if configs else rough.default_configs()
-    loaded = [(label, load_config(path)) for label, path in named]
-    run_or_fail(lambda: rough.run_rough_gaits(loaded, out, seeds, steps, chosen, echo=typer.echo))
+    loaded, overrides = [], {}
+    for name, path in named:  # --set and --seed over each config
+        config, overrides = load_run_config(path, set_, seed)
+        loaded.append((name, config))
+    # one run folder for all the configs: named after them unless --label names it
+    default = " vs ".join(Path(path).stem for _, path in named)
+    with labelled(label if label is not None else default, None, overrides):
+        run_or_fail(lambda: rough.run_rough_gaits(loaded, out, seeds, steps, chosen,
+                                                  echo=typer.echo))

@@ -10,14 +10,18 @@ import typer
 
 from hexgait.cli.common import (
     ExecutorOpt,
+    LabelOpt,
     OutOpt,
     QuietOpt,
     SchedulerOpt,
+    SeedOpt,
+    SetOpt,
     ThreadsOpt,
     TimeoutOpt,
     WorkersOpt,
     fail,
     grid_run_errors,
+    labelled,
 )
 from hexgait.cli.common import progress as _progress
 
@@ -54,6 +58,7 @@ def benchmark(
     resume: Annotated[Path | None, typer.Option("--resume", help="Finish an interrupted "
                                                                  "benchmark in this run "
                                                                  "folder.")] = None,
+    set_: SetOpt = None, seed: SeedOpt = None, label: LabelOpt = None,
 ) -> None:
     """Controllers x terrain ladders and worlds x sensor faults x seeds: success rates and
     progress with 95 % intervals per cell, and each cell against the reference controller
@@ -65,7 +70,11 @@ def benchmark(
     from hexgait.study.engine.executors import ExecutorError, bind
     from hexgait.study.experiments import benchmark as bench
 
+    overrides: dict = {}
     try:
+        if resume is not None and (set_ or seed is not None or label is not None):
+            raise fail("--set, --seed, --label: not with --resume (the run it finishes keeps "
+                       "its suite and label)", 2)
         if resume is not None and suite_file is None and not (
                 quick or seeds or goal or terrain or controller or fault):
             suite = bench.resume_suite(resume)
@@ -84,6 +93,8 @@ def benchmark(
             if goal is not None:
                 suite = replace(suite, base={**suite.base,
                                                    "experiments.grid.goal_m": goal})
+            if set_ or seed is not None:
+                suite, overrides = _with_run_options(suite, set_, seed)
     except ConfigError as exc:
         raise fail(exc.problems[0] if exc.problems else str(exc), 2) from None
     except RunFolderError as exc:
@@ -94,9 +105,24 @@ def benchmark(
     except ExecutorError as exc:
         raise fail(str(exc), 2) from None
     with _progress(bench.total_episodes(suite), quiet, "benchmark", unit="episodes") as advance, \
-            grid_run_errors("benchmark.csv", lambda exc: _resume_error(resume, exc)):
+            grid_run_errors("benchmark.csv", lambda exc: _resume_error(resume, exc)), \
+            labelled(label, suite_file, overrides):
         bench.run_benchmark(suite, out, resume=resume, threads=threads or None,
                             progress=advance, echo=typer.echo, executor=run_on)
+
+
+def _with_run_options(suite, set_: list[str] | None, seed: int | None):
+    """The suite with --set and --seed laid over its base (every cell's config), checked on
+    the base as every command checks them (`with_run_options`); a key a cell sets too stays
+    the cell's (the run checks every cell before it starts): (the suite, the overrides)."""
+    from dataclasses import replace
+
+    from hexgait.cli.common import with_run_options
+    from hexgait.config import default_config, with_overrides
+
+    base = with_overrides(default_config(), suite.base, f"{suite.source}: base")
+    _, overrides = with_run_options(base, set_, seed)
+    return replace(suite, base={**suite.base, **overrides}), overrides
 
 
 def _resume_error(resume: Path | None, exc: Exception) -> str:

@@ -11,16 +11,20 @@ import typer
 from hexgait.cli.common import (
     ConfigArg,
     ExecutorOpt,
+    LabelOpt,
     OutOpt,
     QuietOpt,
     SchedulerOpt,
+    SeedOpt,
+    SetOpt,
     ThreadsOpt,
     TimeoutOpt,
     WorkersOpt,
     fail,
     grid_run_errors,
+    labelled,
+    load_run_config,
 )
-from hexgait.cli.common import load_config as _load_config
 from hexgait.cli.common import progress as _progress
 
 app = typer.Typer(no_args_is_help=False, add_completion=False, pretty_exceptions_enable=False)
@@ -47,25 +51,28 @@ def sweep(
     resume: Annotated[Path | None, typer.Option("--resume", help="Finish an interrupted "
                                                                  "sweep in this run folder "
                                                                  "(its grid and seeds).")] = None,
+    set_: SetOpt = None, seed: SeedOpt = None, label: LabelOpt = None,
 ) -> None:
     """Sweep any config keys: every combination of the --grid values x --seeds episodes, with
     the standard metrics per episode (sweep.csv), per point with 95 % intervals (summary.csv,
     summary.md) and a figure per key."""
     from hexgait.study.experiments import grid_sweep as gridsweep
 
-    if resume is not None and (grid or config_path is not None):
-        raise fail("--resume takes the grid, seeds and config of the run it finishes; give no "
-                   "FILE or --grid with it", 2)
+    if resume is not None and (grid or config_path is not None or set_ or seed is not None
+                               or label is not None):
+        raise fail("--resume takes the grid, seeds, config and label of the run it finishes; "
+                   "give no FILE, --grid, --set, --seed or --label with it", 2)
+    overrides: dict = {}
     with grid_run_errors("sweep.csv"):
         if resume is not None:
             plan = gridsweep.resume_plan(resume)
         else:
-            base = _load_config(config_path)
+            base, overrides = load_run_config(config_path, set_, seed)
             plan = gridsweep.SweepPlan(base, gridsweep.parse_grid(grid or []), seeds,
                                        chunk_size, gridsweep.check_metrics(metric or [], base))
     total = int(len(plan.grid.points()) * plan.seeds)
     with _progress(total, quiet, "sweep", unit="episodes") as advance, \
-            grid_run_errors("sweep.csv"):
+            grid_run_errors("sweep.csv"), labelled(label, config_path, overrides):
         gridsweep.run_sweep(plan, out, resume=resume, threads=threads or None,
                             executor=executor, scheduler=scheduler, workers=workers,
                             timeout_s=timeout, progress=advance, echo=typer.echo)

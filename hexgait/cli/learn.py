@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 
 from hexgait.cli import learn_search
-from hexgait.cli.common import fail, new_app, run_or_fail
+from hexgait.cli.common import LabelOpt, SetOpt, fail, labelled, new_app, run_or_fail
 
 #: `hexgait learn ...`: a group of its own (cli/__init__.py adds it with name="learn").
 app = new_app("Learn a gait memory: from demonstration, by search, on line (docs/learning.md).")
@@ -40,6 +40,7 @@ def demo(
     runs: Annotated[Path, typer.Option("--runs", metavar="DIR",
                                        help="Parent folder of the learning's run folder.")
                     ] = Path("results"),
+    label: LabelOpt = None,
 ) -> None:
     """Learn a memory from recorded runs of any controller: each change of the commanded
     pose is a pattern (pose, touch, distance -> next pose) in the layout's code; cues that
@@ -50,9 +51,10 @@ def demo(
 
     if touch not in ("down", "sensed"):
         raise fail(f"--touch {touch!r}: one of 'down', 'sensed'", 2)
-    run_or_fail(lambda: learn_demo(run_dirs, out, layout_file=layout, runs_dir=runs,
-                                   touch=touch, stride=stride, echo=typer.echo),  # type: ignore[arg-type]
-                (DemonstrationError,))
+    with labelled(label if label is not None else Path(out).stem, None, {}):
+        run_or_fail(lambda: learn_demo(run_dirs, out, layout_file=layout, runs_dir=runs,
+                                       touch=touch, stride=stride, echo=typer.echo),  # type: ignore[arg-type]
+                    (DemonstrationError,))
 
 
 @app.command("record")
@@ -67,15 +69,18 @@ def record(
     out: Annotated[Path, typer.Option("--out", metavar="DIR",
                                       help="Parent folder of the run folders.")
                    ] = Path("results"),
+    set_: SetOpt = None, label: LabelOpt = None,
 ) -> None:
     """Record demonstrations for `learn demo`: `simulate` of the config once a seed, each
-    robot randomized as in the experiments; prints each run folder."""
-    from hexgait.cli.common import load_config
+    robot randomized as in the experiments; prints each run folder. Each demonstration's
+    config seed (key `seed`) is its seed: --first-seed .. --first-seed + --seeds - 1."""
+    from hexgait.cli.common import load_run_config
     from hexgait.study.experiments.learn_demo import record_demonstrations
 
-    loaded = load_config(config)
-    run_or_fail(lambda: record_demonstrations(loaded, range(first_seed, first_seed + seeds), out,
-                                              echo=typer.echo))
+    loaded, overrides = load_run_config(config, set_, None)
+    with labelled(label, config, overrides):
+        run_or_fail(lambda: record_demonstrations(loaded, range(first_seed, first_seed + seeds),
+                                                  out, echo=typer.echo))
 
 
 # `hexgait learn search`: its options are many, so its thin command has a file of its own

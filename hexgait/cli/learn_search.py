@@ -15,10 +15,12 @@ import typer
 
 from hexgait.cli.common import (
     ExecutorOpt,
+    LabelOpt,
     OutOpt,
     QuietOpt,
     SchedulerOpt,
     fail,
+    labelled,
     run_or_fail,
 )
 
@@ -100,6 +102,7 @@ def search(
         "--threads", metavar=_N, help="Batch-physics threads of a local chunk (0: all "
         "cores) [default: 1].", show_default=False)] = None,
     quiet: QuietOpt = False,
+    label: LabelOpt = None,
 ) -> None:
     """Learn a gait for a terrain by trial and error in simulation (CMA-ES over a phase
     table, the high lift and the cue's weight), stored beside the base memory's gaits and
@@ -136,9 +139,12 @@ def search(
                                  suite=None if suite is None else str(suite), **values)
     echo = (lambda _: None) if quiet else typer.echo
     found: list[Path] = []
-    run_or_fail(lambda: found.append(ls.run_search(
-        settings, out, save=save, executor=executor, scheduler=scheduler, workers=n_workers,
-        timeout_s=timeout_s, threads=n_threads or None, echo=echo)[0]), (ExecutorError,))
+    # the search's own options (--seed: CMA-ES's) make it reproducible from its manifest
+    with labelled(label if label is not None else terrain, None, {}):
+        run_or_fail(lambda: found.append(ls.run_search(
+            settings, out, save=save, executor=executor, scheduler=scheduler,
+            workers=n_workers, timeout_s=timeout_s, threads=n_threads or None, echo=echo)[0]),
+            (ExecutorError,))
     path = found[0]
     if quiet:
         typer.echo(str(path / "learned.yaml"))

@@ -10,7 +10,20 @@ from typing import Annotated
 
 import typer
 
-from hexgait.cli.common import ConfigArg, OutOpt, QuietOpt, fail, load_config, new_app
+from hexgait.cli.common import (
+    ConfigArg,
+    LabelOpt,
+    OutOpt,
+    QuietOpt,
+    SeedOpt,
+    SetOpt,
+    default_label,
+    fail,
+    labelled,
+    load_config,
+    new_app,
+    with_run_options,
+)
 from hexgait.cli.common import progress as _progress
 
 app = new_app()
@@ -52,10 +65,7 @@ def robustness(
     seeds: Annotated[str, typer.Option(
         "--seeds", metavar="N", help=f"Episodes (seeds 0..N-1) per condition, 1 to "
                                      f"{MAX_SEEDS}.")] = "30",
-    set_: Annotated[list[str] | None, typer.Option(
-        "--set", metavar="KEY=VALUE", help="Set a dotted config key in every config "
-                                           "(repeatable), e.g. memory.recall=nearest.",
-        show_default=False)] = None,
+    set_: SetOpt = None, seed: SeedOpt = None, label: LabelOpt = None,
     quick: Annotated[bool, typer.Option("--quick", help="3 fixed pairs instead of 15 and a "
                                                         "sampled noise table (300).")] = False,
     out: OutOpt = Path("results"), quiet: QuietOpt = False,
@@ -64,37 +74,30 @@ def robustness(
     anywhere, remembers well) for each layout: episodes.csv, noise.csv, patterns.csv,
     robustness.md and the targets as claims in the manifest."""
     n_seeds = _whole("--seeds", seeds, 1, MAX_SEEDS)
-    from hexgait.config import parse_override, with_overrides
-    from hexgait.reading import ConfigError
     from hexgait.study.experiments import robustness as rb
     from hexgait.study.experiments import robustness_run
 
     try:
         chosen = rb.parse_targets(targets)
-        overrides = dict(parse_override(text) for text in set_ or [])
     except ValueError as exc:
         raise fail(str(exc), 2) from None
-    except ConfigError as exc:
-        raise fail(exc.problems[0], 2) from None
     runs = []
     for path in configs or [None]:
-        config = load_config(path)
-        label = str(path) if path is not None else "default"
-        if overrides:
-            try:
-                config = with_overrides(config, overrides)
-            except ConfigError as exc:
-                raise fail(exc.problems[0], 2) from None
-            label += " " + " ".join(f"{k}={v}" for k, v in overrides.items())
-        runs.append((config, label))
+        config, overrides = with_run_options(load_config(path), set_, seed)
+        # the layout's name in the report: --label, else the file and the overrides
+        name = label if label is not None else str(path) if path is not None else "default"
+        if overrides and label is None:
+            name += " " + " ".join(f"{k}={v}" for k, v in overrides.items())
+        runs.append((config, name, path, overrides))
     from hexgait.gait.memory import GaitMemory
 
     results = []
-    for config, label in runs:
+    for config, name, path, overrides in runs:
         poses = len(rb.start_poses(GaitMemory.from_config(config)))
         with _progress(rb.total_recall_steps(config.simulation.recall_steps, chosen, poses), quiet,
-                       "robustness") as advance:
-            _path, result = _run(robustness_run.run_robustness, config, label, out,
+                       "robustness") as advance, labelled(label or default_label(path), path,
+                                                          overrides):
+            _path, result = _run(robustness_run.run_robustness, config, name, out,
                                  seeds=n_seeds, targets=chosen, quick=quick, progress=advance,
                                  echo=typer.echo)
         results.append(result)
@@ -111,8 +114,10 @@ def noise_table(
                                          help="Random k-subsets per pattern where there are "
                                               "more (else every one).")] = "300",
     seed: Annotated[str, typer.Option("--seed", metavar="N",
-                                      help="Seed of the random subsets.")] = "0",
+                                      help="Seed of the random subsets (no episodes are "
+                                           "run: not the config's seed).")] = "0",
     out: OutOpt = Path("results"),
+    set_: SetOpt = None, label: LabelOpt = None,
 ) -> None:
     """docs/noise_table.md: each stored cue with 0..N elements flipped, recalled, for both
     learning rules: noise.csv, noise_table.md and target 4's noise thresholds as claims."""
@@ -121,6 +126,7 @@ def noise_table(
     numbers = {key: _whole(f"--{key.replace('_', '-')}", text, *noise.LIMITS[key])
                for key, text in (("max_flips", max_flips), ("samples", samples),
                                  ("seed", seed))}
-    cfg = load_config(config)
-    _run(noise.run_noise_table, cfg, out, config_name=str(config) if config else None,
-         echo=typer.echo, **numbers)
+    cfg, overrides = with_run_options(load_config(config), set_, None)
+    with labelled(label, config, overrides):
+        _run(noise.run_noise_table, cfg, out, config_name=str(config) if config else None,
+             echo=typer.echo, **numbers)

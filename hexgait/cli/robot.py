@@ -16,9 +16,13 @@ from hexgait.cli.common import (
     CalibrationOpt,
     ConfigArg,
     HardwareOpt,
+    LabelOpt,
     OutOpt,
+    SeedOpt,
+    SetOpt,
     fail,
-    load_config,
+    labelled,
+    load_run_config,
     new_app,
     problems,
 )
@@ -129,12 +133,13 @@ def run_robot(
     hardware: HardwareOpt = None,
     calibration: CalibrationOpt = None,
     out: OutOpt = Path("results"),
+    set_: SetOpt = None, seed: SeedOpt = None, label: LabelOpt = None,
 ) -> None:
     """Walk the real robot (or a virtual one) over the link.
 
     Handshake, arm, the gait loop, and disarm to the safe stance on exit, Ctrl-C, error or
     link loss (docs/protocol.md)."""
-    cfg = load_config(config)
+    cfg, overrides = load_run_config(config, set_, seed)
     settings, cal = _load_hardware(hardware, calibration, baud=baud,
                                    link_timeout_s=link_timeout)
     port = port or settings.port
@@ -151,9 +156,10 @@ def run_robot(
         write_run_figures(folder, records, turning=turning, phase_s=cfg.simulation.phase_s)
 
     try:
-        session(cfg, settings, cal, port, steps=steps, dry_run=dry_run, out_dir=out,
-                echo=typer.echo, warn=lambda line: typer.echo(f"warning: {line}", err=True),
-                figures=figures)
+        with labelled(label, config, overrides):
+            session(cfg, settings, cal, port, steps=steps, dry_run=dry_run, out_dir=out,
+                    echo=typer.echo, warn=lambda line: typer.echo(f"warning: {line}", err=True),
+                    figures=figures)
     except KeyboardInterrupt:
         typer.echo("interrupted: the run folder keeps what was logged (status INCOMPLETE, or "
                    "FAILED when the disarm was not confirmed: see the line above)", err=True)
@@ -210,6 +216,7 @@ def virtual_robot(
     calibration: CalibrationOpt = None,
     out: OutOpt = Path("results"),
     protocol_version: Annotated[int, typer.Option("--protocol-version", hidden=True)] = 0,
+    set_: SetOpt = None, seed: SeedOpt = None, label: LabelOpt = None,
 ) -> None:
     """A simulated robot on a pty, for rehearsing run-robot without hardware.
 
@@ -225,7 +232,7 @@ def virtual_robot(
     if board == "firmware" and protocol_version:
         raise fail("--protocol-version: only with --board python (the firmware has its own)",
                    2)
-    cfg = load_config(config)
+    cfg, overrides = load_run_config(config, set_, seed)
     _, cal = _load_hardware(None, calibration)
     from hexgait.hardware import protocol as p
     from hexgait.hardware.virtual.faults import LinkFaults
@@ -289,7 +296,8 @@ def virtual_robot(
         announce()
     _sigterm_as_interrupt()
     try:
-        with open_run(out, "virtual-robot", cfg, model_path=model_file(), extra=extra) as run:
+        with labelled(label, config, overrides), \
+                open_run(out, "virtual-robot", cfg, model_path=model_file(), extra=extra) as run:
             if robot is None:
                 robot = _firmware_robot(cfg, cal, faults, elf, harness, run.path / "board")
                 announce()
