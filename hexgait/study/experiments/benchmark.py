@@ -254,12 +254,14 @@ def benchmark_experiment(suite: Suite, *, threads: int | None = None) -> Experim
         levels = level_rows(cells, suite)
         verdicts = ladder_verdicts(levels, suite)
         gaits = gait_rows(result.rows, plan, suite)
-        _write_csv(run.path / CELLS_FILE, CELL_FIELDS, cells)
+        label = str(run.manifest.get("label") or COMMAND)  # tells concatenated tables apart
+        _write_csv(run.path / CELLS_FILE, ("label", *CELL_FIELDS),
+                   [{"label": label, **cell} for cell in cells])
         text = markdown(suite, cells, levels, verdicts, gaits, [g.name for g in plan.base.gaits],
                         plan.base.experiments.grid.goal_m, result.wall_s)
         with atomic_write(run.path / REPORT_FILE) as handle:
             handle.write(text)
-        figures(run.path, suite, cells)
+        figures(run.path, suite, cells, run_label=label)
         separated = sum(1 for c in cells if c["separated"])
         run.update(confidence=CONFIDENCE, episodes=len(result.rows), levels=levels,
                    ladders=verdicts, separated_cells=separated, chunks_run=result.ran)

@@ -215,9 +215,10 @@ def markdown(grid: GridSpec, summary: Sequence[Mapping[str, Any]], metrics: Sequ
 
 
 def figures(run_dir: Path, grid: GridSpec, summary: Sequence[Mapping[str, Any]],
-            metrics: Sequence[str]) -> list[str]:
+            metrics: Sequence[str], label: str | None = None) -> list[str]:
     """sweep_<key>.png per grid key: each metric against the key's values (categorical), a
-    line per combination of the other keys, with the intervals as error bars."""
+    line per combination of the other keys, with the intervals as error bars; the run's
+    label in the title."""
     from matplotlib.figure import Figure
 
     notes = []
@@ -251,6 +252,8 @@ def figures(run_dir: Path, grid: GridSpec, summary: Sequence[Mapping[str, Any]],
             ax.grid(alpha=0.3)
             if others:
                 ax.legend(fontsize=6)
+        if label:
+            fig.suptitle(f"sweep {label}", fontsize=10)
         fig.savefig(run_dir / f"sweep_{_file_part(name)}.png", dpi=110)
     return notes
 
@@ -333,12 +336,15 @@ def sweep_experiment(plan: SweepPlan, *, threads: int | None = None,
                          check=check_world)
 
     def finish(run: Run, result: EngineResult) -> list[str]:
+        label = str(run.manifest.get("label") or COMMAND)  # tells concatenated tables apart
         summary = summary_rows(result.rows, plan.grid)
-        _write_csv(run.path / SUMMARY_FILE, summary_fields(plan.grid, result.rows), summary)
+        _write_csv(run.path / SUMMARY_FILE, ["label", *summary_fields(plan.grid, result.rows)],
+                   [{"label": label, **row} for row in summary])
         text = markdown(plan.grid, summary, plan.metrics, plan.seeds, result.wall_s, where)
+        text = text.replace("# sweep:", f"# sweep {label}:", 1)
         with atomic_write(run.path / REPORT_FILE) as handle:
             handle.write(text)
-        notes = figures(run.path, plan.grid, summary, plan.metrics)
+        notes = figures(run.path, plan.grid, summary, plan.metrics, label=label)
         run.update(confidence=CONFIDENCE, episodes=len(result.rows), chunks_run=result.ran,
                    executor=where)
         return [*notes, text, f"sweep: {len(result.rows)} episodes in {result.wall_s:.0f} s"]

@@ -150,7 +150,7 @@ def _column(sel: Sequence[dict[str, Any]], key: str, scale: float = 1.0) -> np.n
 
 
 def _bars(run_dir: Path, suite: Any, by: dict, terrains: list[str],
-          controllers: list[str]) -> None:
+          controllers: list[str], run_label: str | None = None) -> None:
     from matplotlib.figure import Figure
 
     from hexgait.study.views.plots import save_figure
@@ -190,7 +190,8 @@ def _bars(run_dir: Path, suite: Any, by: dict, terrains: list[str],
             elif key in ("success_diff", "progress_diff_m"):
                 ax.axhline(0, color="0.3", lw=0.8)
         axes[0].legend(fontsize=7, ncols=min(len(shown), 6), loc="upper center")
-        fig.suptitle(f"benchmark {suite.name}: {label}, {CONFIDENCE:.0%} intervals",
+        named = suite.name if run_label in (None, suite.name) else f"{suite.name} ({run_label})"
+        fig.suptitle(f"benchmark {named}: {label}, {CONFIDENCE:.0%} intervals",
                      fontsize=10)
         fig.tight_layout()
         save_figure(fig, run_dir / stem)
@@ -234,12 +235,14 @@ def pareto(run_dir: Path, suite: Any, by: dict, terrain: str, controllers: list[
     save_figure(fig, run_dir / PARETO_DIR / terrain)
 
 
-def figures(run_dir: Path, suite: Any, cells: Sequence[dict[str, Any]]) -> None:
+def figures(run_dir: Path, suite: Any, cells: Sequence[dict[str, Any]],
+            run_label: str | None = None) -> None:
     """benchmark_success and benchmark_progress (a panel per fault condition, bars per terrain
-    and controller with their intervals) and a Pareto figure per terrain."""
+    and controller with their intervals) and a Pareto figure per terrain; the bars' title
+    names the run's label where it is not the suite's name."""
     by = {(c["controller"], c["terrain"], c["fault"]): c for c in cells}
     terrains, controllers = list(suite.terrains), list(suite.controllers)
-    _bars(run_dir, suite, by, terrains, controllers)
+    _bars(run_dir, suite, by, terrains, controllers, run_label)
     (run_dir / PARETO_DIR).mkdir(exist_ok=True)
     for terrain in terrains:
         pareto(run_dir, suite, by, terrain, controllers)

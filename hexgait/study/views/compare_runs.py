@@ -1,7 +1,12 @@
 """`hexgait compare-runs RUN_DIR...`: several runs side by side in a new run folder.
 
-runs.csv (a row per run: command, status and every number of its summary), config_diff.csv
-(the config keys whose values differ between the runs, a column per run), deviations.csv
+Each run is named by its label (the manifest's `label`: --label, else its config file's
+stem; a run of an older hexgait without one: its folder's name), and two runs with the
+same label by the label and their folder's name (`run_labels`).
+
+runs.csv (a row per run: its folder, label, command, status and every number of its
+summary), config_diff.csv (the config keys whose values differ between the runs, a column
+per run folder), deviations.csv
 (each run's torso path against the first's, with the measures of `compare`:
 `deviation.time_aligned` and `deviation.path_distance`), trajectories.png/.svg (the paths
 overlaid on the first run's world), similarity.png/.svg (the runs with recalls) and
@@ -42,12 +47,22 @@ def config_differences(runs: Sequence[RunData]) -> list[dict[str, Any]]:
             for k in keys if len({json.dumps(f.get(k), default=str) for f in flat}) > 1]
 
 
+def run_labels(runs: Sequence[RunData]) -> list[str]:
+    """Each run's name in the tables, legends and titles: its manifest's label (none: the
+    folder's name); a label that two runs share gets the folder's name added, so every name
+    is different."""
+    labels = [label if isinstance(label := r.manifest.get("label"), str) and label.strip()
+              else r.folder.name for r in runs]
+    return [f"{label} ({r.folder.name})" if labels.count(label) > 1 else label
+            for label, r in zip(labels, runs, strict=True)]
+
+
 def summary_rows(runs: Sequence[RunData]) -> list[dict[str, Any]]:
     rows = []
-    for r in runs:
+    for r, label in zip(runs, run_labels(runs), strict=True):
         numbers = {k: v for k, v in flatten(r.summary).items()
                    if isinstance(v, int | float | str | bool) or v is None}
-        rows.append({"run": r.folder.name, "command": r.command,
+        rows.append({"run": r.folder.name, "label": label, "command": r.command,
                      "status": r.manifest.get("status"), "seed": r.manifest.get("seed"),
                      **numbers})
     return rows
@@ -65,8 +80,8 @@ def deviation_rows(runs: Sequence[RunData]) -> list[dict[str, Any]]:
     """Each run's torso path against the first's (blank where either has none)."""
     reference = _walked(runs[0])
     rows = []
-    for r in runs:
-        row: dict[str, Any] = {"run": r.folder.name}
+    for r, label in zip(runs, run_labels(runs), strict=True):
+        row: dict[str, Any] = {"run": r.folder.name, "label": label}
         path = _walked(r)
         if reference is not None and path is not None:
             try:
@@ -93,10 +108,6 @@ def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
         writer.writerows(rows)
 
 
-def _label(run: RunData) -> str:
-    return f"{run.command} {run.folder.name.rsplit('-', 1)[-1]}"
-
-
 def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results", *,
                  echo: Callable[[str], None] = print,
                  progress: Callable[[int], None] | None = None) -> Path:
@@ -119,11 +130,13 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
         _write_csv(run.path / "runs.csv", table)
         _write_csv(run.path / "config_diff.csv", diffs)
         _write_csv(run.path / "deviations.csv", deviations)
-        paths = {_label(r): p for r in runs if (p := _walked(r)) is not None}
+        name = dict(zip((r.folder for r in runs), run_labels(runs), strict=True))
+        paths = {name[r.folder]: p for r in runs if (p := _walked(r)) is not None}
         if paths:
             first = runs[0].config
             plots.save_figure(plots.top_view_figure(
-                first.world.obstacles, paths, title=f"{len(paths)} runs (world of the first)",
+                first.world.obstacles, paths,
+                title=f"{' vs '.join(paths)} (world of {name[runs[0].folder]})",
                 heading_deg=first.start.heading_deg), run.path / "trajectories")
         with_recalls = [r for r in runs if "trajectory" in r.tables]
         if with_recalls:
@@ -133,7 +146,7 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
             for r in with_recalls:
                 rows = r.trajectory
                 plots.similarity_axes(ax, rows["step"].tolist(),
-                                      (100 * rows["similarity"]).tolist(), label=_label(r),
+                                      (100 * rows["similarity"]).tolist(), label=name[r.folder],
                                       low=low)
             fig.tight_layout()
             plots.save_figure(fig, run.path / "similarity")
@@ -142,17 +155,17 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
             fig, axes = plots._subplots(len(with_gait), 1, squeeze=False, sharex=True,
                                         figsize=(8, 2.6 * len(with_gait)))
             for r, ax in zip(with_gait, axes[:, 0], strict=True):
-                plots.run_gait_diagram(r, title=_label(r), ax=ax)
+                plots.run_gait_diagram(r, title=name[r.folder], ax=ax)
             plots.save_figure(fig, run.path / "gait")
         run.update(summary={"runs": table, "deviations": deviations,
                             "config_differences": len(diffs)})
     for row in deviations:
         if "time_aligned_mean_m" in row:
-            echo(f"{row['run']}: mean deviation from the first {_cm(row['time_aligned_mean_m'])},"
+            echo(f"{row['label']}: mean deviation from the first {_cm(row['time_aligned_mean_m'])},"
                  f" final {_cm(row['time_aligned_final_m'])}, path shape "
                  f"{_cm(row['path_distance_mean_m'])}")
         else:
-            echo(f"{row['run']}: {row.get('note', '')}")
+            echo(f"{row['label']}: {row.get('note', '')}")
     echo(f"{len(diffs)} config key(s) differ" + (": " + ", ".join(d["key"] for d in diffs[:6])
                                                   + (" ..." if len(diffs) > 6 else "")
                                                   if diffs else ""))
