@@ -270,7 +270,7 @@ def test_a_grid_key_that_is_a_column_is_namespaced_and_rows_sort_as_numbers(tmp_
     assert [(r["grid.seed"], int(r["seed"])) for r in rows] == [
         (g, s) for g in ("5", "7") for s in range(11)]
     summary = (run_dir / "summary.csv").read_bytes().decode().split("\r\n", 1)[0].split(",")
-    assert summary[0] == "grid.seed"
+    assert summary[:2] == ["label", "grid.seed"]
     assert check_run(run_dir) == (0, [])
 
 
