@@ -16,8 +16,8 @@ import hexgait
 
 # -- 1. an episode in memory: no files ----------------------------------------------------------
 config = hexgait.default_config()
-short = config.model_copy(update={"simulation": config.simulation.model_copy(
-    update={"recall_steps": 30})})
+# one dotted key changed, checked as a config file is (what `--set KEY=VALUE` does)
+short = hexgait.with_overrides(config, {"simulation.recall_steps": 30})
 result = hexgait.run_episode(short)
 print(f"in memory: {len(result.records)} recalls, first turn at recall "
       f"{result.summary.first_turn_step}, walked {result.summary.distance_walked_m:.2f} m")

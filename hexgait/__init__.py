@@ -2,7 +2,8 @@
 simulation and on hardware.
 
 For notebooks (docs/seeing.md): `hexgait.load_run(path)`, `hexgait.run_episode(config)`,
-`hexgait.load_config(path)`, `hexgait.plots` (figure functions). They are imported on first
+`hexgait.load_config(path)`, `hexgait.with_overrides(config, {"dotted.key": value})`,
+`hexgait.plots` (figure functions). They are imported on first
 use, so `import hexgait` stays light (no numba, mujoco, matplotlib or pandas)."""
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ _LAZY = {
     "run_episode": ("hexgait.study.experiments.simulate", "run_episode"),
     "load_config": ("hexgait.config", "load_config"),
     "default_config": ("hexgait.config", "default_config"),
+    "with_overrides": ("hexgait.config", "with_overrides"),
     "plots": ("hexgait.study.views.plots", None),
 }
 

@@ -243,3 +243,14 @@ def test_a_run_without_label_is_named_after_its_config_file():
 
     assert default_label(Path("configs/robust/walsh63.yaml")) == "walsh63"
     assert default_label(None) == "default"
+
+
+def test_the_notebook_tour_changes_a_key_with_with_overrides():
+    import hexgait
+
+    text = (Path(__file__).parents[1] / "examples" / "notebook_tour.py").read_text()
+    assert "model_copy" not in text
+    assert 'hexgait.with_overrides(config, {"simulation.recall_steps": 30})' in text
+    short = hexgait.with_overrides(hexgait.default_config(), {"simulation.recall_steps": 30})
+    assert short.simulation.recall_steps == 30
+    assert short.simulation.phase_s == hexgait.default_config().simulation.phase_s
