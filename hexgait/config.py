@@ -71,9 +71,14 @@ Extent = Annotated[Float, Field(gt=0.0, le=100.0)]
 
 
 class MemoryConfig(FrozenModel):
+    #: The learning rule: the orthogonal method (the paper's) or correlation learning
+    #: (docs/associatron.md).
     learning: Literal["orthogonal", "correlation"] = "orthogonal"
+    #: Set the memory matrix's diagonal to 0 after learning.
     zero_diagonal: Flag = False
+    #: Singular values below this (relative) count as zero in the orthogonal method.
     tolerance: Annotated[Float, Field(ge=0.0, le=0.5)] = 1e-9
+    #: The most iterations of one recall (1: one-step recall).
     max_recall_steps: Annotated[Int, Field(ge=1, le=1000)] = 20
     # iterated: x <- phi(M x) from the cue (the paper's); clamped: the sensed (known) elements
     # are held at their cue values after every update; nearest: not an Associatron but the
@@ -82,10 +87,15 @@ class MemoryConfig(FrozenModel):
 
 
 class AngleTable(FrozenModel):
+    #: The lift angle of a lifted leg (states U*).
     lift_up_deg: Angle
+    #: The lift angle of a leg on the ground (states D*).
     lift_down_deg: Angle
+    #: The swing angle of a leg forward (states *F).
     swing_front_deg: Angle
+    #: The swing angle of a leg back (states *B).
     swing_back_deg: Angle
+    #: Half the band around each joint's midpoint read as 0 when an angle is encoded.
     deadband_deg: Annotated[Float, Field(ge=0.0, le=45.0)]
     #: A third lift level for gait states HF, HB (high stepping); null: none. Variables of
     #: joint `lift_high` read a lift above the midpoint of lift_up_deg and this as +1.
@@ -96,13 +106,21 @@ class VariableConfig(FrozenModel):
     #: lift_high: the lift joints again, read against the midpoint of lift_up_deg and
     #: lift_high_deg (+1: lifted high), so a code can tell a high step from a normal one
     joint: Literal["lift", "swing", "lift_high"]
+    #: The legs whose joint it carries, each with its sign (1 or -1): the variable reads
+    #: the joint's side of its midpoint times the sign.
     legs: dict[LegName, Sign]
 
 
 class SegmentConfig(FrozenModel):
+    #: The segment's name (unique).
     name: Identifier
+    #: What it encodes: joint angles, touch, distance, mismatch (touch against the commanded lift,
+    #: docs/rough.md) or side (the turn's side, docs/irregular_turn.md).
     kind: Literal["angles", "touch", "distance", "mismatch", "side"]
+    #: Angles only: the current pose or the next one (the part the memory completes).
     time: Literal["current", "next"] = "current"
+    #: Distance only, needed there: the distance code's thresholds, each element -1 nearer than its
+    #: threshold, else +1.
     thresholds_m: Annotated[tuple[Annotated[Float, Field(gt=0.0, le=10.0)], ...],
                             Field(max_length=64)] | None = None
     #: Touch only. null: one element a foot (+1 touching). A list: one element per group, the
@@ -128,15 +146,24 @@ class LayoutConfig(FrozenModel):
     angles: AngleTable
     #: At most 12: each variable carries at least one of the 12 joints, each joint one variable.
     variables: Annotated[dict[Identifier, VariableConfig], Field(max_length=12)]
+    #: The angle code's elements, each the product of the signs of its variables (docs/patterns.md).
     angle_code: Annotated[tuple[Annotated[tuple[Identifier, ...], Field(max_length=12)], ...],
                           Field(max_length=64)]
+    #: The pattern's segments in order: exactly one each of current angles, touch, distance and next
+    #: angles (last); at most one mismatch and one side.
     segments: Annotated[tuple[SegmentConfig, ...], Field(max_length=16)]
 
 
 class GaitConfig(FrozenModel):
+    #: The gait's name (turn_left, forward ...).
     name: Name
+    #: The name of each phase's stored pattern (unique across gaits).
     patterns: Annotated[tuple[Name, ...], Field(max_length=32)]
+    #: The distance stored with the gait's patterns: a turning gait below the distance code's
+    #: largest threshold, a walking gait above.
     distance_m: Annotated[Float, Field(gt=0.0, le=10.0)]
+    #: Per leg L1..R3, its state in each phase: UF, UB, DF, DB (up or down, front or back); HF, HB
+    #: lifted to layout.angles.lift_high_deg.
     legs: dict[LegName, Annotated[tuple[LegState, ...], Field(max_length=32)]]
     #: Mismatched feet stored with this gait (the mismatch segment's count): 0 on flat
     #: ground; a rough-ground gait stores what the sensors report there (docs/rough.md).
@@ -155,8 +182,11 @@ class GaitConfig(FrozenModel):
 
 
 class ObstacleConfig(FrozenModel):
+    #: World x and y of the box's centre.
     center: Pair
+    #: The box's sides along x and y (its height: simulation.obstacle_height_m).
     size: tuple[Extent, Extent]
+    #: The box's rotation about the vertical.
     yaw_deg: Heading = 0.0
 
 
@@ -205,21 +235,37 @@ class PatchConfig(FrozenModel):
     path, at the level the patch before it left. Feature sizes left null follow difficulty
     (null: the course's)."""
 
+    #: The patch's ground: flat, heightfield, steps, blocks or gapped.
     kind: TerrainKind
+    #: The patch's length along the path.
     length_m: Annotated[Float, Field(gt=0.0, le=20.0)]
+    #: Its feature sizes left null follow this (null: the course's difficulty).
     difficulty: Annotated[Float, Field(ge=0.0, le=1.0)] | None = None
+    #: As world.terrain.resolution_m, for this patch.
     resolution_m: Resolution | None = None
+    #: As world.terrain.amplitude_m, for this patch.
     amplitude_m: Length | None = None
+    #: As world.terrain.feature_m, for this patch.
     feature_m: Span | None = None
+    #: As world.terrain.bump_m, for this patch.
     bump_m: Length | None = None
+    #: As world.terrain.rise_m, for this patch.
     rise_m: Length | None = None
+    #: As world.terrain.run_m, for this patch.
     run_m: Span | None = None
+    #: As world.terrain.count, for this patch.
     count: StepCount | None = None
+    #: As world.terrain.direction, for this patch.
     direction: Literal["up", "down"] | None = None
+    #: As world.terrain.block_m, for this patch.
     block_m: Tile | None = None
+    #: As world.terrain.block_height_m, for this patch.
     block_height_m: Length | None = None
+    #: As world.terrain.gap_m, for this patch.
     gap_m: Length | None = None
+    #: As world.terrain.tile_m, for this patch.
     tile_m: Tile | None = None
+    #: As world.terrain.gap_depth_m, for this patch.
     gap_depth_m: Span | None = None
 
 
@@ -227,30 +273,52 @@ class TerrainConfig(FrozenModel):
     """The ground (docs/terrain.md). Feature sizes left null follow `difficulty`, scaled to the
     robot's leg length; a value given wins."""
 
+    #: The ground (docs/terrain.md); a key of another kind left set is an error.
     kind: TerrainKind = "flat"
     seed: Annotated[Int, Field(ge=0, le=2**32 - 1)] | None = None  # null: from config.seed
+    #: Every feature size left null follows it, in leg lengths (docs/terrain.md's table).
     difficulty: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.5
+    #: World x and y of the terrain's centre.
     center: Pair = (0.0, 0.0)
+    #: The terrain's extent along x and y.
     size_m: tuple[Annotated[Float, Field(gt=0.0, le=40.0)],
                   Annotated[Float, Field(gt=0.0, le=40.0)]] = (4.0, 4.0)
     heading_deg: Heading | None = None  # the features' direction; null: start.heading_deg
+    #: steps, gapped, mixed: where the features start ahead of the start (null: 0.3; mixed: 0).
     start_m: Annotated[Float, Field(ge=-20.0, le=20.0)] | None = None
+    #: heightfield: the sample spacing (null: the foot radius / 2); at most 4,000,000 samples.
     resolution_m: Resolution | None = None
+    #: heightfield: the smooth relief's amplitude.
     amplitude_m: Length | None = None
+    #: heightfield: the relief's feature size.
     feature_m: Span | None = None
+    #: heightfield: the bumps' height.
     bump_m: Length | None = None
+    #: steps: each step's rise.
     rise_m: Length | None = None
+    #: steps: each step's run (depth).
     run_m: Span | None = None
+    #: steps: how many steps (null: 5).
     count: StepCount | None = None
+    #: steps: up or down (null: up).
     direction: Literal["up", "down"] | None = None
+    #: slope: the incline.
     slope_deg: Annotated[Float, Field(ge=-45.0, le=45.0)] | None = None
+    #: blocks: each block's side; at most 5,000 boxes.
     block_m: Tile | None = None
+    #: blocks: the largest block height.
     block_height_m: Length | None = None
+    #: gapped: each gap's width.
     gap_m: Length | None = None
+    #: gapped: each tile's side between gaps.
     tile_m: Tile | None = None
+    #: gapped: how deep the gaps are.
     gap_depth_m: Span | None = None
+    #: file: a .npy or grayscale .png height map, 2..4096 samples a side.
     path: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
+    #: file: the height of the map's highest value.
     elevation_m: Span | None = None
+    #: mixed: the course's patches in order (docs/terrain.md, "Mixed courses").
     patches: Annotated[tuple[PatchConfig, ...], Field(max_length=MAX_PATCHES)] | None = None
 
 
@@ -271,13 +339,19 @@ class ObstacleFieldConfig(FrozenModel):
     uniform in the region (path frame), each side uniform in size_m, yaw uniform in yaw_deg
     (from the start heading); a box reaching into a clear disc is drawn again."""
 
+    #: How many boxes.
     count: Annotated[Int, Field(ge=1, le=MAX_FIELD_BOXES)] = 10
     seed: Annotated[Int, Field(ge=0, le=2**32 - 1)] | None = None  # null: from config.seed
+    #: [low, high] of the boxes' centres along the start heading (path frame).
     along_m: tuple[PathCoordinate, PathCoordinate] = (0.3, 2.0)
+    #: [low, high] of the boxes' centres across it (to the left).
     across_m: tuple[PathCoordinate, PathCoordinate] = (-0.5, 0.5)
+    #: [low, high] of each box side.
     size_m: tuple[Annotated[Float, Field(gt=0.0, le=5.0)],
                   Annotated[Float, Field(gt=0.0, le=5.0)]] = (0.05, 0.15)
+    #: [low, high] of each box's yaw from the start heading.
     yaw_deg: tuple[Heading, Heading] = (-90.0, 90.0)
+    #: No box reaches into this disc around the start.
     clear_start_m: Radius = 0.3
     clear_goal_m: Radius | None = None  # null: boxes may stand on the goal
 
@@ -286,10 +360,15 @@ class WallConfig(FrozenModel):
     """A long thin box from from_m to to_m (path frame), with an optional opening of
     opening_m centred at the fraction opening_at of its length."""
 
+    #: One end of the wall in the start's path frame (along, across).
     from_m: PathPoint
+    #: The other end.
     to_m: PathPoint
+    #: The wall's thickness.
     thickness_m: Thickness = 0.02
+    #: The opening's width (0: none).
     opening_m: Annotated[Float, Field(ge=0.0, le=40.0)] = 0.0
+    #: Where the opening is centred, as a fraction of the wall's length.
     opening_at: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.5
 
 
@@ -297,26 +376,37 @@ class CorridorConfig(FrozenModel):
     """Two walls width_m apart (inner faces) along the path, from start_m for length_m, their
     centre line offset_m to the left; optionally turning by bend_deg at bend_at_m."""
 
+    #: The distance between the walls' inner faces.
     width_m: Annotated[Float, Field(gt=0.0, le=10.0)] = 0.5
+    #: Where the corridor starts along the path.
     start_m: PathCoordinate = 0.0
+    #: Its length along the path.
     length_m: Annotated[Float, Field(gt=0.0, le=40.0)] = 2.0
+    #: Its centre line's offset to the left of the path.
     offset_m: PathCoordinate = 0.0
     bend_at_m: Annotated[Float, Field(gt=0.0, le=40.0)] | None = None  # null: straight
+    #: The bend's angle (needs bend_at_m).
     bend_deg: Annotated[Float, Field(ge=-90.0, le=90.0)] = 0.0
+    #: The walls' thickness.
     thickness_m: Thickness = 0.02
 
 
 class WorldConfig(FrozenModel):
+    #: Boxes on the floor: their centre (world x y, m), size and yaw.
     obstacles: Annotated[tuple[ObstacleConfig, ...], Field(max_length=100)] = ()
     terrain: TerrainConfig = TerrainConfig()
     #: Generated boxes (hexgait.sim.worlds), joining `obstacles` when the model is built.
     obstacle_field: ObstacleFieldConfig | None = None
+    #: Long thin boxes in the start's path frame, each optionally with an opening.
     walls: Annotated[tuple[WallConfig, ...], Field(max_length=MAX_WALLS)] = ()
+    #: Two walls along the path; null: none.
     corridor: CorridorConfig | None = None
 
 
 class StartConfig(FrozenModel):
+    #: The torso's world x and y at the start.
     position: Pair = (0.0, 0.0)
+    #: The start heading (180: towards -x, the default box).
     heading_deg: Heading = 180.0
     #: "home" (the model's keyframe) or the name of a stored pattern whose current pose the
     #: robot starts in.
@@ -324,15 +414,21 @@ class StartConfig(FrozenModel):
 
 
 class TouchSensorConfig(FrozenModel):
+    #: A foot's switch closes at this normal force.
     on_n: Annotated[Float, Field(gt=0.0, le=100.0)] = 0.5
+    #: It opens again below this (hysteresis; below on_n).
     off_n: Annotated[Float, Field(ge=0.0, le=100.0)] = 0.2
 
 
 class DistanceSensorConfig(FrozenModel):
+    #: The sensor's output noise (sd).
     noise_v: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.02
+    #: Its measuring period (GP2Y0A21YK: 38 ms).
     period_s: Annotated[Float, Field(ge=0.001, le=1.0)] = 0.038
+    #: [near, far]: the range it reads; outside it, nothing (inf).
     window_m: tuple[Annotated[Float, Field(gt=0.0, le=5.0)],
                     Annotated[Float, Field(gt=0.0, le=5.0)]] = (0.10, 0.80)
+    #: A near reading is held this long (0: not held).
     hold_s: Annotated[Float, Field(ge=0.0, le=60.0)] = 0.0
 
 
@@ -345,9 +441,11 @@ FAULT_MODELS: tuple[FaultModel, ...] = ("periodic", "random", "burst", "stuck")
 
 
 class TouchFaultConfig(FrozenModel):
+    #: How faults are timed (docs/experiments.md).
     model: FaultModel = "periodic"
     reversed: Annotated[Int, Field(ge=0, le=6)] = 0  # how many sensors a fault hits
     interval_steps: Annotated[Int, Field(ge=1, le=10000)] = 1  # the model's n
+    #: null: the reversed sensors drawn at random; or these legs (as many as reversed).
     legs: Annotated[tuple[LegName, ...], Field(max_length=6)] | None = None
 
 
@@ -355,8 +453,11 @@ class DistanceFaultConfig(FrozenModel):
     """Faults of the distance sensor, per recall: a reading lost (reads as nothing, inf) or
     a spurious near reading. Off by default."""
 
+    #: Probability per recall that a reading is lost (reads as nothing).
     dropout_rate: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.0
+    #: Probability per recall of a spurious near reading.
     spurious_rate: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.0
+    #: The distance a spurious reading reports.
     spurious_m: Annotated[Float, Field(gt=0.0, le=5.0)] = 0.15
 
 
@@ -378,33 +479,52 @@ class RandomizationConfig(FrozenModel):
 
     in_experiments: Flag = True  # recall and sweep-sensor-errors episodes
     in_simulate: Flag = False  # hexgait simulate: the nominal robot unless asked
+    #: Sd of the start's x and y.
     start_position_m: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.02
+    #: Sd of the start heading.
     start_heading_deg: Annotated[Float, Field(ge=0.0, le=45.0)] = 3.0
+    #: Sd of each joint's start angle.
     joint_angle_deg: Annotated[Float, Field(ge=0.0, le=30.0)] = 2.0
+    #: Relative spread of each servo's speed.
     servo_speed_spread: Spread = 0.05
+    #: Relative spread of each servo's gain.
     servo_gain_spread: Spread = 0.10
     friction_spread: Spread = 0.10  # the feet's sliding friction (it wins over the floor's)
     touch_threshold_spread: Spread = 0.10  # each foot's on and off thresholds together
 
 
 class SimulationConfig(FrozenModel):
+    #: Recalls (control steps) of one episode.
     recall_steps: Annotated[Int, Field(ge=1, le=100000)] = 120
+    #: Seconds a recalled pose is held: the control period (with controller.kind cpg:
+    #: controller.cpg.control_period_s).
     phase_s: Annotated[Float, Field(ge=0.001, le=10.0)] = 0.3
+    #: MuJoCo's physics step.
     timestep_s: Annotated[Float, Field(ge=1e-4, le=0.01)] = 0.002
+    #: Physics steps per control chunk.
     control_substeps: Annotated[Int, Field(ge=1, le=100)] = 5
+    #: The servos' top speed.
     servo_speed_deg_s: Annotated[Float, Field(ge=1.0, le=5000.0)] = 428.0
+    #: Seconds the robot settles in its start pose before the first recall.
     settle_s: Annotated[Float, Field(ge=0.0, le=10.0)] = 0.5
+    #: A torso tilted more than this has fallen.
     fall_tilt_deg: Annotated[Float, Field(gt=0.0, le=180.0)] = 45.0
+    #: The obstacles' height.
     obstacle_height_m: Annotated[Float, Field(gt=0.0, le=10.0)] = 0.4
+    #: The torso path is sampled this often.
     path_every_s: Annotated[Float, Field(ge=0.001, le=10.0)] = 0.02
 
 
 class RecallExperimentConfig(FrozenModel):
     """Paper E1 (section 4.1, Fig. 5): recall from many random initial poses."""
 
+    #: Random initial poses, an episode each.
     poses: Annotated[Int, Field(ge=1, le=100000)] = 100
+    #: Recalls per episode.
     steps: Annotated[Int, Field(ge=1, le=100000)] = 30
+    #: The claim: the gait is reached within this many recalls.
     within_steps: Annotated[Int, Field(ge=1, le=100000)] = 10
+    #: The height the robot is dropped from into its pose.
     drop_m: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.05
     #: The paper's section 4.1 has no obstacle (it is set in 4.2); with one, the walk meets
     #: the obstacle and the switch's "incomplete" recalls (docs/patterns.md) enter the curve.
@@ -417,21 +537,28 @@ class SweepExperimentConfig(FrozenModel):
     """Paper E3 and E4 (section 4.3, Figs. 7 and 8): touch-sensor faults by count and by
     interval, under each fault model."""
 
+    #: The fault models swept side by side.
     fault_models: Annotated[tuple[FaultModel, ...], Field(min_length=1, max_length=4)] = \
         FAULT_MODELS  # swept side by side
 
+    #: E3's counts of reversed sensors; must include 0 (the basic motion).
     counts: Annotated[tuple[Annotated[Int, Field(ge=0, le=6)], ...],
                       Field(max_length=64)] = (0, 1, 2, 3, 4, 5, 6)
+    #: E4's intervals (the model's n).
     intervals: Annotated[tuple[Annotated[Int, Field(ge=1, le=10000)], ...],
                          Field(max_length=64)] = (1, 2, 3, 5, 10, 20)
     #: E3's faults hit every n-th recall (the model's n); 1: every recall.
     count_interval: Annotated[Int, Field(ge=1, le=10000)] = 1
+    #: E4's count of reversed sensors.
     interval_count: Annotated[Int, Field(ge=1, le=6)] = 2
+    #: Randomized episodes per condition.
     seeds: Annotated[Int, Field(ge=1, le=10000)] = 30
     #: None: the reversed sensors are drawn at random each time; or fixed legs for every
     #: condition (the first k of this list are reversed).
     fixed_legs: Annotated[tuple[LegName, ...], Field(max_length=6)] | None = None
+    #: The claim: the deviation's Spearman rank correlation with the count at least this.
     min_rank_correlation: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.7
+    #: Episodes per lockstep batch (a chunk).
     batch_episodes: Annotated[Int, Field(ge=1, le=1000)] = 60
 
 
@@ -445,6 +572,7 @@ class GridExperimentConfig(FrozenModel):
     #: The goal region of `reached_goal`: a disc of goal_radius_m around goal_point (world
     #: x y, m; null: the point goal_m ahead of the torso's start along its start heading).
     goal_point: Pair | None = None
+    #: The goal region's radius around goal_point.
     goal_radius_m: Annotated[Float, Field(gt=0.0, le=10.0)] = 0.15
     #: With touch faults, run each seed's fault-free twin in the same batch to measure
     #: `deviation_m`; false halves a faulty point's cost (the benchmark compares controllers
@@ -481,6 +609,7 @@ class CpgControllerConfig(FrozenModel):
     control_period_s: Annotated[Float, Field(ge=0.001, le=10.0)] = 0.05
 
     # tuned once (scripts/tune_baselines.py, docs/controllers.md), then frozen:
+    #: The distance rule: turn while the reading is below this.
     turn_below_m: TurnBelow = 0.35
     period_s: Annotated[Float, Field(ge=0.1, le=10.0)] = 0.45  # one step cycle
     duty: Annotated[Float, Field(ge=0.3, le=0.9)] = 0.5  # stance share of the cycle
@@ -498,6 +627,8 @@ class ControllerConfig(FrozenModel):
     """Which controller chooses the next joint targets: the Associatron's memory or one of
     the baselines (docs/controllers.md)."""
 
+    #: associatron (the memory), or a baseline: tripod or cpg (docs/controllers.md); a baseline
+    #: needs a walking and a turning gait.
     kind: Literal["associatron", "tripod", "cpg"] = "associatron"
     tripod: TripodControllerConfig = TripodControllerConfig()
     cpg: CpgControllerConfig = CpgControllerConfig()
@@ -512,17 +643,21 @@ class TouchTrustConfig(FrozenModel):
     foot that reads otherwise disagrees. Rates are exponential averages over a window of
     recalls (weight 1 / window each recall)."""
 
+    #: Switch the touch-trust stage on (docs/irregular_touch.md).
     enabled: Flag = False
     #: window (recalls) of each foot's disagreement rate; a foot whose rate reaches
     #: distrust_above is masked (read as expected) until it falls to trust_below: a switch
     #: reversed for good disagrees in both phases, every cycle
     leg_window: Annotated[Int, Field(ge=1, le=100)] = 8
+    #: A foot whose disagreement rate reaches this is masked (at least trust_below).
     distrust_above: Annotated[Float, Field(gt=0.0, le=1.0)] = 0.75
+    #: A masked foot is trusted again once its rate falls to this.
     trust_below: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.5
     #: window (recalls) of the disagreements per recall of the trusted feet; above
     #: noise_above the switches are noise (reversals drawn afresh each recall disagree on
     #: about two feet a recall, rough ground on about one) and nothing passes
     noise_window: Annotated[Int, Field(ge=1, le=100)] = 4
+    #: Disagreements a recall above which the switches are noise.
     noise_above: Annotated[Float, Field(gt=0.0, le=6.0)] = 1.6
     #: its value at the start of an episode: above noise_above, the switches are trusted
     #: only once they have read consistently for a few recalls
@@ -533,6 +668,7 @@ class TouchTrustConfig(FrozenModel):
     #: a recall is evidence of ground higher than the step when 1..lifted_max trusted lifted
     #: feet touch while at most stance_free_max trusted standing feet read free
     lifted_max: Annotated[Int, Field(ge=1, le=6)] = 2
+    #: At most this many trusted standing feet may read free in a recall of evidence.
     stance_free_max: Annotated[Int, Field(ge=0, le=6)] = 1
     #: a confirmation needs, among its recalls of evidence, one where at least
     #: stance_free_min standing feet other than unloaded_feet read free: on flat ground the
@@ -540,10 +676,12 @@ class TouchTrustConfig(FrozenModel):
     #: only another free foot beside the touching lifted one says what one reversed switch
     #: cannot
     stance_free_min: Annotated[Int, Field(ge=0, le=6)] = 0
+    #: The feet that may carry no load while standing (not counted by stance_free_min).
     unloaded_feet: Annotated[tuple[LegName, ...], Field(max_length=6)] = ("L3", "R3")
     #: the mismatch passes once confirm_count of the last confirm_window recalls were
     #: evidence (a real contact recurs over swings, a random reversal seldom does) ...
     confirm_window: Annotated[Int, Field(ge=1, le=32)] = 4
+    #: Recalls of evidence among the last confirm_window (at most confirm_window).
     confirm_count: Annotated[Int, Field(ge=1, le=32)] = 2
     #: ... and keeps passing (mismatch code of one foot) for hold recalls after the last
     #: confirmed one: the rough gait's hysteresis, which the linear memory lacks
@@ -572,6 +710,7 @@ class TurnSenseConfig(FrozenModel):
     past the nearest point seen, then walks. The stage writes the side and the distance code
     into the cue: the memory recalls the gait."""
 
+    #: Switch the sensed turn on (needs a side segment and gaits of side 1 and -1).
     enabled: Flag = False
     #: A reading nearer than this (m) starts a turn, or keeps the turn from ending.
     near_m: Annotated[Float, Field(gt=0.0, le=5.0)] = 0.30
@@ -591,6 +730,7 @@ class TurnSenseConfig(FrozenModel):
     half_width_m: Annotated[Float, Field(gt=0.0, le=2.0)] = 0.20
     #: Turning recalls after the beam cleared: at least this many, at most max_margin_steps.
     min_margin_steps: Annotated[Int, Field(ge=0, le=200)] = 1
+    #: The most turning recalls after the beam cleared (at least min_margin_steps).
     max_margin_steps: Annotated[Int, Field(ge=0, le=200)] = 12
     #: Recalls after a turn in which a new near reading turns to the same side again (the
     #: obstacle is still being passed: no dithering). 0: every turn starts at first_side.
@@ -598,6 +738,7 @@ class TurnSenseConfig(FrozenModel):
     #: A sweep after this many recalls of walking (0: never): the one beam looks beside the
     #: path, `sweep_steps` turning recalls to the left, twice that to the right, and back.
     sweep_every: Annotated[Int, Field(ge=0, le=10000)] = 0
+    #: Turning recalls of a sweep to the left (twice that to the right, and back).
     sweep_steps: Annotated[Int, Field(ge=1, le=50)] = 3
     #: Sweep only if the beam read something (a finite reading, inside its window) in the
     #: last this many recalls: on open ground it then never sweeps. 0: sweep regardless.
@@ -618,7 +759,12 @@ class OnlineLearningConfig(FrozenModel):
     instead and [a cue | the teacher's next pose] is added to the memory (Greville's update,
     `gait.online`). Off by default (`teacher: null`)."""
 
+    #: null: no learning while walking; tripod: where the memory does not know the sensed situation,
+    #: the tripod's command is walked and a pattern added (docs/online.md). Needs controller.kind
+    #: associatron and orthogonal memory.
     teacher: Literal["tripod"] | None = None
+    #: The teacher steps in where no stored pattern agrees with this share of the sensed cue's
+    #: elements (1.0: where none has the cue exactly).
     below_similarity: Annotated[Float, Field(ge=0.0, le=1.0)] = 1.0
     #: the current part of the pattern added: the teacher's gait-table pattern's (`table`) or
     #: the sensed cue's (`sensed`: the sensed touch makes near-duplicates the recall confuses)
@@ -638,9 +784,12 @@ class LearningConfig(FrozenModel):
 
 
 class ExperimentConfig(FrozenModel):
+    #: The root of every seed a run draws: episode s of an experiment is seeded (seed, s); the
+    #: terrain's and obstacle field's follow it while theirs are null. `--seed N` sets it.
     seed: Annotated[Int, Field(ge=0, le=2**32 - 1)] = 0
     memory: MemoryConfig
     layout: LayoutConfig
+    #: The gait library: each gait a table of per-leg phases, its patterns stored in the memory.
     gaits: Annotated[tuple[GaitConfig, ...], Field(max_length=16)]
     world: WorldConfig
     start: StartConfig

@@ -27,9 +27,24 @@ def show_config(
                                                 "config instead (e.g. basic_motion, "
                                                 "robust/walsh63); `list` lists them.",
                                                 show_default=False)] = None,
+    reference: Annotated[bool, typer.Option("--reference", help="Print the key reference "
+                                            "instead (markdown: every dotted key, its type, "
+                                            "range, default and description; "
+                                            "docs/config.md).")] = False,
+    schema: Annotated[bool, typer.Option("--schema", help="Print the JSON Schema of a config "
+                                         "file instead (for editors: docs/config.md).")
+                      ] = False,
 ) -> None:
-    """Print the embedded default config as YAML (start a new config from it), or one of the
-    example configs shipped with hexgait."""
+    """Print the embedded default config as YAML (start a new config from it), one of the
+    example configs shipped with hexgait, the key reference or the config's JSON Schema."""
+    if sum([example is not None, reference, schema]) > 1:
+        raise fail("--example, --reference and --schema: give one of them", 2)
+    if reference or schema:
+        from hexgait.config_docs import config_schema, reference_markdown
+
+        sys.stdout.write(reference_markdown() if reference
+                         else json.dumps(config_schema(), indent=2) + "\n")
+        return
     if example is None:
         from hexgait.config import default_config_text
 
