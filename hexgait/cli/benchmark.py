@@ -62,7 +62,9 @@ def benchmark(
 ) -> None:
     """Controllers x terrain ladders and worlds x sensor faults x seeds: success rates and
     progress with 95 % intervals per cell, and each cell against the reference controller
-    seed by seed (benchmark.csv, cells.csv, benchmark.md, bar, paired and Pareto figures)."""
+    seed by seed (benchmark.csv, cells.csv, benchmark.md, bar, paired and Pareto figures).
+    --set and --seed lay keys over the suite's base config; a key a cell sets itself, and the
+    suite's duration (simulation.recall_steps), stay the cell's."""
     from dataclasses import replace
 
     from hexgait.reading import ConfigError
