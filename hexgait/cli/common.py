@@ -34,9 +34,9 @@ TimeoutOpt = Annotated[float | None, typer.Option(
                                             "worker (default 30).", show_default=False)]
 SetOpt = Annotated[list[str] | None, typer.Option(
     "--set", metavar="KEY=VALUE",
-    help="Set a dotted config key over the config (repeatable; the value read as YAML, lists "
-         "as [a, b]), e.g. --set simulation.recall_steps=40; checked as a config file is. "
-         "Recorded in the manifest (overrides).", show_default=False)]
+    help="Set a dotted config key over the config (repeatable; the value read as YAML: a "
+         "number, a word, a flow list), e.g. --set simulation.recall_steps=40; checked as a "
+         "config file is. Recorded in the manifest (overrides).", show_default=False)]
 SeedOpt = Annotated[int | None, typer.Option(
     "--seed", metavar="N",
     help="The config's seed (key `seed`, 0..4294967295): the root of every episode's seed "
