@@ -83,19 +83,33 @@ def _only_run(out: Path) -> Path:
 def test_simulate_records_its_overrides_seed_and_label(tmp_path, walk_yaml):
     out = tmp_path / "a"
     result = _run("simulate", walk_yaml, "--set", "simulation.recall_steps=4", "--set",
-                  "memory.recall=clamped", "--seed", "3", "--label", "four steps",
+                  "randomization.in_simulate=true", "--seed", "3", "--label", "four steps",
                   "--out", out, "--quiet")
     assert result.exit_code == 0, result.output
     run_dir = _only_run(out)
     manifest = read_manifest(run_dir)
     assert manifest["label"] == "four steps"
-    assert manifest["overrides"] == {"simulation.recall_steps": 4, "memory.recall": "clamped",
-                                     "seed": 3}
+    assert manifest["overrides"] == {"simulation.recall_steps": 4,
+                                     "randomization.in_simulate": True, "seed": 3}
     assert manifest["seed"] == 3 and manifest["config"]["seed"] == 3
     assert manifest["config"]["simulation"]["recall_steps"] == 4  # --set wins over the file
-    assert manifest["config"]["memory"]["recall"] == "clamped"
+    assert manifest["config"]["randomization"]["in_simulate"] is True
     with (run_dir / "trajectory.csv").open(newline="") as handle:
         assert len(list(csv.DictReader(handle))) == 4  # one row a recall
+    # the same numbers as a file that sets those keys (--seed is the config's seed: the
+    # robot randomized from it), other numbers with another seed
+    same = tmp_path / "same.yaml"
+    same.write_text("seed: 3\nsimulation: {recall_steps: 4}\n"
+                    "randomization: {in_simulate: true}\n")
+    result = _run("simulate", same, "--out", tmp_path / "c", "--quiet")
+    assert result.exit_code == 0, result.output
+    twin = _only_run(tmp_path / "c")
+    for name in ("trajectory.csv", "path.csv", "joints.csv"):
+        assert (twin / name).read_bytes() == (run_dir / name).read_bytes(), name
+    result = _run("simulate", same, "--seed", "0", "--out", tmp_path / "d", "--quiet")
+    assert result.exit_code == 0, result.output
+    assert (_only_run(tmp_path / "d") / "path.csv").read_bytes() != (
+        run_dir / "path.csv").read_bytes()
     # no --label: the config file's stem; no file: "default"; and no overrides recorded
     result = _run("simulate", walk_yaml, "--out", tmp_path / "b", "--quiet")
     assert result.exit_code == 0, result.output
