@@ -169,9 +169,10 @@ def test_the_schema_accepts_the_default_and_every_example_and_refuses_mistakes()
     assert _structure_problems(schema, schema, typo) == [".simulation.recall_stepz"]
     assert _structure_problems(schema, schema, yaml.safe_load(default_config_text())) == []
     try:
-        import jsonschema  # noqa: F401
+        import jsonschema
     except ImportError:
         return
+    jsonschema.Draft202012Validator.check_schema(schema)  # a valid schema for editors
     assert _errors(schema, {"simulation": {"recall_steps": 0}}) == [
         "simulation.recall_steps: 0 is less than the minimum of 1"]
     assert _errors(schema, {"memory": {"recall": "sideways"}}) == [
