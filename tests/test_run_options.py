@@ -268,3 +268,16 @@ def test_the_notebook_tour_changes_a_key_with_with_overrides():
     short = hexgait.with_overrides(hexgait.default_config(), {"simulation.recall_steps": 30})
     assert short.simulation.recall_steps == 30
     assert short.simulation.phase_s == hexgait.default_config().simulation.phase_s
+
+
+def test_a_default_label_is_cut_to_a_labels_length(tmp_path):
+    from hexgait.cli.common import labelled as cli_labelled
+    from hexgait.runs import MAX_LABEL, current_naming
+
+    with cli_labelled(None, None, {}, " vs ".join(["walsh63"] * 30)):
+        name = current_naming().label
+    assert name == " vs ".join(["walsh63"] * 30)[:MAX_LABEL] and len(name) == MAX_LABEL
+    with cli_labelled(None, tmp_path / "walk.yaml", {"seed": 1}):
+        assert (current_naming().label, dict(current_naming().overrides)) == ("walk",
+                                                                              {"seed": 1})
+    assert current_naming().label is None  # outside the block: no label

@@ -80,6 +80,6 @@ def rough_gaits(
         loaded.append((name, config))
     # one run folder for all the configs: named after them unless --label names it
     default = " vs ".join(Path(path).stem for _, path in named)
-    with labelled(label if label is not None else default, None, overrides):
+    with labelled(label, None, overrides, default):
         run_or_fail(lambda: rough.run_rough_gaits(loaded, out, seeds, steps, chosen,
                                                   echo=typer.echo))

@@ -155,16 +155,19 @@ def default_label(path: Path | None) -> str:
     return Path(path).stem if path is not None else "default"
 
 
-def labelled(label: str | None, path: Path | None, overrides=None):
+def labelled(label: str | None, path: Path | None, overrides=None, default: str | None = None):
     """The block in which the command's runs are opened: each manifest records the label
-    (--label, else `default_label(path)`) and the overrides (`runs.labelled`); a bad
-    --label exits 2 with one line."""
-    from hexgait.runs import label_problem
+    (--label, else `default`, else `default_label(path)`, cut to a label's length) and the
+    overrides (`runs.labelled`); a bad --label exits 2 with one line."""
+    from hexgait.runs import MAX_LABEL, label_problem
     from hexgait.runs import labelled as naming
 
     if label is not None and (problem := label_problem(label)):
         raise fail(f"--label {label!r}: {problem}", 2)
-    return naming(label if label is not None else default_label(path), overrides)
+    if label is None:
+        label = (default or default_label(path)).strip()[:MAX_LABEL] or "default"
+        label = label if label.isprintable() else "default"
+    return naming(label, overrides)
 
 
 def progress(total: int, quiet: bool, label: str, unit: str = "recall steps"):

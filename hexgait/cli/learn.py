@@ -51,7 +51,7 @@ def demo(
 
     if touch not in ("down", "sensed"):
         raise fail(f"--touch {touch!r}: one of 'down', 'sensed'", 2)
-    with labelled(label if label is not None else Path(out).stem, None, {}):
+    with labelled(label, None, {}, Path(out).stem):
         run_or_fail(lambda: learn_demo(run_dirs, out, layout_file=layout, runs_dir=runs,
                                        touch=touch, stride=stride, echo=typer.echo),  # type: ignore[arg-type]
                     (DemonstrationError,))

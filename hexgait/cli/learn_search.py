@@ -140,7 +140,7 @@ def search(
     echo = (lambda _: None) if quiet else typer.echo
     found: list[Path] = []
     # the search's own options (--seed: CMA-ES's) make it reproducible from its manifest
-    with labelled(label if label is not None else terrain, None, {}):
+    with labelled(label, None, {}, terrain):
         run_or_fail(lambda: found.append(ls.run_search(
             settings, out, save=save, executor=executor, scheduler=scheduler,
             workers=n_workers, timeout_s=timeout_s, threads=n_threads or None, echo=echo)[0]),

@@ -17,7 +17,6 @@ from hexgait.cli.common import (
     QuietOpt,
     SeedOpt,
     SetOpt,
-    default_label,
     fail,
     labelled,
     load_config,
@@ -95,8 +94,7 @@ def robustness(
     for config, name, path, overrides in runs:
         poses = len(rb.start_poses(GaitMemory.from_config(config)))
         with _progress(rb.total_recall_steps(config.simulation.recall_steps, chosen, poses), quiet,
-                       "robustness") as advance, labelled(label or default_label(path), path,
-                                                          overrides):
+                       "robustness") as advance, labelled(label, path, overrides):
             _path, result = _run(robustness_run.run_robustness, config, name, out,
                                  seeds=n_seeds, targets=chosen, quick=quick, progress=advance,
                                  echo=typer.echo)
