@@ -40,11 +40,17 @@ def simulate(
     """Walk the robot through the config in MuJoCo (default: the paper's basic motion)."""
     cfg = load_config(config)
     if render:
-        from hexgait.study.views.video import RenderUnavailable, gl_backend
+        from hexgait.study.views.video import (
+            RenderUnavailable,
+            VideoUnavailable,
+            gl_backend,
+            video_writer,
+        )
 
-        try:
-            gl_backend()  # before mujoco is imported, and before a run folder is made
-        except RenderUnavailable as exc:
+        try:  # before a run folder is made: a missing writer or GL is found in a second
+            video_writer()
+            gl_backend()  # before mujoco is imported
+        except (RenderUnavailable, VideoUnavailable) as exc:
             raise fail(f"--render: {exc}") from None
     from hexgait.study.experiments.simulate import simulate as run_simulation
 

@@ -46,11 +46,13 @@ def render(
         CAMERAS,
         RenderUnavailable,
         VideoError,
+        VideoUnavailable,
         default_out,
         frame_times,
         gl_backend,
         parse_size,
         render_video,
+        video_writer,
     )
 
     try:
@@ -63,6 +65,7 @@ def render(
         refuse_inside_run(target, "--out")  # a sealed run folder is its own command's
         if target.exists() or target.is_symlink():
             raise VideoError(f"{target}: exists; refusing to overwrite it (choose --out)")
+        video_writer()  # before an episode is simulated again
         gl_backend()  # before mujoco is imported
         motion = run_motion(run_dir, episode)
         if motion.note:
@@ -71,7 +74,7 @@ def render(
             path, frames = render_video(motion, target, fps=fps, camera=camera,
                                         size=width_height, shadows=shadows,
                                         progress=advance)
-    except RenderUnavailable as exc:
+    except (RenderUnavailable, VideoUnavailable) as exc:
         raise fail(str(exc)) from None
     except ValueError as exc:  # VideoError, RunDataError: the folder or an option
         raise fail(str(exc), 2) from None
@@ -103,7 +106,7 @@ def replay(
     from hexgait.study.experiments.episodes import run_motion
 
     try:
-        motion = run_motion(run_dir, episode)
+        motion = run_motion(run_dir, episode, verb="replay")
     except ValueError as exc:
         raise fail(str(exc), 2) from None
     from hexgait.study.views.replay import play

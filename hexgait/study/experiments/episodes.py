@@ -35,14 +35,30 @@ def _records(run_dir: Path) -> tuple[list[float], list[str], list[str]]:
         raise VideoError(f"{path}: not a trajectory.csv of recalls ({exc})") from None
 
 
-def run_motion(run_dir: str | Path, episode: str | None = None) -> RunMotion:
-    """The motion of a run folder (and of which episode, for recall and sweep runs)."""
+# the commands whose run folders keep the motion, and those whose episodes are simulated again
+WITH_MOTION = ("simulate", "virtual-robot")
+WITH_EPISODES = ("recall", "sweep-sensor-errors")
+
+
+def run_motion(run_dir: str | Path, episode: str | None = None, *, verb: str = "render"
+               ) -> RunMotion:
+    """The motion of a run folder (and of which episode, for recall and sweep runs); `verb`
+    is the command asking, for its one-line errors."""
+    from hexgait.runs import RunFolderError, read_manifest
     from hexgait.study.rundata.data import read_run_config
     from hexgait.study.rundata.motion import MOTION_FILE, read_motion
 
     run_dir = Path(run_dir)
-    manifest, config = read_run_config(run_dir)
-    command = manifest["command"]
+    try:
+        command = read_manifest(run_dir).get("command")
+    except RunFolderError as exc:
+        raise VideoError(str(exc)) from None
+    if command not in (*WITH_MOTION, *WITH_EPISODES, "run-robot"):
+        # the manifest says which command made the folder: no need to guess
+        raise VideoError(f"{run_dir} is a {command} run; {verb} takes "
+                         f"{' or '.join(WITH_MOTION)} runs, or --episode ID of a "
+                         f"{' or '.join(WITH_EPISODES)} run")
+    _, config = read_run_config(run_dir)
     if command in ("recall", "sweep-sensor-errors"):
         if episode is None:
             raise VideoError(f"{run_dir}: a {command} run holds many episodes; choose one "
@@ -57,9 +73,9 @@ def run_motion(run_dir: str | Path, episode: str | None = None) -> RunMotion:
                          "robot's joints are in joints.csv); render the virtual robot's "
                          "folder instead")
     if not (run_dir / MOTION_FILE).is_file():
-        raise VideoError(f"{run_dir}: has no {MOTION_FILE} (the robot's state over time); "
-                         "it was made by an older hexgait or is not a simulate or "
-                         "virtual-robot run")
+        raise VideoError(f"{run_dir}: a {command} run without {MOTION_FILE} (the robot's "
+                         "state over time): made by a hexgait that did not record it, or the "
+                         "file was removed")
     try:
         motion = read_motion(run_dir / MOTION_FILE)
     except ValueError as exc:

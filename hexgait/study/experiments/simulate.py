@@ -178,22 +178,14 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
         learning = record_lessons(memory, run.path)
         if learning is not None:
             run.update(online_learning=learning)
+        render_problem = None
         if render:
-            from hexgait.study.views.render import snapshot_strip
-            from hexgait.study.views.video import RunMotion, render_video
-
-            # RenderUnavailable propagates: --render asked for images, so no images is a
-            # failure (the CLI checks for a GL backend before the run starts)
-            snapshot_strip(config, result.qpos, [r.pattern for r in result.records],
-                           run.path / "snapshots.png", times=[r.t for r in result.records])
-            if result.motion is not None:
-                motion = RunMotion(config, result.motion["t"], result.motion["qpos"],
-                                   [r.t for r in result.records],
-                                   [f"recall {r.step}: {r.pattern}" for r in result.records],
-                                   [r.gait for r in result.records], turning=memory.turning)
-                _, frames = render_video(motion, run.path / "video.mp4", **(video or {}))
-                run.update(video={"file": "video.mp4", "frames": frames, **{
-                    k: v for k, v in (video or {}).items() if k != "progress"}})
+            try:
+                _render_run(config, result, memory.turning, run, video)
+            except (RuntimeError, OSError, ValueError) as exc:
+                # the simulation's data stand (the run is complete); the pictures failed
+                render_problem = _first_line(exc)
+                run.update(render_error=render_problem)
         if result.summary.unstable:
             raise RuntimeError("physics went unstable; the steps before it are in trajectory.csv")
     for note in result.timing_notes:
@@ -201,4 +193,38 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
     for line in result.summary.lines():
         echo(line)
     echo(f"run folder: {run.path}")
+    if render_problem is not None:
+        raise RenderFailed(run.path, render_problem)
     return run.path
+
+
+class RenderFailed(RuntimeError):
+    """`simulate(render=True)` finished the run (COMPLETED, its data written) but could not
+    make its pictures; `run_path` is the run folder."""
+
+    def __init__(self, run_path: Path, problem: str):
+        super().__init__(f"--render: {problem}; the simulation itself completed: {run_path}")
+        self.run_path = run_path
+
+
+def _first_line(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return lines[0] if lines else type(exc).__name__
+
+
+def _render_run(config: ExperimentConfig, result: EpisodeResult, turning: frozenset[str],
+                run, video: dict[str, Any] | None) -> None:
+    """snapshots.png and video.mp4 of a finished simulate run, inside its folder."""
+    from hexgait.study.views.render import snapshot_strip
+    from hexgait.study.views.video import RunMotion, render_video
+
+    snapshot_strip(config, result.qpos, [r.pattern for r in result.records],
+                   run.path / "snapshots.png", times=[r.t for r in result.records])
+    if result.motion is not None:
+        motion = RunMotion(config, result.motion["t"], result.motion["qpos"],
+                           [r.t for r in result.records],
+                           [f"recall {r.step}: {r.pattern}" for r in result.records],
+                           [r.gait for r in result.records], turning=turning)
+        _, frames = render_video(motion, run.path / "video.mp4", **(video or {}))
+        run.update(video={"file": "video.mp4", "frames": frames, **{
+            k: v for k, v in (video or {}).items() if k != "progress"}})

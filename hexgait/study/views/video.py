@@ -40,6 +40,29 @@ class RenderUnavailable(RuntimeError):
     """No OpenGL context can be made on this machine (one line: what was tried)."""
 
 
+class VideoUnavailable(RuntimeError):
+    """The MP4 writer (imageio-ffmpeg and its bundled ffmpeg) cannot be used (one line)."""
+
+
+def video_writer() -> str:
+    """The ffmpeg binary that writes the MP4 (imageio-ffmpeg's own); VideoUnavailable when
+    imageio-ffmpeg cannot be imported or finds no ffmpeg, so a command can say so before it
+    simulates anything."""
+    try:
+        import imageio_ffmpeg
+
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except ImportError as exc:
+        raise VideoUnavailable(f"no MP4 writer: imageio-ffmpeg cannot be imported ({exc}); it "
+                               "is a dependency of hexgait: pip install imageio-ffmpeg"
+                               ) from None
+    except (RuntimeError, OSError) as exc:
+        reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise VideoUnavailable(f"no MP4 writer: imageio-ffmpeg finds no ffmpeg binary "
+                               f"({reason}); reinstall imageio-ffmpeg or set "
+                               "IMAGEIO_FFMPEG_EXE") from None
+
+
 # ---------------------------------------------------------------------------------------------
 # GL backend
 
