@@ -173,7 +173,9 @@ def test_the_quick_benchmark_end_to_end_through_the_cli(tmp_path):
         assert 0 <= float(c["success_ci_low"]) <= float(c["success_rate"]) \
             <= float(c["success_ci_high"]) <= 1
     report = (run_dir / bench.REPORT_FILE).read_text()
-    assert report in result.output  # printed and written
+    # written; --quiet prints where, not the report itself (tests/test_progress.py)
+    assert f"report: {run_dir / bench.REPORT_FILE}" in result.output
+    assert report not in result.output
     for c in table:
         assert (f"| {c['controller']} | {c['terrain']} | {c['fault']} | {suite.seeds} | "
                 f"{100 * float(c['success_rate']):.0f} [") in report

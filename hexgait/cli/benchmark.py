@@ -90,13 +90,15 @@ def benchmark(
         raise fail(_resume_error(resume, exc), 2) from None
     try:
         run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
-                      echo=typer.echo)
+                      echo=None if quiet else typer.echo)
     except ExecutorError as exc:
         raise fail(str(exc), 2) from None
-    with _progress(bench.total_episodes(suite), quiet, "benchmark", unit="episodes") as advance, \
+    with _progress(bench.total_episodes(suite), quiet, "benchmark", unit="episodes",
+                   compile_kernels=True) as advance, \
             grid_run_errors("benchmark.csv", lambda exc: _resume_error(resume, exc)):
         bench.run_benchmark(suite, out, resume=resume, threads=threads or None,
-                            progress=advance, echo=typer.echo, executor=run_on)
+                            progress=advance, echo=typer.echo, executor=run_on,
+                            print_report=not quiet)
 
 
 def _resume_error(resume: Path | None, exc: Exception) -> str:

@@ -114,24 +114,77 @@ def load_config(path: Path | None):
     return config
 
 
-def progress(total: int, quiet: bool, label: str, unit: str = "recall steps"):
-    """A rich progress bar (on stderr) over `total` `unit`, or nothing with --quiet."""
+def progress_columns(unit: str) -> list:
+    """The bar's columns: what it is, the bar, the finished count in `unit` (never a share of
+    the work in flight), the time left."""
+    from rich.progress import BarColumn, ProgressColumn, TextColumn
+    from rich.text import Text
+
+    class Count(ProgressColumn):
+        def render(self, task):
+            if task.total is None:
+                return Text("")
+            return Text(f"{int(task.completed + 1e-6)}/{int(task.total)} {unit}")
+
+    class TimeLeft(ProgressColumn):
+        # rich's own estimate needs two updates within its window; a run whose work comes in
+        # a few large pieces (chunks on a cluster) falls back to the whole run's rate so far
+        def render(self, task):
+            if task.total is None:
+                return Text("")
+            left = task.time_remaining
+            if left is None and task.completed > 0 and task.elapsed:
+                left = task.elapsed * max(task.total - task.completed, 0) / task.completed
+            if left is None:
+                return Text("eta -:--:--")
+            minutes, seconds = divmod(int(left + 0.5), 60)
+            hours, minutes = divmod(minutes, 60)
+            return Text(f"eta {hours}:{minutes:02d}:{seconds:02d}")
+
+    return [TextColumn("{task.description}"), BarColumn(), Count(), TimeLeft()]
+
+
+def progress(total: int, quiet: bool, label: str, unit: str = "recall steps", *,
+             compile_kernels: bool = False):
+    """A rich progress bar (on stderr) over `total` `unit`, or nothing with --quiet. The sink
+    it gives is called with what finished and, through `partial`, told shares of the work in
+    flight (the engine's chunks: `study.engine.runner._InsideChunk`); the count shows only
+    what finished, the time left is the rate so far. `compile_kernels`: first a status line
+    "compiling numba kernels..." while they compile (or load from numba's cache), so that
+    the bar starts when the episodes do."""
     from contextlib import nullcontext
 
     if quiet:
         return nullcontext(None)
     from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+    from rich.progress import Progress
 
-    bar = Progress(TextColumn(label), BarColumn(), TextColumn("{task.completed}/"
-                   "{task.total} " + unit), TimeRemainingColumn(), transient=True,
-                   console=Console(stderr=True))
+    bar = Progress(*progress_columns(unit), transient=True, console=Console(stderr=True))
+
+    class Sink:
+        def __init__(self, task):
+            self.task = task
+
+        def __call__(self, n: float) -> None:
+            bar.advance(self.task, n)
+
+        def partial(self, n: float) -> None:
+            bar.advance(self.task, n)
 
     class _Bar:
         def __enter__(self):
             bar.__enter__()
-            task = bar.add_task(label, total=total)
-            return lambda n: bar.advance(task, n)
+            try:
+                if compile_kernels:
+                    from hexgait.gait.associatron import compile_kernels as compile_now
+
+                    status = bar.add_task("compiling numba kernels...", total=None)
+                    compile_now()
+                    bar.remove_task(status)
+                return Sink(bar.add_task(label, total=total))
+            except BaseException:  # Ctrl-C while compiling: leave the terminal as it was
+                bar.__exit__(None, None, None)
+                raise
 
         def __exit__(self, *exc):
             return bar.__exit__(*exc)

@@ -54,7 +54,7 @@ def simulate(
             raise fail(f"--render: {exc}") from None
     from hexgait.study.experiments.simulate import simulate as run_simulation
 
-    with _progress(cfg.simulation.recall_steps, quiet, "simulate") as advance:
+    with _progress(cfg.simulation.recall_steps, quiet, "simulate", compile_kernels=True) as advance:
         try:
             run_simulation(cfg, out, render=render, echo=typer.echo, progress=advance,
                            )
@@ -116,7 +116,8 @@ def recall(config: ConfigArg = None, out: OutOpt = Path("results"), threads: Thr
     with grid_run_errors("similarity.csv", _resume_message(resume)):
         run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
                       echo=None if quiet else typer.echo)
-        with _progress(total_episodes(cfg), quiet, "recall", unit="poses") as advance:
+        with _progress(total_episodes(cfg), quiet, "recall", unit="poses",
+                       compile_kernels=True) as advance:
             run_recall(cfg, out, threads=threads or None, progress=advance, echo=typer.echo,
                        resume=resume, executor=run_on)
 
@@ -137,7 +138,8 @@ def sweep_sensor_errors(
     with grid_run_errors("episodes/", _resume_message(resume)):
         run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
                       echo=None if quiet else typer.echo)
-        with _progress(total_episodes(cfg), quiet, "sweep", unit="episodes") as advance:
+        with _progress(total_episodes(cfg), quiet, "sweep", unit="episodes",
+                       compile_kernels=True) as advance:
             run_sweep(cfg, out, resume=resume, threads=threads or None, progress=advance,
                       echo=typer.echo, executor=run_on)
 

@@ -64,7 +64,7 @@ def sweep(
             plan = gridsweep.SweepPlan(base, gridsweep.parse_grid(grid or []), seeds,
                                        chunk_size, gridsweep.check_metrics(metric or [], base))
     total = int(len(plan.grid.points()) * plan.seeds)
-    with _progress(total, quiet, "sweep", unit="episodes") as advance, \
+    with _progress(total, quiet, "sweep", unit="episodes", compile_kernels=True) as advance, \
             grid_run_errors("sweep.csv"):
         gridsweep.run_sweep(plan, out, resume=resume, threads=threads or None,
                             executor=executor, scheduler=scheduler, workers=workers,

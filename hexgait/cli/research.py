@@ -93,7 +93,7 @@ def robustness(
     for config, label in runs:
         poses = len(rb.start_poses(GaitMemory.from_config(config)))
         with _progress(rb.total_recall_steps(config.simulation.recall_steps, chosen, poses), quiet,
-                       "robustness") as advance:
+                       "robustness", compile_kernels=True) as advance:
             _path, result = _run(robustness_run.run_robustness, config, label, out,
                                  seeds=n_seeds, targets=chosen, quick=quick, progress=advance,
                                  echo=typer.echo)

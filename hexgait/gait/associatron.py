@@ -464,3 +464,15 @@ def nearest_pattern_batch(
     indices = np.empty(B, dtype=np.int64)
     _overlap_kernel(Xc, P, start, stop, overlaps, indices)
     return overlaps, indices
+
+
+def compile_kernels() -> None:
+    """Compile (or load from numba's on-disk cache) every kernel now, through the public
+    functions so the argument types are the ones real recalls use: a command can then show
+    this phase on its own ("compiling numba kernels...") instead of inside its first recall."""
+    M = np.eye(2)
+    x = np.array([1, -1], dtype=np.int8)
+    recall_once(M, x)
+    recall(M, x)
+    recall_batch(M, x[None, :])
+    nearest_pattern_batch(x[None, :], x[None, :])

@@ -8,6 +8,7 @@ them by model and config."""
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 
 import mujoco
@@ -21,6 +22,13 @@ from hexgait.gait.sensors import FaultProcess, SensorFaults
 from hexgait.names import LEGS
 from hexgait.sim.model import build_model, model_sha256
 from hexgait.sim.world import BatchWorld, EpisodeSpec
+
+#: Told after each lockstep step of a batch run in this context the episodes that step was
+#: worth (the batch's episodes / its steps): how the engine moves its episode bar inside a
+#: chunk that runs in this process (`study.engine.runner`). Unset (None) elsewhere, e.g. on
+#: a Dask worker.
+STEP_LISTENER: ContextVar[Callable[[float], None] | None] = ContextVar(
+    "hexgait_step_listener", default=None)
 
 
 @dataclass
@@ -77,7 +85,9 @@ def run_episodes(config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
     faults = [SensorFaults.of(e.faults).start(rng)
               for e, rng in zip(world.episodes, world.fault_rng, strict=True)]
     memory.reset(world.nsim)
-    for k in range(steps if steps is not None else config.simulation.recall_steps):
+    total = steps if steps is not None else config.simulation.recall_steps
+    listener = STEP_LISTENER.get()
+    for k in range(total):
         if not world.active.any():
             break
         record = control_step_batch(world, memory, k, faults)
@@ -85,6 +95,8 @@ def run_episodes(config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
         if on_step is not None:
             on_step(record)
         world.wait(config.simulation.phase_s)
+        if listener is not None:
+            listener(len(episodes) / total)
     return run
 
 

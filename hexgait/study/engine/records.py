@@ -11,7 +11,9 @@ from hexgait.config import ExperimentConfig, config_from_mapping
 from hexgait.reading import ConfigError
 from hexgait.runs import RunFolderError
 
-Progress = Callable[[int], None]  # called with the number of recall steps just finished
+Progress = Callable[[int], None]  # told what just finished (recall steps, or episodes; a sink
+#                                  with a `partial` method is also told shares of the chunk
+#                                  in flight: `engine.runner._InsideChunk`)
 
 
 def claim(name: str, value: float, threshold: float, passed: bool, **extra: Any

@@ -28,6 +28,7 @@ import hashlib
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any
@@ -191,7 +192,8 @@ def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
             progress(by_id[i].episodes)
     pending = [c for c in chunks if c.id not in done]
     ran = 0
-    with _appender(run, table) as append:
+    inside = _InsideChunk(progress, pending)
+    with _appender(run, table) as append, inside.listening():
         for chunk, output in executor(pending, experiment.run_chunk):
             files = {rel: _write_file(run.path, rel, data) for rel, data in output.files.items()}
             prefix = experiment.row_prefix(chunk) if experiment.row_prefix else {}
@@ -209,8 +211,7 @@ def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
             ran += 1
             run.update(**{ENGINE_KEY: {**state, "chunks": finished}},
                        wall_seconds=round(prior_wall + time.perf_counter() - started, 3))
-            if progress is not None:
-                progress(chunk.episodes)
+            inside.finished(chunk)
     rows: Rows = []
     if table is not None:
         records = _table_records(run.path / table.file, table)
@@ -231,6 +232,53 @@ def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
     run.update(wall_seconds=wall)
     return EngineResult(rows, {int(r["id"]): r.get("record") or {} for r in finished}, ran,
                         wall)
+
+
+class _InsideChunk:
+    """`progress` is told each chunk's episodes when it finishes. A sink with a `partial`
+    method (the CLI's bar) is also told, as a chunk that runs in this process (the local
+    executor: in plan order) steps its batches, shares of its episodes (never all of them),
+    taken back when it finishes; so a bar moves inside a chunk and its ETA is real. A chunk
+    run elsewhere (Dask) is told only when it finishes."""
+
+    #: the share of the chunk in flight that its steps may show before it finishes
+    MOST = 0.999
+
+    def __init__(self, progress: Progress | None, pending: Sequence[Chunk]):
+        self.progress = progress
+        self.partial = getattr(progress, "partial", None)
+        self.order = [c.id for c in pending]  # the order the local executor runs them in
+        self.sizes = {c.id: c.episodes for c in pending}
+        self.told = 0.0  # shares told of the chunk in flight
+
+    def step(self, episodes: float) -> None:
+        if self.partial is None or not self.order:
+            return
+        # the chunk in flight is the first pending one (chunks run here run in plan order)
+        more = min(self.told + episodes, self.MOST * self.sizes[self.order[0]]) - self.told
+        if more > 0:
+            self.told += more
+            self.partial(more)
+
+    def finished(self, chunk: Chunk) -> None:
+        if self.order and self.order[0] == chunk.id and self.told and self.partial:
+            self.partial(-self.told)
+        if self.order and self.order[0] == chunk.id:
+            self.told = 0.0
+        if chunk.id in self.order:
+            self.order.remove(chunk.id)
+        if self.progress is not None:
+            self.progress(chunk.episodes)
+
+    @contextmanager
+    def listening(self) -> Iterator[None]:
+        from hexgait.sim.runner import STEP_LISTENER
+
+        token = STEP_LISTENER.set(self.step if self.partial is not None else None)
+        try:
+            yield
+        finally:
+            STEP_LISTENER.reset(token)
 
 
 # ---------------------------------------------------------------------------------------------

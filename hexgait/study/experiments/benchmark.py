@@ -240,9 +240,11 @@ def resume_suite(run_dir: str | Path) -> Suite:
         raise RunFolderError(first_problem(exc)) from None
 
 
-def benchmark_experiment(suite: Suite, *, threads: int | None = None) -> Experiment:
+def benchmark_experiment(suite: Suite, *, threads: int | None = None,
+                         print_report: bool = True) -> Experiment:
     """The suite as an engine experiment: a chunk per cell and `chunk_size` seeds, the
-    standard metrics a row (benchmark.csv), the cells, levels, report and figures derived."""
+    standard metrics a row (benchmark.csv), the cells, levels, report and figures derived.
+    The lines it prints: the report (without `print_report`: where it is) and a summary."""
     plan = plan_suite(suite)
     chunks = plan_chunks(plan.base, plan.points, suite.seed_list, suite.chunk_size,
                          source=suite.source, labels=[" x ".join(lab.values())
@@ -263,7 +265,8 @@ def benchmark_experiment(suite: Suite, *, threads: int | None = None) -> Experim
         separated = sum(1 for c in cells if c["separated"])
         run.update(confidence=CONFIDENCE, episodes=len(result.rows), levels=levels,
                    ladders=verdicts, separated_cells=separated, chunks_run=result.ran)
-        return [text, f"benchmark: {len(result.rows)} episodes in {result.wall_s:.0f} s; "
+        report = text if print_report else f"report: {run.path / REPORT_FILE}"
+        return [report, f"benchmark: {len(result.rows)} episodes in {result.wall_s:.0f} s; "
                       f"{separated} cells differ from {suite.reference} beyond their paired "
                       "intervals"]
 
@@ -277,7 +280,10 @@ def benchmark_experiment(suite: Suite, *, threads: int | None = None) -> Experim
 def run_benchmark(suite: Suite, out_dir: str | Path = "results", *,
                   resume: Path | None = None, threads: int | None = None,
                   progress: Progress | None = None, echo: Callable[[str], None] = print,
-                  executor: Executor | None = None) -> Path:
-    """Run (or finish) the suite; returns the run folder."""
-    return run_experiment(benchmark_experiment(suite, threads=threads), out_dir, resume=resume,
-                          executor=executor, progress=progress, echo=echo)
+                  executor: Executor | None = None, print_report: bool = True) -> Path:
+    """Run (or finish) the suite; returns the run folder. `print_report`: the whole report on
+    `echo` (else only where it is, for --quiet)."""
+    return run_experiment(benchmark_experiment(suite, threads=threads,
+                                               print_report=print_report),
+                          out_dir, resume=resume, executor=executor, progress=progress,
+                          echo=echo)
