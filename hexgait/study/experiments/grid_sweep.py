@@ -215,11 +215,10 @@ def markdown(grid: GridSpec, summary: Sequence[Mapping[str, Any]], metrics: Sequ
 
 
 def figures(run_dir: Path, grid: GridSpec, summary: Sequence[Mapping[str, Any]],
-            metrics: Sequence[str]) -> list[str]:
+            metrics: Sequence[str], title: str = "") -> list[str]:
     """sweep_<key>.png per grid key: each metric against the key's values (categorical), a
-    line per combination of the other keys, with the intervals as error bars."""
-    from matplotlib.figure import Figure
-
+    line per combination of the other keys, with the intervals as error bars (`title`: the
+    figures' title, default "sweep of <key in words>")."""
     notes = []
     for k_index, (name, key) in enumerate(zip(grid.keys, grid.columns, strict=True)):
         others = [k for k in grid.columns if k != key]
@@ -228,31 +227,58 @@ def figures(run_dir: Path, grid: GridSpec, summary: Sequence[Mapping[str, Any]],
             notes.append(f"sweep_{_file_part(name)}.png: the first {MAX_SERIES} of "
                          f"{len(combos)} combinations of the other keys")
             combos = combos[:MAX_SERIES]
-        fig = Figure(figsize=(4.2 * len(metrics), 3.4), layout="constrained")
-        axes = fig.subplots(1, len(metrics), squeeze=False)[0]
-        xs = [value_text(v) for v in grid.values[k_index]]
-        for ax, metric in zip(axes, metrics, strict=True):
-            rate = metric in RATE_METRICS
-            mid = f"{metric}_rate" if rate else f"{metric}_mean"
-            for combo in combos:
-                sel = {r[key]: r for r in summary if tuple(r[o] for o in others) == combo}
-                y = np.array([np.nan if sel[x][mid] is None else sel[x][mid] for x in xs])
-                low = np.array([np.nan if sel[x][f"{metric}_ci_low"] is None
-                                else sel[x][f"{metric}_ci_low"] for x in xs])
-                high = np.array([np.nan if sel[x][f"{metric}_ci_high"] is None
-                                 else sel[x][f"{metric}_ci_high"] for x in xs])
-                err = np.vstack([np.nan_to_num(y - low), np.nan_to_num(high - y)])
-                label = ", ".join(f"{o}={c}" for o, c in zip(others, combo, strict=True))
-                ax.errorbar(range(len(xs)), y, yerr=err, marker="o", capsize=3,
-                            label=label or None)
-            ax.set_xticks(range(len(xs)), xs)
-            ax.set_xlabel(name)
-            ax.set_ylabel(metric + (" (rate)" if rate else " (mean)"))
-            ax.grid(alpha=0.3)
-            if others:
-                ax.legend(fontsize=6)
+        fig = sweep_figure(grid, k_index, summary, metrics, combos, title=title)
         fig.savefig(run_dir / f"sweep_{_file_part(name)}.png", dpi=110)
     return notes
+
+
+def sweep_figure(grid: GridSpec, k_index: int, summary: Sequence[Mapping[str, Any]],
+                 metrics: Sequence[str], combos: Sequence[tuple] | None = None, *,
+                 title: str = ""):
+    """One grid key's figure: a panel per metric against the key's values, a line per
+    combination (`combos`, default all) of the other keys' values; axes in words with units
+    (`views.labels`), n and the intervals said under the axes, the legend beside them."""
+    from matplotlib.figure import Figure
+
+    from hexgait.study.views.figure_text import caption, interval_caption, legend_beside
+    from hexgait.study.views.labels import config_key_label, metric_label, short_name
+
+    name, key = grid.keys[k_index], grid.columns[k_index]
+    others = [k for k in grid.columns if k != key]
+    other_names = [n for n, k in zip(grid.keys, grid.columns, strict=True) if k != key]
+    if combos is None:
+        combos = sorted({tuple(r[o] for o in others) for r in summary})
+    fig = Figure(figsize=(4.2 * len(metrics) + (2.2 if others else 0.4), 3.8),
+                 layout="constrained")
+    axes = fig.subplots(1, len(metrics), squeeze=False)[0]
+    xs = [value_text(v) for v in grid.values[k_index]]
+    for ax, metric in zip(axes, metrics, strict=True):
+        rate = metric in RATE_METRICS
+        mid = f"{metric}_rate" if rate else f"{metric}_mean"
+        for combo in combos:
+            sel = {r[key]: r for r in summary if tuple(r[o] for o in others) == combo}
+            y = np.array([np.nan if sel[x][mid] is None else sel[x][mid] for x in xs])
+            low = np.array([np.nan if sel[x][f"{metric}_ci_low"] is None
+                            else sel[x][f"{metric}_ci_low"] for x in xs])
+            high = np.array([np.nan if sel[x][f"{metric}_ci_high"] is None
+                             else sel[x][f"{metric}_ci_high"] for x in xs])
+            err = np.vstack([np.nan_to_num(y - low), np.nan_to_num(high - y)])
+            label = ", ".join(str(c) for c in combo)  # the legend's title names the keys
+            ax.errorbar(range(len(xs)), y, yerr=err, marker="o", capsize=3,
+                        label=label or None)
+        ax.set_xticks(range(len(xs)), xs)
+        ax.set_xlabel(config_key_label(name))
+        ax.set_ylabel(metric_label(metric) if rate else f"mean {metric_label(metric)}")
+        ax.grid(alpha=0.3)
+    if others:
+        legend_beside(axes[-1], title=", ".join(short_name(n) for n in other_names),
+                      title_fontsize=7)
+    fig.suptitle(title or f"sweep of {short_name(name)}", fontsize=10)
+    kinds = {"rate" if m in RATE_METRICS else "mean" for m in metrics}
+    what = " and ".join(w for k, w in (("mean", "t interval of the mean"),
+                                       ("rate", "Wilson interval of the rate")) if k in kinds)
+    caption(fig, interval_caption([int(r["n"]) for r in summary], "seeds", what))
+    return fig
 
 
 def _file_part(key: str) -> str:

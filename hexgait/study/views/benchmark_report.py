@@ -149,15 +149,27 @@ def _column(sel: Sequence[dict[str, Any]], key: str, scale: float = 1.0) -> np.n
     return np.array([s[key] if s[key] is not None else np.nan for s in sel], dtype=float) * scale
 
 
-def _bars(run_dir: Path, suite: Any, by: dict, terrains: list[str],
-          controllers: list[str]) -> None:
+#: What each benchmark figure's error bars are (the cells' intervals, docs/benchmark.md).
+BAR_INTERVALS = {"success_rate": "Wilson interval", "progress_mean_m": "Student t interval",
+                 "success_diff": "exact conditional (McNemar) interval",
+                 "progress_diff_m": "paired t interval"}
+
+
+def bar_figures(suite: Any, by: dict, terrains: list[str], controllers: list[str],
+                title: str = "") -> dict[str, Any]:
+    """The bar figures by file stem: success, progress and, against the reference, the
+    paired differences; a panel per fault condition, bars per terrain and controller with
+    their intervals. `title`: what each figure's title starts with (default "benchmark
+    <suite name>")."""
     from matplotlib.figure import Figure
 
-    from hexgait.study.views.plots import save_figure
+    from hexgait.study.views.figure_text import caption, interval_caption, legend_beside
+    from hexgait.study.views.figure_text import pass_line as draw_pass_line
 
     x = np.arange(len(terrains))
     others = [c for c in controllers if c != suite.reference]
     ref = suite.reference
+    made = {}
     for stem, key, low, high, scale, label, shown in (
             ("benchmark_success", "success_rate", "success_ci_low", "success_ci_high", 100,
              "success rate (%)", controllers),
@@ -170,44 +182,61 @@ def _bars(run_dir: Path, suite: Any, by: dict, terrains: list[str],
         if not shown:
             continue
         width = 0.8 / len(shown)
-        fig = Figure(figsize=(max(6.0, 0.45 * len(terrains) * len(controllers) / 3 + 3),
-                              3.2 * len(suite.faults)))
+        fig = Figure(figsize=(max(6.0, 0.45 * len(terrains) * len(controllers) / 3 + 3) + 1.8,
+                              3.2 * len(suite.faults) + 0.5), layout="constrained")
         axes = np.atleast_1d(fig.subplots(len(suite.faults), 1, squeeze=False)[:, 0])
+        n = []
         for ax, f in zip(axes, suite.faults, strict=True):
             for i, c in enumerate(shown):
                 sel = [by[(c, t, f)] for t in terrains]
+                n += [cell.get("pairs") or cell["n"] if key in ("success_diff",
+                                                                 "progress_diff_m")
+                      else cell["n"] for cell in sel]
                 mid, lo, hi = (_column(sel, k, scale) for k in (key, low, high))
                 err = np.nan_to_num(np.vstack([mid - lo, hi - mid]), nan=0.0).clip(min=0)
                 ax.bar(x + (i - (len(shown) - 1) / 2) * width, np.nan_to_num(mid), width,
                        yerr=err, capsize=1.5, label=c, color=f"C{controllers.index(c) % 10}")
             ax.set_xticks(x, terrains, rotation=45, ha="right", fontsize=7)
+            ax.set_xlabel("terrain (ladder level x its anchor)", fontsize=8)
             ax.set_ylabel(label, fontsize=8)
             ax.set_title(f"faults: {f}", fontsize=9)
             if key == "success_rate":
-                ax.set_ylim(0, 125)  # room above 100 % for the legend
+                ax.set_ylim(0, 105)
                 ax.set_yticks(range(0, 101, 20))
-                ax.axhline(100 * suite.pass_rate, color="0.5", lw=0.8, ls="--")
+                draw_pass_line(ax, 100 * suite.pass_rate)
             elif key in ("success_diff", "progress_diff_m"):
                 ax.axhline(0, color="0.3", lw=0.8)
-        axes[0].legend(fontsize=7, ncols=min(len(shown), 6), loc="upper center")
-        fig.suptitle(f"benchmark {suite.name}: {label}, {CONFIDENCE:.0%} intervals",
-                     fontsize=10)
-        fig.tight_layout()
+        legend_beside(axes[0], title="controller", title_fontsize=7)
+        fig.suptitle(f"{title or f'benchmark {suite.name}'}: {label}", fontsize=10)
+        caption(fig, interval_caption(n, "seeds", BAR_INTERVALS[key]).replace(
+            "a point", "a bar"))
+        made[stem] = fig
+    return made
+
+
+def _bars(run_dir: Path, suite: Any, by: dict, terrains: list[str],
+          controllers: list[str], title: str = "") -> None:
+    from hexgait.study.views.plots import save_figure
+
+    for stem, fig in bar_figures(suite, by, terrains, controllers, title).items():
         save_figure(fig, run_dir / stem)
 
 
-def pareto(run_dir: Path, suite: Any, by: dict, terrain: str, controllers: list[str]) -> None:
-    """pareto/<terrain>: success rate against the median cost of transport, a point per
+def pareto_figure(suite: Any, by: dict, terrain: str, controllers: list[str],
+                  title: str = ""):
+    """Success rate against the median cost of transport on one terrain, a point per
     controller (colour) and fault condition (marker), with the Wilson and bootstrap
     intervals; the better corner is top left."""
     from matplotlib.figure import Figure
 
-    from hexgait.study.views.plots import save_figure
+    from hexgait.study.views.figure_text import caption, legend_beside
+    from hexgait.study.views.figure_text import pass_line as draw_pass_line
 
-    fig = Figure(figsize=(5.2, 3.8))
+    fig = Figure(figsize=(6.8, 4.0), layout="constrained")
     ax = fig.subplots()
     markers = "os^Dv<>p"
     colours = [f"C{i % 10}" for i in range(len(controllers))]
+    n = []
     for j, f in enumerate(suite.faults):
         for i, c in enumerate(controllers):
             cell = by[(c, terrain, f)]
@@ -215,6 +244,7 @@ def pareto(run_dir: Path, suite: Any, by: dict, terrain: str, controllers: list[
                                                                   "cost_of_transport_median")
             if not np.isfinite(x[0]):
                 continue  # no episode made progress: no cost of transport to place it at
+            n.append(cell["n"])
             ylo, yhi = _column([cell], "success_ci_low", 100), _column([cell],
                                                                        "success_ci_high", 100)
             xlo = _column([cell], "cost_of_transport_ci_low")
@@ -224,22 +254,38 @@ def pareto(run_dir: Path, suite: Any, by: dict, terrain: str, controllers: list[
             ax.errorbar(x, y, xerr=xerr, yerr=yerr, fmt=markers[j % len(markers)],
                         color=colours[i], mfc=colours[i] if j == 0 else "white", capsize=2,
                         label=f"{c} / {f}")
-    ax.axhline(100 * suite.pass_rate, color="0.5", lw=0.8, ls="--")
+    draw_pass_line(ax, 100 * suite.pass_rate)
     ax.set_ylim(-5, 105)
     ax.set_xlabel("cost of transport (median, dimensionless)", fontsize=8)
     ax.set_ylabel("success rate (%)", fontsize=8)
-    ax.set_title(f"{terrain}: success against cost, {CONFIDENCE:.0%} intervals", fontsize=9)
-    ax.legend(fontsize=6, loc="best")
-    fig.tight_layout()
-    save_figure(fig, run_dir / PARETO_DIR / terrain)
+    ax.set_title(f"{title or f'benchmark {suite.name}'}: {terrain}, success against cost",
+                 fontsize=9)
+    legend_beside(ax, fontsize=6, title="controller / faults", title_fontsize=6)
+    counts = sorted(set(n))
+    shown = "-" if not counts else (f"{counts[0]}" if len(counts) == 1
+                                    else f"{counts[0]} to {counts[-1]}")
+    caption(fig, f"bars: {CONFIDENCE:.0%} intervals (success: Wilson; cost: BCa bootstrap of "
+                 f"the median), n = {shown} seeds a point")
+    return fig
 
 
-def figures(run_dir: Path, suite: Any, cells: Sequence[dict[str, Any]]) -> None:
+def pareto(run_dir: Path, suite: Any, by: dict, terrain: str, controllers: list[str],
+           title: str = "") -> None:
+    """pareto/<terrain>: `pareto_figure`, saved."""
+    from hexgait.study.views.plots import save_figure
+
+    save_figure(pareto_figure(suite, by, terrain, controllers, title),
+                run_dir / PARETO_DIR / terrain)
+
+
+def figures(run_dir: Path, suite: Any, cells: Sequence[dict[str, Any]],
+            title: str = "") -> None:
     """benchmark_success and benchmark_progress (a panel per fault condition, bars per terrain
-    and controller with their intervals) and a Pareto figure per terrain."""
+    and controller with their intervals) and a Pareto figure per terrain (`title`: what the
+    titles start with; default "benchmark <suite name>")."""
     by = {(c["controller"], c["terrain"], c["fault"]): c for c in cells}
     terrains, controllers = list(suite.terrains), list(suite.controllers)
-    _bars(run_dir, suite, by, terrains, controllers)
+    _bars(run_dir, suite, by, terrains, controllers, title)
     (run_dir / PARETO_DIR).mkdir(exist_ok=True)
     for terrain in terrains:
-        pareto(run_dir, suite, by, terrain, controllers)
+        pareto(run_dir, suite, by, terrain, controllers, title)

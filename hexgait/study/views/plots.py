@@ -58,7 +58,7 @@ def top_view_figure(obstacles: Sequence[ObstacleConfig], paths: dict[str, np.nda
     """The one top view (the paper's Fig. 6): the obstacles, each (t, x, y, ...) path with a
     dot at its start, optional labelled marks (crosses) and an arrow for the start heading."""
     colors = colors or {}
-    fig, ax = _subplots(figsize=(6, 6))
+    fig, ax = _subplots(figsize=(8, 6))
     draw_obstacles(ax, obstacles)
     palette = iter(["k", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple",
                     "tab:brown", "tab:pink", "tab:olive", "tab:cyan"] * 10)
@@ -86,15 +86,15 @@ def _start_arrow(ax, path: np.ndarray | None, heading_deg: float | None) -> None
 
 
 def _finish_top_view(fig: Figure, ax, title: str) -> None:
+    from hexgait.study.views.figure_text import legend_beside
+
     ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
     if title:
         ax.set_title(title, fontsize=10)
     ax.grid(True, alpha=0.3)
-    handles, labels = ax.get_legend_handles_labels()
-    unique = dict(zip(labels, handles, strict=True))
-    ax.legend(unique.values(), unique.keys(), loc="best", fontsize=8)
+    legend_beside(ax, fontsize=8)  # beside the map: it never covers the path
     fig.tight_layout()
 
 
@@ -125,7 +125,7 @@ def gait_trajectory_figure(obstacles: Sequence[ObstacleConfig], path: np.ndarray
     in force (forward / turning of the controller's `turning` gaits; grey before the first
     recall or where unknown), a dot with its time every `time_mark_s` seconds, a cross at
     each switch to turning (`marks`) and an arrow for the start heading."""
-    fig, ax = _subplots(figsize=(6, 6))
+    fig, ax = _subplots(figsize=(8, 6))
     draw_obstacles(ax, obstacles)
     path = np.asarray(path, dtype=float)
     if len(path):
@@ -140,19 +140,63 @@ def gait_trajectory_figure(obstacles: Sequence[ObstacleConfig], path: np.ndarray
             ax.plot(seg[:, 1], seg[:, 2], color=colors[family[a]], lw=2.0,
                     label=labels[family[a]])
         ax.plot(path[0, 1], path[0, 2], "o", color="k", ms=5, label="start")
-        t0 = max(0.0, float(path[0, 0]))
-        for tm in np.arange(t0 + time_mark_s, path[-1, 0] + 1e-9, time_mark_s):
-            i = int(np.searchsorted(path[:, 0], tm))
-            if i < len(path):
-                ax.plot(path[i, 1], path[i, 2], ".", color="k", ms=6)
-                ax.annotate(f"{tm:g} s", (path[i, 1], path[i, 2]), fontsize=7,
-                            xytext=(4, 4), textcoords="offset points")
+        _time_marks(ax, path, time_mark_s)
+        _turning_spots(ax, path, recall_t, gaits, turning)
     if len(marks):
         xs, ys = zip(*marks, strict=True)
-        ax.plot(xs, ys, "x", color="tab:red", ms=10, mew=2, label="turning selected")
+        # small and on top: the turning colour around it shows (`_turning_spots`)
+        ax.plot(xs, ys, "x", color="darkred", ms=5, mew=1.2, label="turning selected",
+                zorder=6)
     _start_arrow(ax, path if len(path) else None, heading_deg)
     _finish_top_view(fig, ax, title)
     return fig
+
+
+#: The least distance between two time labels, as a share of the path's extent (at least
+#: TIME_LABEL_MIN_M): a robot pinned in place would pile its labels up.
+TIME_LABEL_SPACING, TIME_LABEL_MIN_M = 0.06, 0.02
+
+
+def _time_marks(ax, path: np.ndarray, every_s: float) -> None:
+    """A dot every `every_s` seconds along the path, labelled with its time unless the
+    last label is nearer than the least spacing."""
+    extent = float(max(np.ptp(path[:, 1]), np.ptp(path[:, 2]), 0.0))
+    spacing = max(TIME_LABEL_SPACING * extent, TIME_LABEL_MIN_M)
+    last = None
+    t0 = max(0.0, float(path[0, 0]))
+    for tm in np.arange(t0 + every_s, path[-1, 0] + 1e-9, every_s):
+        i = int(np.searchsorted(path[:, 0], tm))
+        if i >= len(path):
+            continue
+        x, y = path[i, 1], path[i, 2]
+        ax.plot(x, y, ".", color="k", ms=6)
+        if last is not None and math.hypot(x - last[0], y - last[1]) < spacing:
+            continue  # the robot has hardly moved since the last label
+        ax.annotate(f"{tm:g} s", (x, y), fontsize=7, xytext=(4, 4), textcoords="offset points",
+                    gid="time label")
+        last = (x, y)
+
+
+def _turning_spots(ax, path: np.ndarray, recall_t: Sequence[float], gaits: Sequence[str],
+                   turning: frozenset[str]) -> None:
+    """A disc of the turning colour where each run of turning recalls began, its area by the
+    run's recalls, drawn above the path: a turn in place moves the torso so little that its
+    stretch of path would not show."""
+    runs, start = [], None
+    for k, gait in enumerate([*gaits, ""]):
+        if gait in turning and start is None:
+            start = k
+        elif gait not in turning and start is not None:
+            runs.append((start, k - start))
+            start = None
+    if not runs:
+        return
+    t = np.asarray(recall_t, dtype=float)
+    at = [min(int(np.searchsorted(path[:, 0], t[k])), len(path) - 1) for k, _ in runs]
+    counts = np.array([n for _, n in runs], dtype=float)
+    ax.scatter(path[at, 1], path[at, 2], s=30 + 12 * counts, color=TURNING_COLOR,
+               edgecolors="k", linewidths=0.5, zorder=5, gid="turning spots",
+               label="turning (disc area: its recalls)")
 
 
 def trajectory_figure(obstacles: Sequence[ObstacleConfig], path: np.ndarray,
@@ -215,7 +259,7 @@ def gait_diagram_figure(t: np.ndarray, contact: np.ndarray, *,
             ax.axvline(recall_t[k], color="tab:red", lw=1.2, ls="--", label="turning selected")
     ax.set_yticks(range(len(LEGS)), list(reversed(LEGS)))
     ax.set_ylim(-0.6, len(LEGS) + 0.2)
-    ax.set_xlabel("t [s]")
+    ax.set_xlabel("time (s)")
     ax.set_ylabel("leg (bar: stance)")
     if title:
         ax.set_title(title, fontsize=10)
@@ -254,7 +298,7 @@ def similarity_axes(ax, steps: Sequence[int], whole: Sequence[float], nxt: Seque
     for k in switch_steps:
         ax.axvline(k, color="tab:red", lw=1, ls=":", label="turning selected")
     ax.set_xlabel("recall step")
-    ax.set_ylabel("similarity [%]")
+    ax.set_ylabel("similarity (%)")
     if low is None:
         # a baseline controller recalls nothing: its similarity is NaN (docs/controllers.md)
         finite = [v for v in (*whole, *nxt) if np.isfinite(v)]
@@ -276,7 +320,7 @@ def recall_plot(similarity: np.ndarray, stem: Path, within_steps: int) -> None:
     median and the 10-90 % band."""
     sim = 100 * np.asarray(similarity, dtype=float)
     steps = np.arange(sim.shape[1])
-    fig, ax = _subplots(figsize=(7, 4))
+    fig, ax = _subplots(figsize=(8.6, 4))
     for row in sim:
         ax.plot(steps, row, color="0.6", lw=0.4, alpha=0.5)
     lo, med, hi = np.percentile(sim, [10, 50, 90], axis=0)
@@ -284,19 +328,21 @@ def recall_plot(similarity: np.ndarray, stem: Path, within_steps: int) -> None:
     ax.plot(steps, med, color="tab:blue", lw=2, label="median")
     ax.axvline(within_steps, color="tab:red", ls="--", lw=1, label=f"step {within_steps}")
     ax.set_xlabel("recall step")
-    ax.set_ylabel("similarity to the nearest stored pattern [%]")
+    ax.set_ylabel("similarity to the nearest stored pattern (%)")
     # a baseline controller recalls nothing: its similarity is all NaN
     low = float(np.nanmin(sim)) if np.isfinite(sim).any() else 0.0
     ax.set_ylim(max(-105.0, low - 5), 102)
     ax.set_title(f"{sim.shape[0]} random initial poses", fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    from hexgait.study.views.figure_text import legend_beside
+
+    legend_beside(ax, fontsize=8)
     fig.tight_layout()
     _save(fig, stem)
 
 
-MODE_TEXT = {"count": ("k", "faulty touch sensors k"),
-             "interval": ("interval", "fault interval n [recalls]")}
+MODE_TEXT = {"count": ("k", "faulty touch sensors k (count)"),
+             "interval": ("interval", "fault interval n (recalls)")}
 
 
 def sweep_plots(s: SweepExperimentConfig, obstacles: Sequence[ObstacleConfig], run_dir: Path,
@@ -348,8 +394,8 @@ def _overlay(obstacles: Sequence[ObstacleConfig], stem: Path, chosen: Sequence[A
         ax.set_title(f"k = {c.count}" if mode == "count" else f"n = {c.interval}", fontsize=9)
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
-        ax.set_xlabel("x [m]")
-    axes[0][0].set_ylabel("y [m]")
+        ax.set_xlabel("x (m)")
+    axes[0][0].set_ylabel("y (m)")
     handles, labels = axes[0][0].get_legend_handles_labels()
     unique = dict(zip(labels, handles, strict=True))
     fig.legend(unique.values(), unique.keys(), loc="lower center", ncol=3, fontsize=8)
@@ -375,17 +421,21 @@ def _trend(stem: Path, cond: Sequence[dict[str, Any]], claim: dict[str, Any] | N
     means = np.array([r["mean_deviation_m"] for r in cond], dtype=float)
     low = means - np.array([r["ci_low_m"] for r in cond], dtype=float)
     high = np.array([r["ci_high_m"] for r in cond], dtype=float) - means
-    fig, ax = _subplots(figsize=(5.2, 3.6))
+    fig, ax = _subplots(figsize=(7.4, 3.9))
     ax.errorbar(xs, means, yerr=np.nan_to_num(np.vstack([low, high])), fmt="o-", capsize=3,
                 label=f"mean over seeds, {100 * CONFIDENCE:g} % t interval")
     ax.set_xticks(xs, [str(r[var]) for r in cond])
     ax.set_xlabel(label)
-    ax.set_ylabel("mean deviation from the fault-free run [m]")
+    ax.set_ylabel("mean deviation from the fault-free run (m)")
     ax.grid(True, alpha=0.3)
     ax.set_title(f"{'E3' if mode == 'count' else 'E4'}, {model} faults", fontsize=10)
     ax.text(0.02, 0.98, _claim_text(claim), transform=ax.transAxes, va="top", fontsize=7,
             bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.8"})
-    ax.legend(fontsize=7, loc="lower right")
+    from hexgait.study.views.figure_text import caption, interval_caption, legend_beside
+
+    legend_beside(ax)
+    caption(fig, interval_caption([int(r["n"]) for r in cond if r.get("n") is not None],
+                                  "seeds", "t interval of the mean"))
     fig.tight_layout()
     _save(fig, stem)
 
@@ -394,7 +444,7 @@ def _trend_by_model(stem: Path, conditions: Sequence[dict[str, Any]],
                     claims: Sequence[dict[str, Any]], mode: str) -> None:
     var, label = MODE_TEXT[mode]
     models = list(dict.fromkeys(r["fault_model"] for r in conditions))
-    fig, ax = _subplots(figsize=(5.6, 3.8))
+    fig, ax = _subplots(figsize=(7.6, 4.1))
     for j, model in enumerate(models):
         cond = sorted((r for r in conditions if r["fault_model"] == model and r["mode"] == mode),
                       key=lambda r: r[var])
@@ -410,12 +460,17 @@ def _trend_by_model(stem: Path, conditions: Sequence[dict[str, Any]],
         ax.errorbar(xs, means, yerr=err, fmt="o-", capsize=2, ms=3, label=f"{model}{rho}")
         ax.set_xticks(np.arange(len(cond)), [str(r[var]) for r in cond])
     ax.set_xlabel(label)
-    ax.set_ylabel("mean deviation from the fault-free run [m]")
+    ax.set_ylabel("mean deviation from the fault-free run (m)")
     ax.grid(True, alpha=0.3)
     ax.set_title(f"{'E3' if mode == 'count' else 'E4'} by fault model "
                  f"({100 * CONFIDENCE:g} % t intervals)",
                  fontsize=10)
-    ax.legend(fontsize=7)
+    from hexgait.study.views.figure_text import caption, interval_caption, legend_beside
+
+    legend_beside(ax, title="fault model", title_fontsize=7)
+    caption(fig, interval_caption([int(r["n"]) for r in conditions if r["mode"] == mode
+                                   and r.get("n") is not None], "seeds",
+                                  "t interval of the mean"))
     fig.tight_layout()
     _save(fig, stem)
 
