@@ -1,6 +1,8 @@
 """Render the pictures of docs/terrain.md: the robot standing (after the settle) on each
-terrain kind of the default config at difficulty 0.5, headless, one PNG per kind, and print
-the difficulty table of docs/terrain.md (feature sizes at each level, in m and leg lengths).
+terrain kind of the default config at difficulty 0.5, headless, beside a hillshaded top view
+of the ground's heights with contours, a colour bar and a scale bar in metres
+(`hexgait.study.views.terrain_map`), one PNG per kind; and print the difficulty table of
+docs/terrain.md (feature sizes at each level, in m and leg lengths).
 
     MUJOCO_GL=egl python scripts/render_terrains.py [--out docs/img] [--difficulty 0.5]
                                                    [--width 360] [--height 220] [--table-only]
@@ -38,9 +40,40 @@ def example_heights() -> np.ndarray:
     return np.cos(2 * math.pi * r / 0.4).astype(np.float32)
 
 
+#: The top view: this far (m) each side of a point this far ahead of the start.
+MAP_HALF_M, MAP_AHEAD_M = 1.0, 0.5
+
+
 def render(config, path: Path, width: int, height: int) -> int:
-    import mujoco
+    """The render beside the height map, saved as a palette PNG; its size in bytes."""
+    import io
+
     from PIL import Image
+
+    from hexgait.sim.model import robot_scale
+    from hexgait.sim.terrain import generate
+    from hexgait.study.views.terrain_map import height_grid, terrain_figure
+
+    ground = generate(config.world.terrain, config.start, config.seed, robot_scale())
+    heading = math.radians(config.start.heading_deg)
+    x0, y0 = config.start.position[:2]
+    center = (x0 + MAP_AHEAD_M * math.cos(heading), y0 + MAP_AHEAD_M * math.sin(heading))
+    heights, extent = height_grid(ground, center, MAP_HALF_M)
+    fig = terrain_figure(robot_image(config, width, height), heights, extent,
+                         title=f"{config.world.terrain.kind} terrain, difficulty "
+                               f"{config.world.terrain.difficulty:g}",
+                         start=(x0, y0), heading_deg=config.start.heading_deg)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    image = Image.open(buffer).convert("RGB")
+    image = image.quantize(colors=COLOURS, method=Image.Quantize.MEDIANCUT)
+    image.save(path, optimize=True)
+    return path.stat().st_size
+
+
+def robot_image(config, width: int, height: int) -> np.ndarray:
+    """The robot standing on the terrain, from behind its left shoulder (RGB array)."""
+    import mujoco
 
     from hexgait.sim.world import BatchWorld, EpisodeSpec
 
@@ -62,12 +95,9 @@ def render(config, path: Path, width: int, height: int) -> int:
         option = mujoco.MjvOption()
         option.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = False
         renderer.update_scene(data, camera, scene_option=option)
-        image = Image.fromarray(renderer.render())
+        return renderer.render().copy()
     finally:
         renderer.close()
-    image = image.quantize(colors=COLOURS, method=Image.Quantize.MEDIANCUT)
-    image.save(path, optimize=True)
-    return path.stat().st_size
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -88,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     np.save(heights, example_heights())
 
     for kind in TERRAIN_KINDS:
+        if kind == "mixed":
+            continue  # a course of patches of the other kinds, each pictured on its own
         terrain = {"kind": kind, "difficulty": args.difficulty}
         if kind == "file":
             terrain.update(path=str(heights), size_m=[3.0, 3.0], center=[-0.6, 0.0])

@@ -88,7 +88,7 @@ def _start_arrow(ax, path: np.ndarray | None, heading_deg: float | None) -> None
 def _finish_top_view(fig: Figure, ax, title: str) -> None:
     from hexgait.study.views.figure_text import legend_beside
 
-    ax.set_aspect("equal")
+    ax.set_aspect("equal", adjustable="datalim")  # a straight walk keeps a square map
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     if title:
@@ -173,7 +173,7 @@ def _time_marks(ax, path: np.ndarray, every_s: float) -> None:
         if last is not None and math.hypot(x - last[0], y - last[1]) < spacing:
             continue  # the robot has hardly moved since the last label
         ax.annotate(f"{tm:g} s", (x, y), fontsize=7, xytext=(4, 4), textcoords="offset points",
-                    gid="time label")
+                    gid="time label", zorder=7)
         last = (x, y)
 
 
@@ -194,9 +194,11 @@ def _turning_spots(ax, path: np.ndarray, recall_t: Sequence[float], gaits: Seque
     t = np.asarray(recall_t, dtype=float)
     at = [min(int(np.searchsorted(path[:, 0], t[k])), len(path) - 1) for k, _ in runs]
     counts = np.array([n for _, n in runs], dtype=float)
-    ax.scatter(path[at, 1], path[at, 2], s=30 + 12 * counts, color=TURNING_COLOR,
-               edgecolors="k", linewidths=0.5, zorder=5, gid="turning spots",
-               label="turning (disc area: its recalls)")
+    ax.scatter(path[at, 1], path[at, 2], s=np.minimum(20 + 6 * counts, 600), color=TURNING_COLOR,
+               edgecolors="k", linewidths=0.5, zorder=5, gid="turning spots")
+    # the legend's disc at one size, whatever the runs' (a scatter's would be its first)
+    ax.plot([], [], "o", color=TURNING_COLOR, mec="k", mew=0.5, ms=8,
+            label="turning recalls (disc area: how many)")
 
 
 def trajectory_figure(obstacles: Sequence[ObstacleConfig], path: np.ndarray,
