@@ -256,7 +256,7 @@ def pareto_figure(suite: Any, by: dict, terrain: str, controllers: list[str],
                         label=f"{c} / {f}")
     draw_pass_line(ax, 100 * suite.pass_rate)
     ax.set_ylim(-5, 105)
-    ax.set_xlabel("cost of transport (median, dimensionless)", fontsize=8)
+    ax.set_xlabel("median cost of transport (dimensionless)", fontsize=8)
     ax.set_ylabel("success rate (%)", fontsize=8)
     ax.set_title(f"{title or f'benchmark {suite.name}'}: {terrain}, success against cost",
                  fontsize=9)
