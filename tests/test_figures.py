@@ -217,11 +217,8 @@ def test_a_turn_in_place_shows_above_the_path():
 
 
 def test_time_labels_of_a_pinned_robot_do_not_pile_up():
-    from hexgait.study.views.plots import (
-        TIME_LABEL_MIN_M,
-        TIME_LABEL_SPACING,
-        gait_trajectory_figure,
-    )
+    from hexgait.study.views.plots import gait_trajectory_figure
+    from hexgait.study.views.trajectory_marks import TIME_LABEL_MIN_M, TIME_LABEL_SPACING
 
     path, recall_t, gaits = _pinned_run()
     fig = gait_trajectory_figure((), path, recall_t, gaits, frozenset({"T"}), time_mark_s=2.0)

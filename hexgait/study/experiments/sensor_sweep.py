@@ -340,16 +340,15 @@ def sweep_experiment(config: ExperimentConfig, *, threads: int | None = None) ->
     conditions = episode_conditions(config)
 
     def finish(run: Run, result: EngineResult) -> list[str]:
-        from hexgait.study.views import plots
+        from hexgait.study.views.fault_sweep_plots import sweep_plots
 
         loaded: dict[str, dict[str, Any]] = {}  # every condition file, read once
         rows = episode_rows(config, run.path, loaded)
         table = _write_tables(run.path, rows)
         claims = sweep_claims(config, rows)
-        plots.sweep_plots(config.experiments.sweep, config.world.obstacles, run.path, rows,
-                          table, claims,
-                          {c.key: loaded[c.key] for c in conditions},
-                          sweep_conditions(config), REFERENCE)
+        sweep_plots(config.experiments.sweep, config.world.obstacles, run.path, rows, table,
+                    claims, {c.key: loaded[c.key] for c in conditions},
+                    sweep_conditions(config), REFERENCE)
         run.update(claims=claims, confidence=CONFIDENCE, conditions_total=len(conditions),
                    conditions_done=len(conditions),
                    physics_steps=sum(int(r.get("physics_steps", 0))

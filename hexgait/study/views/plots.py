@@ -13,13 +13,13 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.transforms import Affine2D
 
-from hexgait.config import ObstacleConfig, SweepExperimentConfig
+from hexgait.config import ObstacleConfig
 from hexgait.gait.controller import StepRecord
 from hexgait.gait.paths import after_start
 from hexgait.gait.switching import gait_switches
 from hexgait.names import LEGS
 from hexgait.runs import atomic_write
-from hexgait.study.measures.statistics import CONFIDENCE
+from hexgait.study.views.trajectory_marks import time_marks, turning_spots
 
 
 def _subplots(*args: Any, figsize: tuple[float, float], **kwargs: Any) -> tuple[Figure, Any]:
@@ -140,65 +140,16 @@ def gait_trajectory_figure(obstacles: Sequence[ObstacleConfig], path: np.ndarray
             ax.plot(seg[:, 1], seg[:, 2], color=colors[family[a]], lw=2.0,
                     label=labels[family[a]])
         ax.plot(path[0, 1], path[0, 2], "o", color="k", ms=5, label="start")
-        _time_marks(ax, path, time_mark_s)
-        _turning_spots(ax, path, recall_t, gaits, turning)
+        time_marks(ax, path, time_mark_s)
+        turning_spots(ax, path, recall_t, gaits, turning, TURNING_COLOR)
     if len(marks):
         xs, ys = zip(*marks, strict=True)
-        # small and on top: the turning colour around it shows (`_turning_spots`)
+        # small and on top: the turning colour around it shows (`turning_spots`)
         ax.plot(xs, ys, "x", color="darkred", ms=5, mew=1.2, label="turning selected",
                 zorder=6)
     _start_arrow(ax, path if len(path) else None, heading_deg)
     _finish_top_view(fig, ax, title)
     return fig
-
-
-#: The least distance between two time labels, as a share of the path's extent (at least
-#: TIME_LABEL_MIN_M): a robot pinned in place would pile its labels up.
-TIME_LABEL_SPACING, TIME_LABEL_MIN_M = 0.06, 0.02
-
-
-def _time_marks(ax, path: np.ndarray, every_s: float) -> None:
-    """A dot every `every_s` seconds along the path, labelled with its time unless the
-    last label is nearer than the least spacing."""
-    extent = float(max(np.ptp(path[:, 1]), np.ptp(path[:, 2]), 0.0))
-    spacing = max(TIME_LABEL_SPACING * extent, TIME_LABEL_MIN_M)
-    last = None
-    t0 = max(0.0, float(path[0, 0]))
-    for tm in np.arange(t0 + every_s, path[-1, 0] + 1e-9, every_s):
-        i = int(np.searchsorted(path[:, 0], tm))
-        if i >= len(path):
-            continue
-        x, y = path[i, 1], path[i, 2]
-        ax.plot(x, y, ".", color="k", ms=6)
-        if last is not None and math.hypot(x - last[0], y - last[1]) < spacing:
-            continue  # the robot has hardly moved since the last label
-        ax.annotate(f"{tm:g} s", (x, y), fontsize=7, xytext=(4, 4), textcoords="offset points",
-                    gid="time label", zorder=7)
-        last = (x, y)
-
-
-def _turning_spots(ax, path: np.ndarray, recall_t: Sequence[float], gaits: Sequence[str],
-                   turning: frozenset[str]) -> None:
-    """A disc of the turning colour where each run of turning recalls began, its area by the
-    run's recalls, drawn above the path: a turn in place moves the torso so little that its
-    stretch of path would not show."""
-    runs, start = [], None
-    for k, gait in enumerate([*gaits, ""]):
-        if gait in turning and start is None:
-            start = k
-        elif gait not in turning and start is not None:
-            runs.append((start, k - start))
-            start = None
-    if not runs:
-        return
-    t = np.asarray(recall_t, dtype=float)
-    at = [min(int(np.searchsorted(path[:, 0], t[k])), len(path) - 1) for k, _ in runs]
-    counts = np.array([n for _, n in runs], dtype=float)
-    ax.scatter(path[at, 1], path[at, 2], s=np.minimum(20 + 6 * counts, 600), color=TURNING_COLOR,
-               edgecolors="k", linewidths=0.5, zorder=5, gid="turning spots")
-    # the legend's disc at one size, whatever the runs' (a scatter's would be its first)
-    ax.plot([], [], "o", color=TURNING_COLOR, mec="k", mew=0.5, ms=8,
-            label="turning recalls (disc area: how many)")
 
 
 def trajectory_figure(obstacles: Sequence[ObstacleConfig], path: np.ndarray,
@@ -281,7 +232,7 @@ def similarity_figure(records: Sequence[StepRecord],
     steps = [r.step for r in records]
     whole = [100 * r.similarity for r in records]
     nxt = [100 * r.next_similarity for r in records]
-    fig, ax = _subplots(figsize=(7, 3))
+    fig, ax = _subplots(figsize=(8.6, 3))
     similarity_axes(ax, steps, whole, nxt,
                     gait_switches([r.gait for r in records], turning).steps
                     if turning is not None else ())
@@ -306,10 +257,10 @@ def similarity_axes(ax, steps: Sequence[int], whole: Sequence[float], nxt: Seque
         finite = [v for v in (*whole, *nxt) if np.isfinite(v)]
         low = min([*finite, 100.0]) if len(whole) else 0.0
     ax.set_ylim(max(-105.0, low - 0.1 * (105 - low) - 1), 102)
-    handles, labels = ax.get_legend_handles_labels()
-    unique = dict(zip(labels, handles, strict=True))
+    from hexgait.study.views.figure_text import legend_beside
+
     ax.grid(True, alpha=0.3)
-    ax.legend(unique.values(), unique.keys(), fontsize=8)
+    legend_beside(ax, fontsize=8)  # the curves sit near 100 %, where a legend inside would
 
 
 def similarity_plot(records: Sequence[StepRecord], stem: Path,
@@ -339,140 +290,6 @@ def recall_plot(similarity: np.ndarray, stem: Path, within_steps: int) -> None:
     from hexgait.study.views.figure_text import legend_beside
 
     legend_beside(ax, fontsize=8)
-    fig.tight_layout()
-    _save(fig, stem)
-
-
-MODE_TEXT = {"count": ("k", "faulty touch sensors k (count)"),
-             "interval": ("interval", "fault interval n (recalls)")}
-
-
-def sweep_plots(s: SweepExperimentConfig, obstacles: Sequence[ObstacleConfig], run_dir: Path,
-                rows: Sequence[dict[str, Any]], conditions: Sequence[dict[str, Any]],
-                claims: Sequence[dict[str, Any]], episodes: dict[str, dict[str, Any]],
-                modes: Sequence[tuple[str, Any]], reference: Any) -> None:
-    """For each fault model and mode: the trajectory overlays (Figs. 7 and 8), each seed's
-    faulted path over its own fault-free run (the path its deviation is measured against),
-    and the deviation trend with Student-t intervals, Spearman's rho, p and the threshold.
-    `rows`: the episodes; `conditions`: their per-condition statistics; `episodes`: the
-    paths by condition key; `modes`: (mode, condition) pairs, each condition with `model`,
-    `count`, `interval` and `runs_as()`; `reference`: the fault-free condition. `s`: the
-    config's experiments.sweep; `obstacles`: its world.obstacles."""
-    base = episodes[reference.key]["paths"]
-    for model in s.fault_models:
-        for mode in ("count", "interval"):
-            chosen = [c for m, c in modes if m == mode and c.model == model]
-            if not chosen:
-                continue
-            _overlay(obstacles, run_dir / f"trajectories_{model}_{mode}", chosen, episodes, base,
-                     f"{model} faults: " + (f"k sensors, n = {s.count_interval}"
-                                            if mode == "count" else
-                                            f"{s.interval_count} sensors, every n recalls"),
-                     mode)
-            cond = [r for r in conditions if r["fault_model"] == model and r["mode"] == mode]
-            found = [c for c in claims if c.get("fault_model") == model
-                     and c["name"].startswith("E3" if mode == "count" else "E4")]
-            _trend(run_dir / f"deviation_{model}_{mode}", cond, found[0] if found else None,
-                   mode, model)
-    for mode in ("count", "interval"):
-        _trend_by_model(run_dir / f"deviation_{mode}_models", conditions, claims, mode)
-
-
-def _overlay(obstacles: Sequence[ObstacleConfig], stem: Path, chosen: Sequence[Any],
-             episodes: dict[str, dict[str, Any]], base: Sequence[np.ndarray], title: str,
-             mode: str) -> None:
-    fig, axes = _subplots(1, len(chosen), figsize=(2.6 * len(chosen), 3.4), sharey=True,
-                          squeeze=False)
-    for ax, c in zip(axes[0], chosen, strict=True):
-        draw_obstacles(ax, obstacles)
-        for path in base:
-            ref = after_start(path)
-            ax.plot(ref[:, 1], ref[:, 2], color="k", lw=0.5, alpha=0.5,
-                    label="each seed's fault-free run")
-        for path in episodes[c.runs_as().key]["paths"]:
-            p = after_start(path)
-            ax.plot(p[:, 1], p[:, 2], color="tab:red", lw=0.6, alpha=0.6,
-                    label=f"with faults ({len(base)} seeds)")
-        ax.set_title(f"k = {c.count}" if mode == "count" else f"n = {c.interval}", fontsize=9)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(True, alpha=0.3)
-        ax.set_xlabel("x (m)")
-    axes[0][0].set_ylabel("y (m)")
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    unique = dict(zip(labels, handles, strict=True))
-    fig.legend(unique.values(), unique.keys(), loc="lower center", ncol=3, fontsize=8)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0.08, 1, 1))
-    _save(fig, stem)
-
-
-def _claim_text(claim: dict[str, Any] | None) -> str:
-    if claim is None:
-        return ""
-    return (f"rho = {claim['value']:+.2f} (p = {claim['p']:.2g}) over {claim['n']} episodes; "
-            f"threshold {claim['threshold']:+.2f}: {'PASS' if claim['pass'] else 'FAIL'}\n"
-            f"rho over condition means {claim['rho_condition_means']:+.2f} "
-            f"(p = {claim['p_condition_means']:.2g})")
-
-
-def _trend(stem: Path, cond: Sequence[dict[str, Any]], claim: dict[str, Any] | None, mode: str,
-           model: str) -> None:
-    var, label = MODE_TEXT[mode]
-    cond = sorted(cond, key=lambda r: r[var])
-    xs = np.arange(len(cond))  # the values themselves as tick labels, evenly spaced
-    means = np.array([r["mean_deviation_m"] for r in cond], dtype=float)
-    low = means - np.array([r["ci_low_m"] for r in cond], dtype=float)
-    high = np.array([r["ci_high_m"] for r in cond], dtype=float) - means
-    fig, ax = _subplots(figsize=(7.4, 3.9))
-    ax.errorbar(xs, means, yerr=np.nan_to_num(np.vstack([low, high])), fmt="o-", capsize=3,
-                label=f"mean over seeds, {100 * CONFIDENCE:g} % t interval")
-    ax.set_xticks(xs, [str(r[var]) for r in cond])
-    ax.set_xlabel(label)
-    ax.set_ylabel("mean deviation from the fault-free run (m)")
-    ax.grid(True, alpha=0.3)
-    ax.set_title(f"{'E3' if mode == 'count' else 'E4'}, {model} faults", fontsize=10)
-    ax.text(0.02, 0.98, _claim_text(claim), transform=ax.transAxes, va="top", fontsize=7,
-            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.8"})
-    from hexgait.study.views.figure_text import caption, interval_caption, legend_beside
-
-    legend_beside(ax)
-    caption(fig, interval_caption([int(r["n"]) for r in cond if r.get("n") is not None],
-                                  "seeds", "t interval of the mean"))
-    fig.tight_layout()
-    _save(fig, stem)
-
-
-def _trend_by_model(stem: Path, conditions: Sequence[dict[str, Any]],
-                    claims: Sequence[dict[str, Any]], mode: str) -> None:
-    var, label = MODE_TEXT[mode]
-    models = list(dict.fromkeys(r["fault_model"] for r in conditions))
-    fig, ax = _subplots(figsize=(7.6, 4.1))
-    for j, model in enumerate(models):
-        cond = sorted((r for r in conditions if r["fault_model"] == model and r["mode"] == mode),
-                      key=lambda r: r[var])
-        if not cond:
-            continue
-        xs = np.arange(len(cond)) + 0.06 * (j - (len(models) - 1) / 2)
-        means = np.array([r["mean_deviation_m"] for r in cond], dtype=float)
-        err = np.nan_to_num(np.vstack([means - np.array([r["ci_low_m"] for r in cond]),
-                                       np.array([r["ci_high_m"] for r in cond]) - means]))
-        found = [c for c in claims if c.get("fault_model") == model
-                 and c["name"].startswith("E3" if mode == "count" else "E4")]
-        rho = f", rho {found[0]['value']:+.2f}" if found else ""
-        ax.errorbar(xs, means, yerr=err, fmt="o-", capsize=2, ms=3, label=f"{model}{rho}")
-        ax.set_xticks(np.arange(len(cond)), [str(r[var]) for r in cond])
-    ax.set_xlabel(label)
-    ax.set_ylabel("mean deviation from the fault-free run (m)")
-    ax.grid(True, alpha=0.3)
-    ax.set_title(f"{'E3' if mode == 'count' else 'E4'} by fault model "
-                 f"({100 * CONFIDENCE:g} % t intervals)",
-                 fontsize=10)
-    from hexgait.study.views.figure_text import caption, interval_caption, legend_beside
-
-    legend_beside(ax, title="fault model", title_fontsize=7)
-    caption(fig, interval_caption([int(r["n"]) for r in conditions if r["mode"] == mode
-                                   and r.get("n") is not None], "seeds",
-                                  "t interval of the mean"))
     fig.tight_layout()
     _save(fig, stem)
 
