@@ -77,10 +77,12 @@ def test_the_bar_counts_finished_work_and_gives_a_time_left_after_one_update():
     task_id = bar.add_task("sweep", total=6)
     task = bar.tasks[0]
     assert _render(count, task) == "0/6 episodes" and _render(left, task) == "eta -:--:--"
-    bar.advance(task_id, 2.7)  # two finished and a share of the third
+    bar.advance(task_id, 2.7)  # two and a share of the third
     assert _render(count, task) == "2/6 episodes"
+    bar.update(task_id, advance=0.9, finished=1.0)  # a sink's count: finished chunks only
+    assert task.completed == pytest.approx(3.6) and _render(count, task) == "1/6 episodes"
     assert _render(left, task).startswith("eta 0:00:")  # one update is enough for a time left
-    bar.update(task_id, completed=3, total=6)
+    bar.update(task_id, completed=3, total=6, finished=3)
     task.start_time -= 30.0  # the first half took 30 s: the rest takes as long
     task._progress.clear()  # no recent samples: the whole run's rate
     assert _render(left, task) == "eta 0:00:30"
@@ -135,3 +137,28 @@ def test_benchmark_quiet_prints_only_its_result_lines(tmp_path):
     assert loud_lines[0].startswith("local: this process")  # where the chunks run
     assert "# Benchmark `default-quick`" in loud_lines  # the whole report
     assert len(loud_lines) > 20 and loud_lines[-2:][0].startswith("benchmark: 3 episodes")
+
+
+def test_the_cli_sink_counts_finished_work_apart_from_shares(monkeypatch):
+    import rich.progress
+
+    from hexgait.cli.common import progress
+
+    seen = {}
+
+    def recording(method):
+        def call(self, task_id, *args, **kwargs):
+            method(self, task_id, *args, **kwargs)
+            task = self._tasks[task_id]
+            seen.update(completed=task.completed, finished=task.fields.get("finished", 0))
+        return call
+
+    for name in ("update", "advance"):
+        monkeypatch.setattr(rich.progress.Progress, name,
+                            recording(getattr(rich.progress.Progress, name)))
+    with progress(6, False, "sweep", "episodes") as sink:
+        sink.partial(1.5)  # the chunk in flight, half done
+        assert seen == {"completed": 1.5, "finished": 0}
+        sink.partial(-1.5)
+        sink(3)  # the chunk written
+        assert seen == {"completed": 3.0, "finished": 3.0}

@@ -124,7 +124,8 @@ def progress_columns(unit: str) -> list:
         def render(self, task):
             if task.total is None:
                 return Text("")
-            return Text(f"{int(task.completed + 1e-6)}/{int(task.total)} {unit}")
+            done = task.fields.get("finished", task.completed)  # shares in flight: not yet
+            return Text(f"{int(done + 1e-6)}/{int(task.total)} {unit}")
 
     class TimeLeft(ProgressColumn):
         # rich's own estimate needs two updates within its window; a run whose work comes in
@@ -164,9 +165,11 @@ def progress(total: int, quiet: bool, label: str, unit: str = "recall steps", *,
     class Sink:
         def __init__(self, task):
             self.task = task
+            self.finished = 0.0
 
         def __call__(self, n: float) -> None:
-            bar.advance(self.task, n)
+            self.finished += n
+            bar.update(self.task, advance=n, finished=self.finished)
 
         def partial(self, n: float) -> None:
             bar.advance(self.task, n)

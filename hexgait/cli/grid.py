@@ -68,4 +68,5 @@ def sweep(
             grid_run_errors("sweep.csv"):
         gridsweep.run_sweep(plan, out, resume=resume, threads=threads or None,
                             executor=executor, scheduler=scheduler, workers=workers,
-                            timeout_s=timeout, progress=advance, echo=typer.echo)
+                            timeout_s=timeout, progress=advance, echo=typer.echo,
+                            announce=not quiet)

@@ -380,10 +380,12 @@ def run_sweep(plan: SweepPlan, out_dir: str | Path = "results", *,
               resume: Path | None = None, threads: int | None = None,
               executor: str = "local", scheduler: str | None = None,
               workers: int | None = None, timeout_s: float | None = None,
-              progress: Progress | None = None, echo: Callable[[str], None] = print) -> Path:
-    """Run (or finish) the sweep; returns the run folder."""
+              progress: Progress | None = None, echo: Callable[[str], None] = print,
+              announce: bool = True) -> Path:
+    """Run (or finish) the sweep; returns the run folder. `announce`: say on `echo` where
+    the chunks run (not a result line: --quiet leaves it out)."""
     experiment = sweep_experiment(plan, threads=threads, where=executor)
     run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout_s,
-                  echo=echo)
+                  echo=echo if announce else None)
     return run_experiment(experiment, out_dir, resume=resume, executor=run_on,
                           progress=progress, echo=echo)
