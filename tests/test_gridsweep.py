@@ -145,9 +145,11 @@ def test_local_and_dask_give_the_same_sweep_csv(tmp_path):
     same numbers in sweep.csv."""
     runner = CliRunner()
     short = _short_file(tmp_path)
-    common = ["sweep", str(short), *GRID, "--seeds", "3", "--quiet"]
-    local = runner.invoke(app, [*common, "--out", str(tmp_path / "local")])
+    common = ["sweep", str(short), *GRID, "--seeds", "3"]
+    local = runner.invoke(app, [*common, "--out", str(tmp_path / "local"), "--quiet"])
     assert local.exit_code == 0, local.output
+    assert "this process" not in local.output  # --quiet: the result lines only
+    # without --quiet the command says where the chunks run
     dask = runner.invoke(app, [*common, "--out", str(tmp_path / "dask"), "--executor", "dask",
                                "--workers", "2", "--chunk-size", "2"])
     assert dask.exit_code == 0, dask.output
