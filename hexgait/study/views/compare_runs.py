@@ -127,7 +127,7 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
                 heading_deg=first.start.heading_deg), run.path / "trajectories")
         with_recalls = [r for r in runs if "trajectory" in r.tables]
         if with_recalls:
-            fig, ax = plots._subplots(figsize=(7, 3))
+            fig, ax = plots._subplots(figsize=(8.6, 3))
             low = min([100.0, *(100 * float(r.trajectory["similarity"].min())
                                 for r in with_recalls)])
             for r in with_recalls:
@@ -135,6 +135,8 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
                 plots.similarity_axes(ax, rows["step"].tolist(),
                                       (100 * rows["similarity"]).tolist(), label=_label(r),
                                       low=low)
+            ax.set_title(f"similarity to the nearest stored pattern, {len(with_recalls)} runs",
+                         fontsize=10)
             fig.tight_layout()
             plots.save_figure(fig, run.path / "similarity")
         with_gait = [r for r in runs if r.has_gait_data()]

@@ -226,9 +226,9 @@ def gait_diagram_figure(t: np.ndarray, contact: np.ndarray, *,
 
 
 def similarity_figure(records: Sequence[StepRecord],
-                      turning: frozenset[str] | None = None) -> Figure:
+                      turning: frozenset[str] | None = None, title: str = "") -> Figure:
     """Similarity to the nearest stored pattern at each recall step, on an axis that shows
-    its range; a line where the turning gait was selected."""
+    its range; a line where the turning gait was selected (`title`: default what it is)."""
     steps = [r.step for r in records]
     whole = [100 * r.similarity for r in records]
     nxt = [100 * r.next_similarity for r in records]
@@ -236,6 +236,8 @@ def similarity_figure(records: Sequence[StepRecord],
     similarity_axes(ax, steps, whole, nxt,
                     gait_switches([r.gait for r in records], turning).steps
                     if turning is not None else ())
+    ax.set_title(title or f"similarity to the nearest stored pattern, {len(records)} recalls",
+                 fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -334,7 +336,7 @@ def write_run_figures(folder: Path, records: Sequence[StepRecord],
                     folder / "gait")
         written.append("gait")
     if records:
-        save_figure(similarity_figure(records, turning), folder / "similarity")
+        save_figure(similarity_figure(records, turning, title), folder / "similarity")
         written.append("similarity")
     return written
 
