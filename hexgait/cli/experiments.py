@@ -45,16 +45,22 @@ def simulate(
     """Walk the robot through the config in MuJoCo (default: the paper's basic motion)."""
     cfg, overrides = load_run_config(config, set_, seed)
     if render:
-        from hexgait.study.views.video import RenderUnavailable, gl_backend
+        from hexgait.study.views.video import (
+            RenderUnavailable,
+            VideoUnavailable,
+            gl_backend,
+            video_writer,
+        )
 
-        try:
-            gl_backend()  # before mujoco is imported, and before a run folder is made
-        except RenderUnavailable as exc:
+        try:  # before a run folder is made: a missing writer or GL is found in a second
+            video_writer()
+            gl_backend()  # before mujoco is imported
+        except (RenderUnavailable, VideoUnavailable) as exc:
             raise fail(f"--render: {exc}") from None
     from hexgait.study.experiments.simulate import simulate as run_simulation
 
-    with _progress(cfg.simulation.recall_steps, quiet, "simulate") as advance, \
-            labelled(label, config, overrides):
+    with _progress(cfg.simulation.recall_steps, quiet, "simulate",
+                   compile_kernels=True) as advance, labelled(label, config, overrides):
         try:
             run_simulation(cfg, out, render=render, echo=typer.echo, progress=advance,
                            )
@@ -123,8 +129,8 @@ def recall(config: ConfigArg = None, out: OutOpt = Path("results"), threads: Thr
     with grid_run_errors("similarity.csv", _resume_message(resume)):
         run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
                       echo=None if quiet else typer.echo)
-        with _progress(total_episodes(cfg), quiet, "recall", unit="poses") as advance, \
-                labelled(label, config, overrides):
+        with _progress(total_episodes(cfg), quiet, "recall", unit="poses",
+                       compile_kernels=True) as advance, labelled(label, config, overrides):
             run_recall(cfg, out, threads=threads or None, progress=advance, echo=typer.echo,
                        resume=resume, executor=run_on)
 
@@ -146,8 +152,8 @@ def sweep_sensor_errors(
     with grid_run_errors("episodes/", _resume_message(resume)):
         run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout,
                       echo=None if quiet else typer.echo)
-        with _progress(total_episodes(cfg), quiet, "sweep", unit="episodes") as advance, \
-                labelled(label, config, overrides):
+        with _progress(total_episodes(cfg), quiet, "sweep", unit="episodes",
+                       compile_kernels=True) as advance, labelled(label, config, overrides):
             run_sweep(cfg, out, resume=resume, threads=threads or None, progress=advance,
                       echo=typer.echo, executor=run_on)
 

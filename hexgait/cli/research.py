@@ -94,7 +94,8 @@ def robustness(
     for config, name, path, overrides in runs:
         poses = len(rb.start_poses(GaitMemory.from_config(config)))
         with _progress(rb.total_recall_steps(config.simulation.recall_steps, chosen, poses), quiet,
-                       "robustness") as advance, labelled(label, path, overrides):
+                       "robustness", compile_kernels=True) as advance, \
+                labelled(label, path, overrides):
             _path, result = _run(robustness_run.run_robustness, config, name, out,
                                  seeds=n_seeds, targets=chosen, quick=quick, progress=advance,
                                  echo=typer.echo)

@@ -215,12 +215,10 @@ def markdown(grid: GridSpec, summary: Sequence[Mapping[str, Any]], metrics: Sequ
 
 
 def figures(run_dir: Path, grid: GridSpec, summary: Sequence[Mapping[str, Any]],
-            metrics: Sequence[str], label: str | None = None) -> list[str]:
+            metrics: Sequence[str], title: str = "") -> list[str]:
     """sweep_<key>.png per grid key: each metric against the key's values (categorical), a
-    line per combination of the other keys, with the intervals as error bars; the run's
-    label in the title."""
-    from matplotlib.figure import Figure
-
+    line per combination of the other keys, with the intervals as error bars (`title`: what
+    the figures' titles start with, e.g. the run's label; then "sweep of <key in words>")."""
     notes = []
     for k_index, (name, key) in enumerate(zip(grid.keys, grid.columns, strict=True)):
         others = [k for k in grid.columns if k != key]
@@ -229,33 +227,59 @@ def figures(run_dir: Path, grid: GridSpec, summary: Sequence[Mapping[str, Any]],
             notes.append(f"sweep_{_file_part(name)}.png: the first {MAX_SERIES} of "
                          f"{len(combos)} combinations of the other keys")
             combos = combos[:MAX_SERIES]
-        fig = Figure(figsize=(4.2 * len(metrics), 3.4), layout="constrained")
-        axes = fig.subplots(1, len(metrics), squeeze=False)[0]
-        xs = [value_text(v) for v in grid.values[k_index]]
-        for ax, metric in zip(axes, metrics, strict=True):
-            rate = metric in RATE_METRICS
-            mid = f"{metric}_rate" if rate else f"{metric}_mean"
-            for combo in combos:
-                sel = {r[key]: r for r in summary if tuple(r[o] for o in others) == combo}
-                y = np.array([np.nan if sel[x][mid] is None else sel[x][mid] for x in xs])
-                low = np.array([np.nan if sel[x][f"{metric}_ci_low"] is None
-                                else sel[x][f"{metric}_ci_low"] for x in xs])
-                high = np.array([np.nan if sel[x][f"{metric}_ci_high"] is None
-                                 else sel[x][f"{metric}_ci_high"] for x in xs])
-                err = np.vstack([np.nan_to_num(y - low), np.nan_to_num(high - y)])
-                label = ", ".join(f"{o}={c}" for o, c in zip(others, combo, strict=True))
-                ax.errorbar(range(len(xs)), y, yerr=err, marker="o", capsize=3,
-                            label=label or None)
-            ax.set_xticks(range(len(xs)), xs)
-            ax.set_xlabel(name)
-            ax.set_ylabel(metric + (" (rate)" if rate else " (mean)"))
-            ax.grid(alpha=0.3)
-            if others:
-                ax.legend(fontsize=6)
-        if label:
-            fig.suptitle(f"sweep {label}", fontsize=10)
+        fig = sweep_figure(grid, k_index, summary, metrics, combos, title=title)
         fig.savefig(run_dir / f"sweep_{_file_part(name)}.png", dpi=110)
     return notes
+
+
+def sweep_figure(grid: GridSpec, k_index: int, summary: Sequence[Mapping[str, Any]],
+                 metrics: Sequence[str], combos: Sequence[tuple] | None = None, *,
+                 title: str = ""):
+    """One grid key's figure: a panel per metric against the key's values, a line per
+    combination (`combos`, default all) of the other keys' values; axes in words with units
+    (`views.labels`), n and the intervals said under the axes, the legend beside them."""
+    from matplotlib.figure import Figure
+
+    from hexgait.study.views.figure_text import caption, interval_caption, legend_beside
+    from hexgait.study.views.labels import config_key_label, metric_label, short_name
+
+    name, key = grid.keys[k_index], grid.columns[k_index]
+    others = [k for k in grid.columns if k != key]
+    other_names = [n for n, k in zip(grid.keys, grid.columns, strict=True) if k != key]
+    if combos is None:
+        combos = sorted({tuple(r[o] for o in others) for r in summary})
+    fig = Figure(figsize=(4.2 * len(metrics) + (2.2 if others else 0.4), 3.8),
+                 layout="constrained")
+    axes = fig.subplots(1, len(metrics), squeeze=False)[0]
+    xs = [value_text(v) for v in grid.values[k_index]]
+    for ax, metric in zip(axes, metrics, strict=True):
+        rate = metric in RATE_METRICS
+        mid = f"{metric}_rate" if rate else f"{metric}_mean"
+        for combo in combos:
+            sel = {r[key]: r for r in summary if tuple(r[o] for o in others) == combo}
+            y = np.array([np.nan if sel[x][mid] is None else sel[x][mid] for x in xs])
+            low = np.array([np.nan if sel[x][f"{metric}_ci_low"] is None
+                            else sel[x][f"{metric}_ci_low"] for x in xs])
+            high = np.array([np.nan if sel[x][f"{metric}_ci_high"] is None
+                             else sel[x][f"{metric}_ci_high"] for x in xs])
+            err = np.vstack([np.nan_to_num(y - low), np.nan_to_num(high - y)])
+            label = ", ".join(str(c) for c in combo)  # the legend's title names the keys
+            ax.errorbar(range(len(xs)), y, yerr=err, marker="o", capsize=3,
+                        label=label or None)
+        ax.set_xticks(range(len(xs)), xs)
+        ax.set_xlabel(config_key_label(name))
+        ax.set_ylabel(metric_label(metric) if rate else f"mean {metric_label(metric)}")
+        ax.grid(alpha=0.3)
+    if others:
+        legend_beside(axes[-1], title=", ".join(short_name(n) for n in other_names),
+                      title_fontsize=7)
+    what = f"sweep of {short_name(name)}"
+    fig.suptitle(f"{title}: {what}" if title else what, fontsize=10)
+    kinds = {"rate" if m in RATE_METRICS else "mean" for m in metrics}
+    what = " and ".join(w for k, w in (("mean", "t interval of the mean"),
+                                       ("rate", "Wilson interval of the rate")) if k in kinds)
+    caption(fig, interval_caption([int(r["n"]) for r in summary], "seeds", what))
+    return fig
 
 
 def _file_part(key: str) -> str:
@@ -344,7 +368,7 @@ def sweep_experiment(plan: SweepPlan, *, threads: int | None = None,
         text = text.replace("# sweep:", f"# sweep {label}:", 1)
         with atomic_write(run.path / REPORT_FILE) as handle:
             handle.write(text)
-        notes = figures(run.path, plan.grid, summary, plan.metrics, label=label)
+        notes = figures(run.path, plan.grid, summary, plan.metrics, title=label)
         run.update(confidence=CONFIDENCE, episodes=len(result.rows), chunks_run=result.ran,
                    executor=where)
         return [*notes, text, f"sweep: {len(result.rows)} episodes in {result.wall_s:.0f} s"]
@@ -360,10 +384,12 @@ def run_sweep(plan: SweepPlan, out_dir: str | Path = "results", *,
               resume: Path | None = None, threads: int | None = None,
               executor: str = "local", scheduler: str | None = None,
               workers: int | None = None, timeout_s: float | None = None,
-              progress: Progress | None = None, echo: Callable[[str], None] = print) -> Path:
-    """Run (or finish) the sweep; returns the run folder."""
+              progress: Progress | None = None, echo: Callable[[str], None] = print,
+              announce: bool = True) -> Path:
+    """Run (or finish) the sweep; returns the run folder. `announce`: say on `echo` where
+    the chunks run (not a result line: --quiet leaves it out)."""
     experiment = sweep_experiment(plan, threads=threads, where=executor)
     run_on = bind(executor, scheduler=scheduler, workers=workers, timeout_s=timeout_s,
-                  echo=echo)
+                  echo=echo if announce else None)
     return run_experiment(experiment, out_dir, resume=resume, executor=run_on,
                           progress=progress, echo=echo)

@@ -13,13 +13,13 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.transforms import Affine2D
 
-from hexgait.config import ObstacleConfig, SweepExperimentConfig
+from hexgait.config import ObstacleConfig
 from hexgait.gait.controller import StepRecord
 from hexgait.gait.paths import after_start
 from hexgait.gait.switching import gait_switches
 from hexgait.names import LEGS
 from hexgait.runs import atomic_write
-from hexgait.study.measures.statistics import CONFIDENCE
+from hexgait.study.views.trajectory_marks import time_marks, turning_spots
 
 
 def _subplots(*args: Any, figsize: tuple[float, float], **kwargs: Any) -> tuple[Figure, Any]:
@@ -58,7 +58,7 @@ def top_view_figure(obstacles: Sequence[ObstacleConfig], paths: dict[str, np.nda
     """The one top view (the paper's Fig. 6): the obstacles, each (t, x, y, ...) path with a
     dot at its start, optional labelled marks (crosses) and an arrow for the start heading."""
     colors = colors or {}
-    fig, ax = _subplots(figsize=(6, 6))
+    fig, ax = _subplots(figsize=(8, 6))
     draw_obstacles(ax, obstacles)
     palette = iter(["k", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple",
                     "tab:brown", "tab:pink", "tab:olive", "tab:cyan"] * 10)
@@ -86,15 +86,15 @@ def _start_arrow(ax, path: np.ndarray | None, heading_deg: float | None) -> None
 
 
 def _finish_top_view(fig: Figure, ax, title: str) -> None:
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    from hexgait.study.views.figure_text import legend_beside
+
+    ax.set_aspect("equal", adjustable="datalim")  # a straight walk keeps a square map
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
     if title:
         ax.set_title(title, fontsize=10)
     ax.grid(True, alpha=0.3)
-    handles, labels = ax.get_legend_handles_labels()
-    unique = dict(zip(labels, handles, strict=True))
-    ax.legend(unique.values(), unique.keys(), loc="best", fontsize=8)
+    legend_beside(ax, fontsize=8)  # beside the map: it never covers the path
     fig.tight_layout()
 
 
@@ -125,7 +125,7 @@ def gait_trajectory_figure(obstacles: Sequence[ObstacleConfig], path: np.ndarray
     in force (forward / turning of the controller's `turning` gaits; grey before the first
     recall or where unknown), a dot with its time every `time_mark_s` seconds, a cross at
     each switch to turning (`marks`) and an arrow for the start heading."""
-    fig, ax = _subplots(figsize=(6, 6))
+    fig, ax = _subplots(figsize=(8, 6))
     draw_obstacles(ax, obstacles)
     path = np.asarray(path, dtype=float)
     if len(path):
@@ -140,16 +140,13 @@ def gait_trajectory_figure(obstacles: Sequence[ObstacleConfig], path: np.ndarray
             ax.plot(seg[:, 1], seg[:, 2], color=colors[family[a]], lw=2.0,
                     label=labels[family[a]])
         ax.plot(path[0, 1], path[0, 2], "o", color="k", ms=5, label="start")
-        t0 = max(0.0, float(path[0, 0]))
-        for tm in np.arange(t0 + time_mark_s, path[-1, 0] + 1e-9, time_mark_s):
-            i = int(np.searchsorted(path[:, 0], tm))
-            if i < len(path):
-                ax.plot(path[i, 1], path[i, 2], ".", color="k", ms=6)
-                ax.annotate(f"{tm:g} s", (path[i, 1], path[i, 2]), fontsize=7,
-                            xytext=(4, 4), textcoords="offset points")
+        time_marks(ax, path, time_mark_s)
+        turning_spots(ax, path, recall_t, gaits, turning, TURNING_COLOR)
     if len(marks):
         xs, ys = zip(*marks, strict=True)
-        ax.plot(xs, ys, "x", color="tab:red", ms=10, mew=2, label="turning selected")
+        # small and on top: the turning colour around it shows (`turning_spots`)
+        ax.plot(xs, ys, "x", color="darkred", ms=5, mew=1.2, label="turning selected",
+                zorder=6)
     _start_arrow(ax, path if len(path) else None, heading_deg)
     _finish_top_view(fig, ax, title)
     return fig
@@ -215,7 +212,7 @@ def gait_diagram_figure(t: np.ndarray, contact: np.ndarray, *,
             ax.axvline(recall_t[k], color="tab:red", lw=1.2, ls="--", label="turning selected")
     ax.set_yticks(range(len(LEGS)), list(reversed(LEGS)))
     ax.set_ylim(-0.6, len(LEGS) + 0.2)
-    ax.set_xlabel("t [s]")
+    ax.set_xlabel("time (s)")
     ax.set_ylabel("leg (bar: stance)")
     if title:
         ax.set_title(title, fontsize=10)
@@ -229,16 +226,18 @@ def gait_diagram_figure(t: np.ndarray, contact: np.ndarray, *,
 
 
 def similarity_figure(records: Sequence[StepRecord],
-                      turning: frozenset[str] | None = None) -> Figure:
+                      turning: frozenset[str] | None = None, title: str = "") -> Figure:
     """Similarity to the nearest stored pattern at each recall step, on an axis that shows
-    its range; a line where the turning gait was selected."""
+    its range; a line where the turning gait was selected (`title`: default what it is)."""
     steps = [r.step for r in records]
     whole = [100 * r.similarity for r in records]
     nxt = [100 * r.next_similarity for r in records]
-    fig, ax = _subplots(figsize=(7, 3))
+    fig, ax = _subplots(figsize=(8.6, 3))
     similarity_axes(ax, steps, whole, nxt,
                     gait_switches([r.gait for r in records], turning).steps
                     if turning is not None else ())
+    ax.set_title(title or f"similarity to the nearest stored pattern, {len(records)} recalls",
+                 fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -254,16 +253,16 @@ def similarity_axes(ax, steps: Sequence[int], whole: Sequence[float], nxt: Seque
     for k in switch_steps:
         ax.axvline(k, color="tab:red", lw=1, ls=":", label="turning selected")
     ax.set_xlabel("recall step")
-    ax.set_ylabel("similarity [%]")
+    ax.set_ylabel("similarity (%)")
     if low is None:
         # a baseline controller recalls nothing: its similarity is NaN (docs/controllers.md)
         finite = [v for v in (*whole, *nxt) if np.isfinite(v)]
         low = min([*finite, 100.0]) if len(whole) else 0.0
     ax.set_ylim(max(-105.0, low - 0.1 * (105 - low) - 1), 102)
-    handles, labels = ax.get_legend_handles_labels()
-    unique = dict(zip(labels, handles, strict=True))
+    from hexgait.study.views.figure_text import legend_beside
+
     ax.grid(True, alpha=0.3)
-    ax.legend(unique.values(), unique.keys(), fontsize=8)
+    legend_beside(ax, fontsize=8)  # the curves sit near 100 %, where a legend inside would
 
 
 def similarity_plot(records: Sequence[StepRecord], stem: Path,
@@ -276,7 +275,7 @@ def recall_plot(similarity: np.ndarray, stem: Path, within_steps: int) -> None:
     median and the 10-90 % band."""
     sim = 100 * np.asarray(similarity, dtype=float)
     steps = np.arange(sim.shape[1])
-    fig, ax = _subplots(figsize=(7, 4))
+    fig, ax = _subplots(figsize=(8.6, 4))
     for row in sim:
         ax.plot(steps, row, color="0.6", lw=0.4, alpha=0.5)
     lo, med, hi = np.percentile(sim, [10, 50, 90], axis=0)
@@ -284,138 +283,15 @@ def recall_plot(similarity: np.ndarray, stem: Path, within_steps: int) -> None:
     ax.plot(steps, med, color="tab:blue", lw=2, label="median")
     ax.axvline(within_steps, color="tab:red", ls="--", lw=1, label=f"step {within_steps}")
     ax.set_xlabel("recall step")
-    ax.set_ylabel("similarity to the nearest stored pattern [%]")
+    ax.set_ylabel("similarity to the nearest stored pattern (%)")
     # a baseline controller recalls nothing: its similarity is all NaN
     low = float(np.nanmin(sim)) if np.isfinite(sim).any() else 0.0
     ax.set_ylim(max(-105.0, low - 5), 102)
     ax.set_title(f"{sim.shape[0]} random initial poses", fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
-    _save(fig, stem)
+    from hexgait.study.views.figure_text import legend_beside
 
-
-MODE_TEXT = {"count": ("k", "faulty touch sensors k"),
-             "interval": ("interval", "fault interval n [recalls]")}
-
-
-def sweep_plots(s: SweepExperimentConfig, obstacles: Sequence[ObstacleConfig], run_dir: Path,
-                rows: Sequence[dict[str, Any]], conditions: Sequence[dict[str, Any]],
-                claims: Sequence[dict[str, Any]], episodes: dict[str, dict[str, Any]],
-                modes: Sequence[tuple[str, Any]], reference: Any) -> None:
-    """For each fault model and mode: the trajectory overlays (Figs. 7 and 8), each seed's
-    faulted path over its own fault-free run (the path its deviation is measured against),
-    and the deviation trend with Student-t intervals, Spearman's rho, p and the threshold.
-    `rows`: the episodes; `conditions`: their per-condition statistics; `episodes`: the
-    paths by condition key; `modes`: (mode, condition) pairs, each condition with `model`,
-    `count`, `interval` and `runs_as()`; `reference`: the fault-free condition. `s`: the
-    config's experiments.sweep; `obstacles`: its world.obstacles."""
-    base = episodes[reference.key]["paths"]
-    for model in s.fault_models:
-        for mode in ("count", "interval"):
-            chosen = [c for m, c in modes if m == mode and c.model == model]
-            if not chosen:
-                continue
-            _overlay(obstacles, run_dir / f"trajectories_{model}_{mode}", chosen, episodes, base,
-                     f"{model} faults: " + (f"k sensors, n = {s.count_interval}"
-                                            if mode == "count" else
-                                            f"{s.interval_count} sensors, every n recalls"),
-                     mode)
-            cond = [r for r in conditions if r["fault_model"] == model and r["mode"] == mode]
-            found = [c for c in claims if c.get("fault_model") == model
-                     and c["name"].startswith("E3" if mode == "count" else "E4")]
-            _trend(run_dir / f"deviation_{model}_{mode}", cond, found[0] if found else None,
-                   mode, model)
-    for mode in ("count", "interval"):
-        _trend_by_model(run_dir / f"deviation_{mode}_models", conditions, claims, mode)
-
-
-def _overlay(obstacles: Sequence[ObstacleConfig], stem: Path, chosen: Sequence[Any],
-             episodes: dict[str, dict[str, Any]], base: Sequence[np.ndarray], title: str,
-             mode: str) -> None:
-    fig, axes = _subplots(1, len(chosen), figsize=(2.6 * len(chosen), 3.4), sharey=True,
-                          squeeze=False)
-    for ax, c in zip(axes[0], chosen, strict=True):
-        draw_obstacles(ax, obstacles)
-        for path in base:
-            ref = after_start(path)
-            ax.plot(ref[:, 1], ref[:, 2], color="k", lw=0.5, alpha=0.5,
-                    label="each seed's fault-free run")
-        for path in episodes[c.runs_as().key]["paths"]:
-            p = after_start(path)
-            ax.plot(p[:, 1], p[:, 2], color="tab:red", lw=0.6, alpha=0.6,
-                    label=f"with faults ({len(base)} seeds)")
-        ax.set_title(f"k = {c.count}" if mode == "count" else f"n = {c.interval}", fontsize=9)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(True, alpha=0.3)
-        ax.set_xlabel("x [m]")
-    axes[0][0].set_ylabel("y [m]")
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    unique = dict(zip(labels, handles, strict=True))
-    fig.legend(unique.values(), unique.keys(), loc="lower center", ncol=3, fontsize=8)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0.08, 1, 1))
-    _save(fig, stem)
-
-
-def _claim_text(claim: dict[str, Any] | None) -> str:
-    if claim is None:
-        return ""
-    return (f"rho = {claim['value']:+.2f} (p = {claim['p']:.2g}) over {claim['n']} episodes; "
-            f"threshold {claim['threshold']:+.2f}: {'PASS' if claim['pass'] else 'FAIL'}\n"
-            f"rho over condition means {claim['rho_condition_means']:+.2f} "
-            f"(p = {claim['p_condition_means']:.2g})")
-
-
-def _trend(stem: Path, cond: Sequence[dict[str, Any]], claim: dict[str, Any] | None, mode: str,
-           model: str) -> None:
-    var, label = MODE_TEXT[mode]
-    cond = sorted(cond, key=lambda r: r[var])
-    xs = np.arange(len(cond))  # the values themselves as tick labels, evenly spaced
-    means = np.array([r["mean_deviation_m"] for r in cond], dtype=float)
-    low = means - np.array([r["ci_low_m"] for r in cond], dtype=float)
-    high = np.array([r["ci_high_m"] for r in cond], dtype=float) - means
-    fig, ax = _subplots(figsize=(5.2, 3.6))
-    ax.errorbar(xs, means, yerr=np.nan_to_num(np.vstack([low, high])), fmt="o-", capsize=3,
-                label=f"mean over seeds, {100 * CONFIDENCE:g} % t interval")
-    ax.set_xticks(xs, [str(r[var]) for r in cond])
-    ax.set_xlabel(label)
-    ax.set_ylabel("mean deviation from the fault-free run [m]")
-    ax.grid(True, alpha=0.3)
-    ax.set_title(f"{'E3' if mode == 'count' else 'E4'}, {model} faults", fontsize=10)
-    ax.text(0.02, 0.98, _claim_text(claim), transform=ax.transAxes, va="top", fontsize=7,
-            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.8"})
-    ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    _save(fig, stem)
-
-
-def _trend_by_model(stem: Path, conditions: Sequence[dict[str, Any]],
-                    claims: Sequence[dict[str, Any]], mode: str) -> None:
-    var, label = MODE_TEXT[mode]
-    models = list(dict.fromkeys(r["fault_model"] for r in conditions))
-    fig, ax = _subplots(figsize=(5.6, 3.8))
-    for j, model in enumerate(models):
-        cond = sorted((r for r in conditions if r["fault_model"] == model and r["mode"] == mode),
-                      key=lambda r: r[var])
-        if not cond:
-            continue
-        xs = np.arange(len(cond)) + 0.06 * (j - (len(models) - 1) / 2)
-        means = np.array([r["mean_deviation_m"] for r in cond], dtype=float)
-        err = np.nan_to_num(np.vstack([means - np.array([r["ci_low_m"] for r in cond]),
-                                       np.array([r["ci_high_m"] for r in cond]) - means]))
-        found = [c for c in claims if c.get("fault_model") == model
-                 and c["name"].startswith("E3" if mode == "count" else "E4")]
-        rho = f", rho {found[0]['value']:+.2f}" if found else ""
-        ax.errorbar(xs, means, yerr=err, fmt="o-", capsize=2, ms=3, label=f"{model}{rho}")
-        ax.set_xticks(np.arange(len(cond)), [str(r[var]) for r in cond])
-    ax.set_xlabel(label)
-    ax.set_ylabel("mean deviation from the fault-free run [m]")
-    ax.grid(True, alpha=0.3)
-    ax.set_title(f"{'E3' if mode == 'count' else 'E4'} by fault model "
-                 f"({100 * CONFIDENCE:g} % t intervals)",
-                 fontsize=10)
-    ax.legend(fontsize=7)
+    legend_beside(ax, fontsize=8)
     fig.tight_layout()
     _save(fig, stem)
 
@@ -460,7 +336,7 @@ def write_run_figures(folder: Path, records: Sequence[StepRecord],
                     folder / "gait")
         written.append("gait")
     if records:
-        save_figure(similarity_figure(records, turning), folder / "similarity")
+        save_figure(similarity_figure(records, turning, title), folder / "similarity")
         written.append("similarity")
     return written
 
