@@ -114,7 +114,7 @@ def test_a_sweep_figure_says_what_it_shows():
     assert legend.get_title().get_text() == "learning rule"
     _legend_clear_of_error_bars(fig, progress)
     titled = g.sweep_figure(grid, 0, _sweep_summary(grid), ["progress_m"], title="walsh63")
-    assert _suptitle(titled) == "walsh63"
+    assert _suptitle(titled) == "walsh63: sweep of step rise"  # the run label first
 
 
 # -- the benchmark -----------------------------------------------------------------------------

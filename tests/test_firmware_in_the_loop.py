@@ -229,7 +229,9 @@ def test_run_robot_walks_through_the_elf(build, cal, python_walk, tmp_path):
           f"{aligned.mean_m * 100:.1f} cm (max {aligned.max_m * 100:.1f}), path shape mean "
           f"{shape.mean_m * 100:.1f} cm; emulator {timing['emulator_real_time_factor']}x "
           "real time")
-    assert aligned.mean_m < 0.03 and aligned.max_m < 0.06
+    # the Python board as the firmware meets the world (VirtualBoard.beside_emulator): the
+    # straight walk within a few millimetres (measured 0.1 cm mean, 0.3 max)
+    assert aligned.mean_m < 0.01 and aligned.max_m < 0.02
 
 
 # -- a firmware constant changed: the same walk catches it ----------------------------------------
