@@ -428,3 +428,96 @@ def test_the_uart_byte_time_delays_a_frame_until_its_last_byte(cal):
     (ack,) = frames_of(board.tick(math.ceil(len(hello) * byte_ms), sensors))
     assert board.hello_done and isinstance(ack.msg, p.HelloAck)
     assert board.events[0][0] == pytest.approx(len(hello) * byte_ms)
+
+
+# -- the Python board as the firmware meets the world (VirtualBoard.like_firmware) ------------
+
+
+class _Inputs:
+    """A body for `VirtualBoard.step`: fixed-length steps, inputs set by the test."""
+
+    def __init__(self, dt: float = 0.01) -> None:
+        self.dt, self.touch, self.volts = dt, 0, 1.0
+
+    def read_inputs(self):
+        return self.touch, self.volts
+
+    def read_sensors(self):  # not used by like_firmware
+        raise AssertionError("like_firmware reads the inputs, not read_sensors")
+
+
+def _armed_like_firmware(cal, **options):
+    board = VirtualBoard.like_firmware(cal, **options)
+    body = _Inputs()
+    board.receive(p.encode_frame(p.Hello(), 0) + p.encode_frame(p.Arm(), 1), 0)
+    for ms in range(0, 200, 10):
+        board.step(ms, body)
+    return board, body
+
+
+def test_like_firmware_takes_a_frame_when_its_last_byte_is_in_and_decoded(cal):
+    """A POSE crosses the line a byte at a time (10 bits at 57600 baud); its targets are the
+    pulse generator's FIRMWARE_DECODE_MS after the last byte: a channel whose slot comes
+    sooner takes the old target for one more period."""
+    from hexgait.hardware.virtual.board import FIRMWARE_DECODE_MS, LINE_BYTE_MS
+
+    board, body = _armed_like_firmware(cal)
+    frame = p.encode_frame(p.Pose([1700] * 12), 2)
+    arrive = 200 + len(frame) * LINE_BYTE_MS  # the delimiter's arrival, in board ms
+    board.receive(frame, 200)
+    board.step(200, body)
+    assert board.last_valid_rx_ms == pytest.approx(arrive)
+    assert list(board.targets_us) == [1700] * 12
+    ready = arrive + FIRMWARE_DECODE_MS
+    for ch in range(12):  # the slot that took the first step towards 1700
+        slot = board.slot_ms[ch] + 20 * math.ceil((ready - board.slot_ms[ch]) / 20)
+        before = board.slot_ms[ch] + 20 * math.ceil((arrive - board.slot_ms[ch]) / 20)
+        assert slot >= ready and (slot == before or before < ready)
+    for ms in range(210, 260, 10):
+        board.step(ms, body)
+    assert np.all(board.outputs_us > 1500)  # every channel has stepped towards it
+    # with the decoding at 0 the same frame is taken at its arrival: channels whose slot
+    # falls between the two take their first step a period earlier
+    quick, body2 = _armed_like_firmware(cal, decode_ms=0.0)
+    quick.receive(frame, 200)
+    quick.step(200, body2)
+    assert quick.last_valid_rx_ms == pytest.approx(arrive)
+
+
+def test_like_firmware_debounces_touch_and_filters_the_distance(cal):
+    """Reports carry the debounced switches (a new level after 3 equal 1 ms samples) and
+    the median of the last 5 distance samples (one every 2 ms), converted as simavr's ADC:
+    floor(mV * 1023 / 5000)."""
+    board, body = _armed_like_firmware(cal)
+    body.touch, body.volts = 0b000101, 2.0
+    reports = []
+    for ms in range(200, 260, 10):
+        reports += [f.msg for f in frames_of(board.step(ms, body))]
+    assert reports and reports[-1].touch == 0b000101
+    assert reports[-1].distance_adc == 2000 * 1023 // 5000
+    # a switch that flickers for 2 ms of every 10 never counts; a distance spike for one
+    # sample (2 ms of a step) never reaches the median
+    b2, body2 = _armed_like_firmware(cal)
+    out = []
+    for ms in range(200, 400, 10):
+        body2.touch, body2.volts = 0, 1.0
+        b2._sense_in = (0, 1000 * 1023 // 5000)
+        out += [f.msg for f in frames_of(b2.step(ms, body2))]
+    assert {r.touch for r in out} == {0}
+    assert {r.distance_adc for r in out} == {1000 * 1023 // 5000}
+
+
+def test_like_firmware_shows_the_pins_pulse_by_pulse_from_power_up(cal):
+    """The body sees the safe stance once every channel's first pulse has ended (the
+    emulated ELF's first pulse is at 34.4 ms), not at the ARM."""
+    board = VirtualBoard.like_firmware(cal)
+    body = _Inputs()
+    board.receive(p.encode_frame(p.Hello(), 0) + p.encode_frame(p.Arm(), 1), 0)
+    seen = None
+    for ms in range(0, 100, 10):
+        board.step(ms, body)
+        if board.outputs_us is not None and seen is None:
+            seen = ms
+    last_end = max(board.slot_ms) + 1.5  # the last channel's first safe pulse ends
+    assert seen == 10 * math.ceil(last_end / 10)
+    assert list(board.outputs_us) == [1500] * 12
