@@ -92,7 +92,7 @@ def test_cli_sweep_table_figures_and_bad_input(tmp_path):
         summary = list(csv.DictReader(handle))
     assert [int(s["n"]) for s in summary] == [2, 2, 2, 2]
     mean = sum(float(r["progress_m"]) for r in rows if r["point"] == "0") / 2
-    assert float(summary[0]["progress_m_mean"]) == pytest.approx(mean, abs=1e-4)
+    assert float(summary[0]["progress_mean_m"]) == pytest.approx(mean, abs=1e-4)
     share = sum(float(r["recalls_turn_left"]) for r in rows if r["point"] == "0") / 2
     assert float(summary[0]["recalls_turn_left_mean"]) == pytest.approx(share, abs=1e-4)
     assert (run / "sweep_sensors.touch_faults.reversed.png").stat().st_size > 1000

@@ -177,7 +177,7 @@ def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
         finished = _verified(run, experiment, echo)
     elif table is not None:
         with create_exclusive(run.path / table.file) as handle:
-            handle.write(encode_header(table.fields))
+            handle.write(encode_header(table.fields, table.file))
             handle.flush()
             os.fsync(handle.fileno())
     state = {"plan_sha256": plan_sha256(chunks), "chunks_total": len(chunks),
@@ -218,7 +218,7 @@ def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
             # chunks arrive in any order (a cluster, a resume): the finished file is written
             # in plan order, so the same plan gives the same file whichever executor ran it
             records = plan_order(table, records)
-            header = encode_header(table.fields)
+            header = encode_header(table.fields, table.file)
             body = _encode_records(records).encode("utf-8")
             bad = unlike_chunk(body, finished)
             if bad is not None:  # a preset bug, said before the folder is sealed
@@ -332,7 +332,7 @@ def _verified(run: Run, experiment: Experiment, echo: Callable[[str], None]
             content = read_regular(path) if path.exists() else b""
         except OSError as exc:
             raise RunFolderError(f"{path}: cannot be read ({type(exc).__name__})") from None
-        header = encode_header(table.fields).encode()
+        header = encode_header(table.fields, table.file).encode()
         if content and not content.startswith(header):
             echo(f"resume: {table.file}: its header is not the experiment's; every chunk runs "
                  "again")
@@ -372,7 +372,7 @@ def _verified(run: Run, experiment: Experiment, echo: Callable[[str], None]
             echo(f"resume: {table.file}: {tail} byte(s) after the last finished chunk (an "
                  "unfinished chunk) dropped; it runs again")
         with atomic_write(run.path / table.file, "wb") as handle:
-            handle.write(encode_header(table.fields).encode() + b"".join(segments))
+            handle.write(encode_header(table.fields, table.file).encode() + b"".join(segments))
     return kept
 
 
@@ -422,13 +422,14 @@ def completeness_problems(run_dir: Path, manifest: Mapping[str, Any]) -> list[st
         except (OSError, UnicodeDecodeError, ValueError) as exc:
             return [*lines, f"FAIL: {table}: cannot be read ({one_line(str(exc), 80)})"]
         rows = sum(c.get("rows", 0) for c in chunks if isinstance(c.get("rows"), int))
-        size = len(encode_header(records[0]).encode()) if records else 0
+        size = len(encode_header(records[0], check=False).encode()) if records else 0
         size += sum(c.get("bytes", 0) for c in chunks if isinstance(c.get("bytes"), int))
         if len(records) - 1 != rows or len(content) != size:
             lines.append(f"FAIL: {table}: {max(len(records) - 1, 0)} rows in {len(content)} "
                          f"bytes, the finished chunks wrote {rows} rows in {size} bytes")
         elif records and not lines:
-            bad = unlike_chunk(content[len(encode_header(records[0]).encode()):], chunks)
+            head = len(encode_header(records[0], check=False).encode())
+            bad = unlike_chunk(content[head:], chunks)
             if bad is not None:
                 lines.append(f"FAIL: {table}: the rows of chunk {bad} are not the ones it "
                              "wrote (edited after the chunk finished)")

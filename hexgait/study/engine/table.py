@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from hexgait.columns import cell, check_columns
 from hexgait.runs import read_regular
 from hexgait.study.engine.records import one_line
 
@@ -76,20 +77,27 @@ class TableSpec:
     order: tuple[str, ...] = ()
 
 
-def _cell(value: Any) -> Any:
-    return "" if value is None else value
+def _cell(name: str, value: Any) -> Any:
+    return "" if value is None else cell(name, value)
 
 
 def encode_rows(fields: Sequence[str], rows: Iterable[Mapping[str, Any]]) -> str:
-    """Rows as CSV text (the csv module's dialect: CRLF ends a row; None is an empty cell);
-    ValueError for a row whose keys are not `fields`."""
+    """Rows as CSV text (the csv module's dialect: CRLF ends a row; None is an empty cell;
+    each number at its unit's resolution, `hexgait.columns.cell`); ValueError for a row
+    whose keys are not `fields`."""
     out = io.StringIO(newline="")
     writer = csv.DictWriter(out, fieldnames=list(fields))
-    writer.writerows({k: _cell(v) for k, v in r.items()} for r in rows)
+    writer.writerows({k: _cell(k, v) for k, v in r.items()} for r in rows)
     return out.getvalue()
 
 
-def encode_header(fields: Sequence[str]) -> str:
+def encode_header(fields: Sequence[str], table: str = "table", check: bool = True,
+                  free: Sequence[str] = ()) -> str:
+    """The header row; its column names checked against the naming rule
+    (`hexgait.columns.check_columns`, ColumnNameError naming `table`) unless `check` is
+    False (a header read back from an existing file); `free`: columns named by data."""
+    if check:
+        check_columns(fields, table, free)
     out = io.StringIO(newline="")
     csv.writer(out).writerow(fields)
     return out.getvalue()
@@ -210,3 +218,26 @@ def numeric_columns(path: Path, columns: Sequence[str], source: str, *,
     except csv.Error as exc:
         raise DataError(f"{source}: not CSV ({one_line(str(exc), 80)})") from None
     return np.array(rows, dtype=float).reshape(len(rows), len(columns))
+
+
+def write_csv(path: Path, fields: Sequence[str], rows: Iterable[Mapping[str, Any]], *,
+              exact: bool = False, free: Sequence[str] = ()) -> None:
+    """A whole table to `path` (written whole or not at all): the header checked against the
+    naming rule, each row's `fields` in order, None an empty cell, numbers at their unit's
+    resolution (`hexgait.columns.cell`) unless `exact` (floats as repr: a table whose claims
+    `hexgait check` recomputes from the values as measured, bit for bit)."""
+    from hexgait.runs import atomic_write
+
+    header = encode_header(fields, path.name, free=free)
+    if exact:
+        out = io.StringIO(newline="")
+        csv.writer(out).writerows([_exact(r[k]) for k in fields] for r in rows)
+        body = out.getvalue()
+    else:
+        body = encode_rows(fields, ({k: r[k] for k in fields} for r in rows))
+    with atomic_write(path, newline="") as handle:
+        handle.write(header + body)
+
+
+def _exact(value: Any) -> Any:
+    return "" if value is None else value

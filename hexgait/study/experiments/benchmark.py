@@ -10,7 +10,6 @@ intervals) and `pareto/<terrain>.png` (success against cost of transport)."""
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -23,6 +22,7 @@ from hexgait.runs import MANIFEST, Run, RunFolderError, atomic_write, read_manif
 from hexgait.study.engine.plan import first_problem, plan_chunks
 from hexgait.study.engine.records import Progress
 from hexgait.study.engine.runner import EngineResult, Executor, Experiment, Rows, run_experiment
+from hexgait.study.engine.table import write_csv
 from hexgait.study.experiments.benchmark_suite import (  # noqa: F401 - the suite's API, here too
     AXES,
     Plan,
@@ -216,12 +216,6 @@ def gait_rows(rows: Rows, plan: Plan, suite: Suite) -> list[dict[str, Any]]:
     return out
 
 
-def _write_csv(path: Path, fields: Sequence[str], rows: Sequence[dict[str, Any]]) -> None:
-    with atomic_write(path, newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(fields))
-        writer.writeheader()
-        writer.writerows({k: "" if r[k] is None else r[k] for k in fields} for r in rows)
-
 
 # ---------------------------------------------------------------------------------------------
 # Running it
@@ -254,7 +248,7 @@ def benchmark_experiment(suite: Suite, *, threads: int | None = None) -> Experim
         levels = level_rows(cells, suite)
         verdicts = ladder_verdicts(levels, suite)
         gaits = gait_rows(result.rows, plan, suite)
-        _write_csv(run.path / CELLS_FILE, CELL_FIELDS, cells)
+        write_csv(run.path / CELLS_FILE, CELL_FIELDS, cells)
         text = markdown(suite, cells, levels, verdicts, gaits, [g.name for g in plan.base.gaits],
                         plan.base.experiments.grid.goal_m, result.wall_s)
         with atomic_write(run.path / REPORT_FILE) as handle:

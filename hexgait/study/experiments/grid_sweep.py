@@ -10,7 +10,6 @@ against the key's values, a line per combination of the other keys)."""
 
 from __future__ import annotations
 
-import csv
 import itertools
 import json
 import math
@@ -22,6 +21,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from hexgait.columns import stat_column
 from hexgait.config import ExperimentConfig, config_from_mapping, parse_override
 from hexgait.reading import ConfigError
 from hexgait.runs import MANIFEST, Run, RunFolderError, atomic_write, read_manifest
@@ -29,6 +29,7 @@ from hexgait.study.engine.executors import bind
 from hexgait.study.engine.plan import plan_chunks
 from hexgait.study.engine.records import one_line
 from hexgait.study.engine.runner import EngineResult, Experiment, Rows, run_experiment
+from hexgait.study.engine.table import write_csv
 from hexgait.study.experiments.metrics import (
     METRIC_FIELDS,
     check_world,
@@ -171,12 +172,13 @@ def summary_rows(rows: Rows, grid: GridSpec) -> list[dict[str, Any]]:
         row: dict[str, Any] = {**label, "n": len(sel)}
         for m in mean_metrics(rows):
             ci = mean_ci([np.nan if r.get(m) is None else r[m] for r in sel])
-            row.update({f"{m}_mean": _r(ci.mean), f"{m}_ci_low": _r(ci.ci_low),
-                        f"{m}_ci_high": _r(ci.ci_high), f"{m}_n": ci.n})
+            row.update({stat_column(m, "mean"): _r(ci.mean),
+                        stat_column(m, "ci_low"): _r(ci.ci_low),
+                        stat_column(m, "ci_high"): _r(ci.ci_high), stat_column(m, "n"): ci.n})
         for m in RATE_METRICS:
             ci = proportion_ci(sum(int(r[m] or 0) for r in sel), len(sel))
-            row.update({f"{m}_rate": _r(ci.rate), f"{m}_ci_low": _r(ci.ci_low),
-                        f"{m}_ci_high": _r(ci.ci_high)})
+            row.update({stat_column(m, s): _r(v) for s, v in
+                        (("rate", ci.rate), ("ci_low", ci.ci_low), ("ci_high", ci.ci_high))})
         out.append(row)
     return out
 
@@ -184,17 +186,17 @@ def summary_rows(rows: Rows, grid: GridSpec) -> list[dict[str, Any]]:
 def summary_fields(grid: GridSpec, rows: Rows) -> list[str]:
     fields = [*grid.columns, "n"]
     for m in mean_metrics(rows):
-        fields += [f"{m}_mean", f"{m}_ci_low", f"{m}_ci_high", f"{m}_n"]
+        fields += [stat_column(m, s) for s in ("mean", "ci_low", "ci_high", "n")]
     for m in RATE_METRICS:
-        fields += [f"{m}_rate", f"{m}_ci_low", f"{m}_ci_high"]
+        fields += [stat_column(m, s) for s in ("rate", "ci_low", "ci_high")]
     return fields
 
 
 def _fmt(row: Mapping[str, Any], metric: str) -> str:
     if metric in RATE_METRICS:
-        rate, low, high = (row[f"{metric}_{s}"] for s in ("rate", "ci_low", "ci_high"))
+        rate, low, high = (row[stat_column(metric, s)] for s in ("rate", "ci_low", "ci_high"))
         return "–" if rate is None else f"{rate:.0%} [{low:.0%}, {high:.0%}]"
-    mean, low, high = (row[f"{metric}_{s}"] for s in ("mean", "ci_low", "ci_high"))
+    mean, low, high = (row[stat_column(metric, s)] for s in ("mean", "ci_low", "ci_high"))
     if mean is None:
         return "–"
     return f"{mean:.3g}" if low is None else f"{mean:.3g} [{low:.3g}, {high:.3g}]"
@@ -233,14 +235,15 @@ def figures(run_dir: Path, grid: GridSpec, summary: Sequence[Mapping[str, Any]],
         xs = [value_text(v) for v in grid.values[k_index]]
         for ax, metric in zip(axes, metrics, strict=True):
             rate = metric in RATE_METRICS
-            mid = f"{metric}_rate" if rate else f"{metric}_mean"
+            mid = stat_column(metric, "rate" if rate else "mean")
+            col_low, col_high = stat_column(metric, "ci_low"), stat_column(metric, "ci_high")
             for combo in combos:
                 sel = {r[key]: r for r in summary if tuple(r[o] for o in others) == combo}
                 y = np.array([np.nan if sel[x][mid] is None else sel[x][mid] for x in xs])
-                low = np.array([np.nan if sel[x][f"{metric}_ci_low"] is None
-                                else sel[x][f"{metric}_ci_low"] for x in xs])
-                high = np.array([np.nan if sel[x][f"{metric}_ci_high"] is None
-                                 else sel[x][f"{metric}_ci_high"] for x in xs])
+                low = np.array([np.nan if sel[x][col_low] is None
+                                else sel[x][col_low] for x in xs])
+                high = np.array([np.nan if sel[x][col_high] is None
+                                 else sel[x][col_high] for x in xs])
                 err = np.vstack([np.nan_to_num(y - low), np.nan_to_num(high - y)])
                 label = ", ".join(f"{o}={c}" for o, c in zip(others, combo, strict=True))
                 ax.errorbar(range(len(xs)), y, yerr=err, marker="o", capsize=3,
@@ -258,12 +261,6 @@ def figures(run_dir: Path, grid: GridSpec, summary: Sequence[Mapping[str, Any]],
 def _file_part(key: str) -> str:
     return "".join(c if c.isalnum() or c in "._-" else "_" for c in key)
 
-
-def _write_csv(path: Path, fields: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> None:
-    with atomic_write(path, newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(fields))
-        writer.writeheader()
-        writer.writerows({k: "" if r[k] is None else r[k] for k in fields} for r in rows)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -334,7 +331,7 @@ def sweep_experiment(plan: SweepPlan, *, threads: int | None = None,
 
     def finish(run: Run, result: EngineResult) -> list[str]:
         summary = summary_rows(result.rows, plan.grid)
-        _write_csv(run.path / SUMMARY_FILE, summary_fields(plan.grid, result.rows), summary)
+        write_csv(run.path / SUMMARY_FILE, summary_fields(plan.grid, result.rows), summary)
         text = markdown(plan.grid, summary, plan.metrics, plan.seeds, result.wall_s, where)
         with atomic_write(run.path / REPORT_FILE) as handle:
             handle.write(text)

@@ -428,7 +428,7 @@ def _run(problem: Problem, execute: Any, out_dir: str | Path, save: str | Path |
                            ("confirmation", result.confirmation)):
             fields = list(rows[0])
             with atomic_write(run.path / f"{stem}.csv", newline="") as handle:
-                handle.write(encode_header(fields) + encode_rows(fields, rows))
+                handle.write(encode_header(fields, f"{stem}.csv") + encode_rows(fields, rows))
         run.update(learn_result={
             "cue": dataclasses.asdict(result.cue), "episodes": result.episodes,
             "calibration_episodes": result.calibration_episodes,

@@ -10,7 +10,6 @@ target 4 for each rule: 1 flip >= 0.95, 2 flips >= 0.80 of the next angles exact
 
 from __future__ import annotations
 
-import csv
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -21,7 +20,7 @@ from hexgait.gait import analysis
 from hexgait.gait.memory import GaitMemory
 from hexgait.runs import RunFolderError, atomic_write, open_run
 from hexgait.study.engine.records import claim
-from hexgait.study.engine.table import DataError, csv_rows, typed
+from hexgait.study.engine.table import DataError, csv_rows, typed, write_csv
 
 COMMAND = "noise-table"
 DATA_FILE, REPORT = "noise.csv", "noise_table.md"
@@ -114,10 +113,7 @@ def run_noise_table(config: ExperimentConfig, out_dir: str | Path = "results", *
     extra = {"max_flips": max_flips, "samples": samples, "noise_seed": seed}
     with open_run(out_dir, COMMAND, config, model_path=model_file(), extra=extra) as run:
         rows = noise_rows(config, max_flips, samples, seed)
-        with atomic_write(run.path / DATA_FILE, newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(FIELDS))
-            w.writeheader()
-            w.writerows(rows)
+        write_csv(run.path / DATA_FILE, FIELDS, rows, exact=True)
         text = table(rows, cue_size=GaitMemory.from_config(config).codec.cue_size,
                      max_recall_steps=config.memory.max_recall_steps, config_name=config_name,
                      max_flips=max_flips, samples=samples, seed=seed)

@@ -10,7 +10,6 @@ and the per-target table) and a manifest whose claims are the targets (`target_c
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -21,7 +20,7 @@ from hexgait.config import ExperimentConfig
 from hexgait.gait.memory import GaitMemory
 from hexgait.runs import RunFolderError, atomic_write, open_run
 from hexgait.study.engine.records import Progress
-from hexgait.study.engine.table import DataError, csv_rows, typed
+from hexgait.study.engine.table import DataError, csv_rows, typed, write_csv
 from hexgait.study.experiments import robustness as rb
 
 COMMAND = "robustness"
@@ -139,12 +138,6 @@ def report(results: Sequence[dict[str, Any]]) -> str:
 # The run folder
 
 
-def _write_csv(path: Path, fields: Sequence[str], rows: Sequence[dict[str, Any]]) -> None:
-    with atomic_write(path, newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(fields))
-        w.writeheader()
-        w.writerows(rows)  # floats as repr: read back bit for bit
-
 
 def run_robustness(config: ExperimentConfig, label: str, out_dir: str | Path = "results", *,
                    seeds: int, targets: frozenset[int] = rb.TARGETS, quick: bool = False,
@@ -160,9 +153,9 @@ def run_robustness(config: ExperimentConfig, label: str, out_dir: str | Path = "
     with open_run(out_dir, COMMAND, config, model_path=model_file(), extra=extra) as run:
         result, measured = rb.evaluate(config, label, seeds=seeds, quick=quick,
                                        targets=targets, progress=progress)
-        _write_csv(run.path / EPISODES, rb.EPISODE_FIELDS, measured.episodes)
-        _write_csv(run.path / NOISE, rb.NOISE_FIELDS, measured.noise)
-        _write_csv(run.path / PATTERNS, rb.PATTERN_FIELDS, measured.patterns)
+        write_csv(run.path / EPISODES, rb.EPISODE_FIELDS, measured.episodes, exact=True)
+        write_csv(run.path / NOISE, rb.NOISE_FIELDS, measured.noise, exact=True)
+        write_csv(run.path / PATTERNS, rb.PATTERN_FIELDS, measured.patterns, exact=True)
         with atomic_write(run.path / REPORT) as f:
             f.write(report([result]))
         claims = rb.target_claims(result, targets)

@@ -13,7 +13,6 @@ changing a number."""
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 from collections.abc import Callable, Sequence
@@ -27,7 +26,7 @@ import numpy as np
 from hexgait.config import ExperimentConfig
 from hexgait.gait.baselines import build_controller
 from hexgait.gait.sensors import DistanceFaults, SensorFaults, TouchFaults
-from hexgait.runs import Run, atomic_write, read_regular
+from hexgait.runs import Run, read_regular
 from hexgait.sim.runner import BatchRun, run_episodes
 from hexgait.sim.world import EpisodeSpec
 from hexgait.study.engine.plan import Chunk
@@ -39,7 +38,7 @@ from hexgait.study.engine.runner import (
     Experiment,
     run_experiment,
 )
-from hexgait.study.engine.table import DataError, csv_rows, same, typed
+from hexgait.study.engine.table import DataError, csv_rows, same, typed, write_csv
 from hexgait.study.measures.deviation import sample_aligned
 from hexgait.study.measures.statistics import CONFIDENCE, distinct_outcomes, mean_ci, spearman
 
@@ -314,18 +313,12 @@ def _sig(value: float) -> float:
     return float(f"{value:.4g}") if math.isfinite(value) else value
 
 
-def _write_csv(path: Path, fields: Sequence[str], rows: Sequence[dict[str, Any]]) -> None:
-    with atomic_write(path, newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(fields))
-        w.writeheader()
-        w.writerows(rows)
-
 
 def _write_tables(run_dir: Path, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """episodes.csv and sweep.csv; returns the condition rows written."""
     table = condition_rows(rows)
-    _write_csv(run_dir / SWEEP_DATA, EPISODE_FIELDS, rows)
-    _write_csv(run_dir / "sweep.csv", CONDITION_FIELDS, table)
+    write_csv(run_dir / SWEEP_DATA, EPISODE_FIELDS, rows)
+    write_csv(run_dir / "sweep.csv", CONDITION_FIELDS, table)
     return table
 
 

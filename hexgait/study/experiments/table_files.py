@@ -18,7 +18,7 @@ def write_table(run_dir: Path, stem: str, rows: Sequence[Mapping[str, Any]], mar
     their names."""
     fields = list(rows[0]) if rows else []
     with atomic_write(run_dir / f"{stem}.csv", newline="") as handle:
-        handle.write(encode_header(fields) + encode_rows(fields, rows))
+        handle.write(encode_header(fields, f"{stem}.csv") + encode_rows(fields, rows))
     with atomic_write(run_dir / f"{stem}.md") as handle:
         handle.write(markdown)
     return [f"{stem}.csv", f"{stem}.md"]
