@@ -28,17 +28,15 @@ from hexgait.study.experiments.simulate import simulate  # noqa: E402  (what `he
 
 out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="hexgait-"))
 run_dir = simulate(short, out, echo=lambda _line: None)
-run = hexgait.load_run(run_dir)
+run = hexgait.load_run(run_dir, pandas=True)  # tables as DataFrames (default: NumPy)
 print(f"\n{run.command} run {run.folder.name}: status {run.manifest['status']}, seed "
       f"{run.manifest['seed']}")
-print(run.trajectory[["step", "t", "pattern", "gait", "L1_touch", "R3_touch"]].head())
+print(run.trajectory[["step", "t_s", "pattern", "gait", "L1_touch", "R3_touch"]].head())
 # the stance fraction of each leg over the run, from the touch switches at each recall
 contact = run.joints[[f"{leg}_contact" for leg in ("L1", "L2", "L3", "R1", "R2", "R3")]]
 print("stance fraction:", contact.mean().round(2).to_dict())
-# the commanded lift of the left front leg against the sensed one, in degrees
-import numpy as np  # noqa: E402
-
-lag = np.degrees(run.joints["L1_lift_cmd"].shift(1) - run.joints["L1_lift"]).abs().max()
+# the commanded lift of the left front leg against the sensed one (joints.csv: degrees)
+lag = (run.joints["L1_lift_cmd_deg"].shift(1) - run.joints["L1_lift_deg"]).abs().max()
 print(f"largest gap between a commanded and the next sensed L1 lift angle: {lag:.1f} deg")
 
 # -- 3. figures ---------------------------------------------------------------------------------

@@ -75,7 +75,10 @@ DIMENSIONLESS: Final[dict[str, str]] = {
     "distinct_outcomes": "distinct final positions", "episodes": "episodes",
     "recalls": "recalls", "evaluations": "episodes evaluated", "turn_selections": "switches "
     "to turning", "cycle": "CPU cycle", "byte": "UART byte", "channel": "servo channel",
-    "gen": "generation", "budget": "episodes of budget",
+    "gen": "generation", "budget": "episodes of budget", "samples": "samples compared",
+    "patterns": "stored patterns", "note": "why a value is missing", "code": "pattern code",
+    "residual": "||x - M x|| of a pattern", "cue_similarity": "overlap of a cue",
+    "time_aligned_samples": "samples compared", "path_distance_samples": "samples compared",
     # flags (0/1)
     "success": "reached the goal line", "reached_goal": "ended inside the goal region",
     "fell": "fell", "collided": "touched an obstacle", "unstable": "physics went unstable",

@@ -36,8 +36,10 @@ DISTANCE_SENSOR: Final[str] = "front_range"
 ORIENTATION_SENSOR: Final[str] = "torso_orientation"
 
 #: Columns of the run folders' leg-level records (trajectory.csv, joints.csv), one per leg or
-#: joint, derived from the names above so a reader never guesses the order.
-COMMAND_COLUMNS: Final[tuple[str, ...]] = tuple(f"{joint}_cmd" for joint in JOINTS)
+#: joint, derived from the names above so a reader never guesses the order. Joint angles are
+#: written in degrees, as configs give them (hexgait.columns: the unit last).
+ANGLE_COLUMNS: Final[tuple[str, ...]] = tuple(f"{joint}_deg" for joint in JOINTS)
+COMMAND_COLUMNS: Final[tuple[str, ...]] = tuple(f"{joint}_cmd_deg" for joint in JOINTS)
 REVERSED_COLUMNS: Final[tuple[str, ...]] = tuple(f"{s}_reversed" for s in TOUCH_SENSORS)
 CONTACT_COLUMNS: Final[tuple[str, ...]] = tuple(f"{leg}_contact" for leg in LEGS)
 

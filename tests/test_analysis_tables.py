@@ -297,7 +297,7 @@ def test_basic_motion_rows_are_the_simulate_summaries(short_config):
         s = run_episode(short_config.model_copy(update={"seed": r["seed"]})).summary
         assert (r["first_turn_step"], r["turn_selections"], r["collided"], r["fell"]) == (
             s.first_turn_step, s.turn_selections, s.collided, s.fell)
-        assert (r["final_x"], r["final_y"]) == (s.final_x, s.final_y)
+        assert (r["final_x_m"], r["final_y_m"]) == (s.final_x_m, s.final_y_m)
         assert r["wall_s"] > 0
     assert gait_speeds.basic_motion_markdown(rows).count("\n| ") == 1 + len(rows)
 

@@ -62,7 +62,7 @@ def test_baseline_walks_the_basic_motion_without_collision(kind):
     result = run_episode(config)
     s = result.summary
     assert not s.collided and not s.fell and not s.unstable
-    assert s.first_turn_step is not None and s.first_turn_xy[0] > box_front_x(config)
+    assert s.first_turn_step is not None and s.first_turn_x_m > box_front_x(config)
     assert s.min_clearance_m > 0.05
     assert s.forward_after_turn and s.net_displacement_m > 1.0
     # the records: the baseline's gaits, no recall

@@ -26,7 +26,7 @@ def test_identical_trajectories_deviate_by_nothing():
     a = line(np.linspace(0, 10, 11))
     d = time_aligned(a, a)
     assert (d.mean_m, d.max_m, d.final_m) == (0.0, 0.0, 0.0)
-    assert (d.t_start, d.t_end, d.samples) == (0.0, 10.0, 501)
+    assert (d.t_start_s, d.t_end_s, d.samples) == (0.0, 10.0, 501)
 
 
 def test_a_parallel_path_deviates_by_its_offset():
@@ -50,7 +50,7 @@ def test_interpolation_onto_common_times():
     a = np.array([[0.0, 0.0, 0.0], [10.0, 1.0, 0.0]])
     b = np.array([[2.0, 0.2, 0.0], [4.0, 0.4, 0.3]])
     d = time_aligned(a, b, dt=1.0)
-    assert (d.t_start, d.t_end, d.samples) == (2.0, 4.0, 3)
+    assert (d.t_start_s, d.t_end_s, d.samples) == (2.0, 4.0, 3)
     assert d.final_m == pytest.approx(0.3) and d.max_m == pytest.approx(0.3)
     assert d.mean_m == pytest.approx((0.0 + 0.15 + 0.3) / 3)
 

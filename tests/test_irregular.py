@@ -52,5 +52,5 @@ def test_e2_walks_straight_then_turns_at_the_box_without_touching_it(tmp_path):
     run = simulate(config, tmp_path, echo=lambda _: None)
     summary = json.loads((run / "manifest.json").read_text())["summary"]
     # measured over 120 recalls: the first turn at recall 19, 0.50 m from the start
-    assert 12 <= summary["first_turn_step"] <= 26 and abs(summary["first_turn_xy"][1]) < 0.05
+    assert 12 <= summary["first_turn_step"] <= 26 and abs(summary["first_turn_y_m"]) < 0.05
     assert not summary["collided"] and not summary["fell"] and summary["min_clearance_m"] > 0.1

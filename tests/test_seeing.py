@@ -4,14 +4,20 @@ diagram and gait-coloured top view, video, the exported world, load_run, compare
 from __future__ import annotations
 
 import csv
-import math
 
 import numpy as np
 import pytest
 
 from hexgait.config import load_config
 from hexgait.gait.patterns import PatternCodec
-from hexgait.names import COMMAND_COLUMNS, CONTACT_COLUMNS, JOINTS, REVERSED_COLUMNS, TOUCH_SENSORS
+from hexgait.names import (
+    ANGLE_COLUMNS,
+    COMMAND_COLUMNS,
+    CONTACT_COLUMNS,
+    JOINTS,
+    REVERSED_COLUMNS,
+    TOUCH_SENSORS,
+)
 from hexgait.study.experiments.simulate import simulate
 
 STEPS = 12
@@ -37,7 +43,7 @@ def test_trajectory_has_one_touch_column_a_leg(sim_run):
     rows = _rows(run / "trajectory.csv")
     assert len(rows) == STEPS
     header = list(rows[0])
-    assert header[:11] == ["step", "t", "x", "y", "yaw", "pattern", "gait", "similarity",
+    assert header[:11] == ["step", "t_s", "x_m", "y_m", "yaw_deg", "pattern", "gait", "similarity",
                            "next_similarity", "recall_steps", "recall_status"]
     assert header[11:] == [*TOUCH_SENSORS, *REVERSED_COLUMNS, "distance_m"]
     assert TOUCH_SENSORS[0] == "L1_touch" and REVERSED_COLUMNS[-1] == "R3_touch_reversed"
@@ -51,8 +57,8 @@ def test_joints_hold_sensed_and_commanded_angles_and_contact(sim_run):
     config, _, run = sim_run
     rows = _rows(run / "joints.csv")
     steps = _rows(run / "trajectory.csv")
-    assert list(rows[0]) == ["step", "t", *JOINTS, *COMMAND_COLUMNS, *CONTACT_COLUMNS]
-    assert JOINTS[0] == "L1_swing" and COMMAND_COLUMNS[1] == "L1_lift_cmd"
+    assert list(rows[0]) == ["step", "t_s", *ANGLE_COLUMNS, *COMMAND_COLUMNS, *CONTACT_COLUMNS]
+    assert ANGLE_COLUMNS[0] == "L1_swing_deg" and COMMAND_COLUMNS[1] == "L1_lift_cmd_deg"
     assert [r["step"] for r in rows] == [s["step"] for s in steps]
     codec = PatternCodec.from_layout(config.layout)
     from hexgait.gait.patterns import build_patterns
@@ -62,16 +68,16 @@ def test_joints_hold_sensed_and_commanded_angles_and_contact(sim_run):
         # the command is the recalled pattern's next pose (every recall here converges)
         k = patterns.index(step["pattern"])
         want = codec.pose_angles(patterns.next_poses[k])
-        got = np.array([float(row[c]) for c in COMMAND_COLUMNS])
-        np.testing.assert_allclose(got, want, atol=1e-9)
+        got = np.array([float(row[c]) for c in COMMAND_COLUMNS])  # degrees, at 1e-4 deg
+        np.testing.assert_allclose(got, np.degrees(want), atol=0.5e-4)
         # the contact is the switch before faults: what the memory saw xor what faults changed
         for leg_touch, rev, contact in zip(TOUCH_SENSORS, REVERSED_COLUMNS, CONTACT_COLUMNS,
                                            strict=True):
             assert int(row[contact]) == int(step[leg_touch]) ^ int(step[rev])
     # the sensed angles of the next recall are near the previous command (servos at speed)
-    later = np.array([[float(r[c]) for c in JOINTS] for r in rows[1:]])
+    later = np.array([[float(r[c]) for c in ANGLE_COLUMNS] for r in rows[1:]])
     commanded = np.array([[float(r[c]) for c in COMMAND_COLUMNS] for r in rows[:-1]])
-    assert np.max(np.abs(later - commanded)) < math.radians(8)
+    assert np.max(np.abs(later - commanded)) < 8
 
 
 def test_motion_npz_is_the_state_at_the_path_samples(sim_run):
@@ -243,20 +249,25 @@ def test_load_run_gives_named_leg_columns(sim_run):
     config, _, run_dir = sim_run
     run = hexgait.load_run(run_dir)
     assert run.command == "simulate" and run.config == config
-    assert list(run.trajectory.columns[11:17]) == list(TOUCH_SENSORS)
+    assert list(run.trajectory.dtype.names[11:17]) == list(TOUCH_SENSORS)
     assert run.trajectory["L1_touch"].dtype.kind == "i"
-    assert run.trajectory["pattern"].iloc[0] == "F1"
-    assert list(run.joints.columns[2:14]) == list(JOINTS)
+    assert run.trajectory["pattern"][0] == "F1"
+    assert list(run.joints.dtype.names[2:14]) == list(ANGLE_COLUMNS)
     assert len(run.joints) == STEPS and len(run.path) == len(run.motion["t"])
     assert run.summary["recall_steps"] == STEPS
+    # yaw in degrees in the file, in radians in path_array (what the figures use)
+    np.testing.assert_allclose(np.radians(run.path["yaw_deg"]), run.path_array()[:, 3])
     from matplotlib.figure import Figure
 
     from hexgait.study.views import plots
 
     assert isinstance(plots.run_gait_diagram(run), Figure)
     assert isinstance(plots.run_trajectory_figure(run), Figure)
-    with pytest.raises(AttributeError, match=r"no sweep\.csv"):
-        _ = run.sweep
+    assert run.sweep is None and "sweep" not in run.tables
+    from hexgait.study.rundata.data import RunDataError
+
+    with pytest.raises(RunDataError, match=r"has no sweep\.csv"):
+        run.table("sweep")
 
 
 def test_import_hexgait_stays_light():

@@ -255,7 +255,7 @@ def test_lockstep_walks_like_simulate(cal, reference, tmp_path):
     assert summary["recall_steps"] == 24 and summary["disarmed_confirmed"] is True
     walked = _walked(robot)
     s = path_summary(walked)
-    assert s["final_x"] < -0.4 and abs(s["final_y"]) < 0.1  # straight on towards the box
+    assert s["final_x_m"] < -0.4 and abs(s["final_y_m"]) < 0.1  # straight on towards the box
     assert path_distance(reference, walked).mean_m < 0.03
     assert not robot.body.robot.collided and not robot.body.robot.fell
 
@@ -278,7 +278,7 @@ def test_lockstep_with_link_faults_still_walks(cal, tmp_path):
     assert stats["board_decoder"]["bad"] >= stats["to_board"]["corrupted"]
     assert summary["link"]["frames_lost"] >= stats["to_pc"]["dropped"]
     assert summary["board_rx_errors"] >= 1
-    assert path_summary(_walked(robot))["final_x"] < -0.3
+    assert path_summary(_walked(robot))["final_x_m"] < -0.3
 
 
 def test_socket_url_against_a_served_robot(cal, tmp_path):
@@ -363,7 +363,7 @@ def test_end_to_end_over_a_real_pty(cal, reference, tmp_path):
     walked = path[path[:, 0] >= 0]
     s = path_summary(walked)
     # it walks as in `hexgait simulate`: straight on towards the box, on the simulated line
-    assert s["final_x"] < -0.4 and abs(s["final_y"]) < 0.1
+    assert s["final_x_m"] < -0.4 and abs(s["final_y_m"]) < 0.1
     assert not summary["collided"] and not summary["fell"]
     assert path_distance(reference, walked).mean_m < 0.04
     yaw = walked[walked[:, 0] < 5.0, 3]

@@ -10,14 +10,15 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from hexgait import columns
 from hexgait.gait.memory import Completion, Completions
 from hexgait.gait.patterns import PatternCodec, RobotState
 from hexgait.gait.robot import Robot
 from hexgait.gait.sensors import FaultProcess, SensorFaults, TouchFaults
 from hexgait.names import (
+    ANGLE_COLUMNS,
     COMMAND_COLUMNS,
     CONTACT_COLUMNS,
-    JOINTS,
     REVERSED_COLUMNS,
     TOUCH_SENSORS,
 )
@@ -57,6 +58,8 @@ class GaitController(Protocol):
 _SPLIT = {"touch": TOUCH_SENSORS, "touch_reversed": REVERSED_COLUMNS}
 #: ... and the joint vectors go to joints.csv instead
 _JOINT_FIELDS = ("angles", "command")
+#: The file's names of the fields with a unit (hexgait.columns), yaw written in degrees
+_UNIT_COLUMNS = {"t": "t_s", "x": "x_m", "y": "y_m", "yaw": "yaw_deg"}
 
 
 @dataclass(frozen=True)
@@ -79,7 +82,8 @@ class StepRecord:
     distance_m: float
     #: the 12 joint angles sensed at the recall (rad, names.JOINTS order; on the real robot
     #: the last commanded ones: hobby servos report no angle) and the 12 targets commanded
-    #: after it (rad, before the robot's clamp; nan: hold). In joints.csv, not trajectory.csv.
+    #: after it (rad, before the robot's clamp; nan: hold). In joints.csv (in degrees), not
+    #: trajectory.csv.
     angles: tuple[float, ...] = ()
     command: tuple[float, ...] = ()
 
@@ -88,7 +92,7 @@ class StepRecord:
         out: list[str] = []
         for name in StepRecord.__dataclass_fields__:
             if name not in _JOINT_FIELDS:
-                out.extend(_SPLIT.get(name, (name,)))
+                out.extend(_SPLIT.get(name, (_UNIT_COLUMNS.get(name, name),)))
         return out
 
     def row(self) -> dict[str, object]:
@@ -101,18 +105,22 @@ class StepRecord:
             if name in _SPLIT:
                 out.update(zip(_SPLIT[name], map(int, value), strict=True))
             else:
-                out[name] = value
+                column = _UNIT_COLUMNS.get(name, name)
+                out[column] = columns.cell(column, float(np.degrees(value)) if name == "yaw"
+                                          else value)
         return out
 
     @staticmethod
     def joint_columns() -> list[str]:
-        """joints.csv's columns: step, t, sensed angles (names.JOINTS), commanded targets
-        (`<joint>_cmd`), each foot's touch switch before sensor faults (`<leg>_contact`)."""
-        return ["step", "t", *JOINTS, *COMMAND_COLUMNS, *CONTACT_COLUMNS]
+        """joints.csv's columns: step, t_s, sensed angles (`<joint>_deg`, names.JOINTS order),
+        commanded targets (`<joint>_cmd_deg`), each foot's touch switch before sensor faults
+        (`<leg>_contact`)."""
+        return ["step", "t_s", *ANGLE_COLUMNS, *COMMAND_COLUMNS, *CONTACT_COLUMNS]
 
     def joint_row(self) -> list[object]:
         contact = [int(a) ^ int(b) for a, b in zip(self.touch, self.touch_reversed, strict=True)]
-        return [self.step, self.t, *self.angles, *self.command, *contact]
+        degrees = np.degrees(np.asarray([*self.angles, *self.command], dtype=float)).tolist()
+        return columns.row(self.joint_columns(), [self.step, self.t, *degrees, *contact])
 
 
 def _bits(mask: np.ndarray) -> str:

@@ -1,13 +1,38 @@
 """Measures of one torso path, rows (t, x, y, yaw): the one home of path length and net
-displacement for simulated, virtual and real runs."""
+displacement for simulated, virtual and real runs; and path.csv, the path as a run folder
+holds it (t_s, x_m, y_m, yaw_deg: the yaw in degrees, hexgait.columns)."""
 
 from __future__ import annotations
 
 import math
+from typing import IO
 
 import numpy as np
 
+from hexgait.columns import check_columns, row
+
+#: A path's columns in memory (s, m, m, rad) and in path.csv (the yaw in degrees)
 PATH_COLUMNS = ("t", "x", "y", "yaw")
+PATH_FILE = "path.csv"
+PATH_FILE_COLUMNS = ("t_s", "x_m", "y_m", "yaw_deg")
+
+
+def write_path(handle: IO[str], path: np.ndarray) -> None:
+    """An (n, 4) path (t, x, y, yaw in rad) as path.csv's text: a header, a row a sample,
+    each number at its unit's resolution."""
+    check_columns(PATH_FILE_COLUMNS, PATH_FILE)
+    path = np.asarray(path, dtype=float).reshape(-1, len(PATH_COLUMNS))
+    lines = [",".join(PATH_FILE_COLUMNS)]
+    for t, x, y, yaw in path.tolist():
+        lines.append(",".join(map(str, row(PATH_FILE_COLUMNS, (t, x, y, math.degrees(yaw))))))
+    handle.write("\n".join(lines) + "\n")
+
+
+def path_from_file(rows: np.ndarray) -> np.ndarray:
+    """path.csv's (n, 4) columns (PATH_FILE_COLUMNS) as a path in memory (the yaw in rad)."""
+    out = np.array(rows, dtype=float).reshape(-1, len(PATH_COLUMNS))
+    out[:, 3] = np.radians(out[:, 3])
+    return out
 
 
 def path_length(xy: np.ndarray) -> float:
@@ -45,5 +70,5 @@ def path_summary(path: np.ndarray) -> dict[str, float]:
     xy = path[:, 1:3]
     return {"distance_walked_m": round(path_length(xy), 4),
             "net_displacement_m": round(net_displacement(xy), 4),
-            "final_x": round(float(xy[-1, 0]), 4), "final_y": round(float(xy[-1, 1]), 4),
+            "final_x_m": round(float(xy[-1, 0]), 4), "final_y_m": round(float(xy[-1, 1]), 4),
             "final_heading_deg": round(math.degrees(float(path[-1, 3])), 2)}

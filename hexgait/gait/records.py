@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from hexgait.columns import check_columns
 from hexgait.gait.controller import StepRecord
 from hexgait.runs import create_exclusive
 
@@ -20,6 +21,8 @@ class RecordFiles:
 
     def __init__(self, folder: str | Path) -> None:
         folder = Path(folder)
+        check_columns(StepRecord.columns(), TRAJECTORY)
+        check_columns(StepRecord.joint_columns(), JOINTS_FILE)
         self._trajectory = create_exclusive(folder / TRAJECTORY)
         self._steps = csv.DictWriter(self._trajectory, fieldnames=StepRecord.columns())
         self._steps.writeheader()

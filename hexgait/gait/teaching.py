@@ -28,6 +28,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from hexgait.columns import check_columns
 from hexgait.config import OnlineLearningConfig
 from hexgait.gait import online
 from hexgait.gait.memory import Completion, Completions, GaitMemory
@@ -208,6 +209,7 @@ class TeachingController:
     def write_lessons(self, folder: str | Path) -> Path:
         """learning.csv in `folder`: a row per lesson (`Lesson.columns()`)."""
         path = Path(folder) / LESSONS_FILE
+        check_columns(Lesson.columns(), LESSONS_FILE)
         with create_exclusive(path) as handle:
             rows = csv.DictWriter(handle, fieldnames=Lesson.columns())
             rows.writeheader()

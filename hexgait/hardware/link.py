@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any, Protocol
 
+from hexgait.columns import check_columns
 from hexgait.hardware.protocol import (
     BOARD_TYPES,
     Frame,
@@ -213,12 +214,13 @@ class FrameLog:
     """frames.csv: one row per frame sent, received, dropped as bad, or (dry run) not sent.
     Flushed every `flush_every_s`, so an interrupted run keeps nearly everything."""
 
-    COLUMNS = ("t_s", "dir", "type", "seq", "size", "fields", "hex")
+    COLUMNS = ("t_s", "dir", "type", "seq", "size_bytes", "fields", "hex")
 
     def __init__(self, path: Path, clock: Callable[[], float] = time.monotonic,
                  flush_every_s: float = 0.5) -> None:
         self._handle: IO[str] = create_exclusive(path)  # never through a planted link
         self._writer = csv.writer(self._handle)
+        check_columns(self.COLUMNS, path.name)
         self._writer.writerow(self.COLUMNS)
         self._clock = clock
         self._flush_every = flush_every_s

@@ -13,6 +13,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from hexgait.columns import check_columns
 from hexgait.config import ExperimentConfig, GaitConfig, SensorsConfig
 from hexgait.gait.baselines import build_controller
 from hexgait.gait.controller import GaitController, StepRecord, run_loop
@@ -61,6 +62,7 @@ class SessionFiles:
     def __post_init__(self) -> None:
         self._sensors = create_exclusive(self.folder / "sensors.csv")
         self._sensor_rows = csv.writer(self._sensors)
+        check_columns(SENSOR_COLUMNS, "sensors.csv")
         self._sensor_rows.writerow(SENSOR_COLUMNS)
         self._recalls = RecordFiles(self.folder)
 

@@ -1,8 +1,8 @@
 """`hexgait compare RUN_DIR --measured CSV` (paper section 5, Fig. 10): a measured torso
-trajectory of the real robot (video tracking, say: columns t, x, y in seconds and metres, in
-the config's world frame) against the torso path of a simulated run, with the deviation
-measures of hexgait.study.measures.deviation. Writes a new run folder with the figure and
-the numbers."""
+trajectory of the real robot (video tracking, say: columns t_s, x_m, y_m, or t, x, y in
+seconds and metres, in the config's world frame) against the torso path of a simulated run,
+with the deviation measures of hexgait.study.measures.deviation. Writes a new run folder with
+the figure and the numbers."""
 
 from __future__ import annotations
 
@@ -12,8 +12,14 @@ from typing import Any
 
 import numpy as np
 
+from hexgait.columns import check_columns
 from hexgait.config import ExperimentConfig
+from hexgait.gait.paths import PATH_FILE, PATH_FILE_COLUMNS, path_from_file
 from hexgait.study.measures.deviation import path_distance, time_aligned
+
+#: The columns of a measured track (hexgait's own path.csv has them), and of distances.csv
+MEASURED_COLUMNS = ("t_s", "x_m", "y_m")
+DISTANCE_COLUMNS = ("t_s", "distance_m")
 
 
 class CompareError(ValueError):
@@ -21,18 +27,22 @@ class CompareError(ValueError):
 
 
 def load_measured(path: str | Path) -> np.ndarray:
-    """Rows of t, x, y from a CSV with a header naming `t`, `x` and `y` once each (other
-    columns are ignored), read within limits (engine.table.numeric_columns); rows sorted by
-    t. CompareError (one line) for anything else."""
+    """Rows of t, x, y from a CSV with a header naming `t_s`, `x_m` and `y_m` (as hexgait's
+    own path.csv) or `t`, `x` and `y` (s, m) once each (other columns are ignored), read
+    within limits (engine.table.numeric_columns); rows sorted by t. CompareError (one line)
+    for anything else."""
     from hexgait.study.engine.table import DataError, numeric_columns
 
     path = Path(path)
     if not path.is_file():
         raise CompareError(f"{path}: no such file")
     try:
-        rows = numeric_columns(path, ("t", "x", "y"), str(path))
+        rows = numeric_columns(path, MEASURED_COLUMNS, str(path))
     except DataError as exc:
-        raise CompareError(str(exc)) from None
+        try:
+            rows = numeric_columns(path, ("t", "x", "y"), str(path))
+        except DataError:
+            raise CompareError(str(exc)) from None
     if len(rows) < 2:
         raise CompareError(f"{path}: needs at least 2 rows of t, x, y, got {len(rows)}")
     track = rows[np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))]
@@ -61,8 +71,8 @@ def load_run(run_dir: str | Path) -> tuple[ExperimentConfig, np.ndarray, dict[st
     from hexgait.study.engine.table import DataError, numeric_columns
 
     try:
-        path = numeric_columns(run_dir / "path.csv", ("t", "x", "y", "yaw"),
-                               f"{run_dir}/path.csv")
+        path = path_from_file(numeric_columns(run_dir / PATH_FILE, PATH_FILE_COLUMNS,
+                                              f"{run_dir}/path.csv"))
     except DataError as exc:
         raise CompareError(str(exc)) from None
     path = path[path[:, 0] >= 0]
@@ -90,13 +100,14 @@ def compare(run_dir: str | Path, measured_csv: str | Path, out_dir: str | Path =
     extra = {"run_dir": str(run_dir), "measured": str(measured_csv),
              "measured_sha256": file_sha256(measured_csv), "offset_s": offset_s, "dt": dt}
     with open_run(out_dir, "compare", config, extra=extra) as run:
-        t = np.arange(aligned.t_start, aligned.t_end + 1e-9, dt)
+        t = np.arange(aligned.t_start_s, aligned.t_end_s + 1e-9, dt)
         sim_xy = np.column_stack([np.interp(t, simulated[:, 0], simulated[:, i]) for i in (1, 2)])
         meas_xy = np.column_stack([np.interp(t, measured[:, 0], measured[:, i]) for i in (1, 2)])
         distance = np.linalg.norm(sim_xy - meas_xy, axis=1)
         with atomic_write(run.path / "distances.csv") as handle:
+            check_columns(DISTANCE_COLUMNS, "distances.csv")
             np.savetxt(handle, np.column_stack([t, distance]), delimiter=",",
-                       header="t,distance_m", comments="", fmt="%.6f")
+                       header=",".join(DISTANCE_COLUMNS), comments="", fmt="%.6f")
         from hexgait.study.views.plots import top_view
 
         top_view(config.world.obstacles, {"simulation": simulated, "measured": measured},
@@ -105,7 +116,7 @@ def compare(run_dir: str | Path, measured_csv: str | Path, out_dir: str | Path =
                        f"{aligned.final_m * 100:.1f} cm",
                  colors={"simulation": "k", "measured": "tab:red"})
         run.update(summary={"time_aligned": aligned.as_dict(), "path_distance": shape.as_dict()})
-    echo(f"time-aligned over {aligned.t_start:.2f}..{aligned.t_end:.2f} s ({aligned.samples} "
+    echo(f"time-aligned over {aligned.t_start_s:.2f}..{aligned.t_end_s:.2f} s ({aligned.samples} "
          f"samples): mean {aligned.mean_m * 100:.1f} cm, max {aligned.max_m * 100:.1f} cm, "
          f"final-position error {aligned.final_m * 100:.1f} cm")
     echo(f"path shape (nearest point, timing ignored): mean {shape.mean_m * 100:.1f} cm, max "

@@ -28,7 +28,7 @@ def _records(run_dir: Path) -> tuple[list[float], list[str], list[str]]:
     except (DataError, csv.Error) as exc:
         raise VideoError(str(exc)) from None
     try:
-        return ([float(r["t"]) for r in rows],
+        return ([float(r["t_s"]) for r in rows],
                 [f"recall {int(r['step'])}: {r['pattern']}" for r in rows],
                 [r["gait"] for r in rows])
     except (KeyError, ValueError) as exc:

@@ -44,9 +44,11 @@ def basic_motion(config: ExperimentConfig, seeds: int = 5) -> list[dict[str, Any
         started = time.perf_counter()
         s = run_episode(config.model_copy(update={"seed": seed})).summary
         rows.append({"seed": seed, "first_turn_step": s.first_turn_step,
-                     "first_turn_xy": s.first_turn_xy, "turn_selections": s.turn_selections,
+                     "first_turn_x_m": s.first_turn_x_m,
+                     "first_turn_y_m": s.first_turn_y_m, "turn_selections": s.turn_selections,
                      "min_clearance_m": s.min_clearance_m, "collided": s.collided,
-                     "fell": s.fell, "final_x": s.final_x, "final_y": s.final_y,
+                     "fell": s.fell, "final_x_m": s.final_x_m,
+                     "final_y_m": s.final_y_m,
                      "final_heading_deg": s.final_heading_deg,
                      "distance_walked_m": s.distance_walked_m,
                      "wall_s": time.perf_counter() - started})
@@ -76,13 +78,13 @@ def basic_motion_markdown(rows: list[dict[str, Any]]) -> str:
              "collision | fall | end x, y (m) | end heading (deg) | wall (s) |",
              "|---:|---:|---|---:|---:|---|---|---|---:|---:|"]
     for r in rows:
-        xy = r["first_turn_xy"]
-        at = f"{xy[0]:.2f}, {xy[1]:.2f}" if xy else "-"
+        x, y = r["first_turn_x_m"], r["first_turn_y_m"]
+        at = f"{x:.2f}, {y:.2f}" if x is not None else "-"
         clearance = (f"{100 * r['min_clearance_m']:.1f}" if r["min_clearance_m"] is not None
                      else "-")
         lines.append(f"| {r['seed']} | {r['first_turn_step']} | {at} | {r['turn_selections']} | "
                      f"{clearance} | {'yes' if r['collided'] else 'no'} | "
-                     f"{'yes' if r['fell'] else 'no'} | {r['final_x']:.2f}, {r['final_y']:.2f} "
+                     f"{'yes' if r['fell'] else 'no'} | {r['final_x_m']:.2f}, {r['final_y_m']:.2f} "
                      f"| {r['final_heading_deg']:.0f} | {r['wall_s']:.1f} |")
     return "\n".join(lines) + "\n"
 

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from hexgait.columns import check_columns
 from hexgait.config import ExperimentConfig, LayoutConfig, load_config, overlay_config
 from hexgait.gait.demonstration import (
     Demonstration,
@@ -27,7 +28,7 @@ from hexgait.gait.demonstration import (
     completed_from_cues,
     learn_from_demonstrations,
 )
-from hexgait.names import COMMAND_COLUMNS, JOINTS, TOUCH_SENSORS
+from hexgait.names import ANGLE_COLUMNS, COMMAND_COLUMNS, TOUCH_SENSORS
 from hexgait.runs import atomic_write, file_sha256, open_run
 from hexgait.study.engine.table import DataError, read_limited
 from hexgait.study.rundata.data import RunDataError, read_run_config
@@ -75,8 +76,8 @@ def read_demonstration(run_dir: str | Path
                 else "")
         raise DemonstrationError(f"{run_dir}: has no joints.csv{hint}")
     try:
-        joints = _table(run_dir / "joints.csv", ("t", *JOINTS, *COMMAND_COLUMNS))
-        sensed = _table(run_dir / "trajectory.csv", ("t", *TOUCH_SENSORS, "distance_m"))
+        joints = _table(run_dir / "joints.csv", ("t_s", *ANGLE_COLUMNS, *COMMAND_COLUMNS))
+        sensed = _table(run_dir / "trajectory.csv", ("t_s", *TOUCH_SENSORS, "distance_m"))
     except DataError as exc:
         raise DemonstrationError(str(exc)) from None
     n = min(len(joints), len(sensed))  # an interrupted run may end between the two writes
@@ -85,7 +86,9 @@ def read_demonstration(run_dir: str | Path
                                  "recall times")
     if not np.isfinite(joints[:n, :13]).all():
         raise DemonstrationError(f"{run_dir / 'joints.csv'}: a sensed angle is not finite")
-    demo = Demonstration(str(run_dir), joints[:n, 0], joints[:n, 1:13], joints[:n, 13:25],
+    # joints.csv gives degrees, as configs do; the demonstration is in radians
+    demo = Demonstration(str(run_dir), joints[:n, 0], np.radians(joints[:n, 1:13]),
+                         np.radians(joints[:n, 13:25]),
                          sensed[:n, 1:7] > 0.5, sensed[:n, 7])
     return demo, config, manifest
 
@@ -191,8 +194,9 @@ def learn_demo(run_dirs: list[str | Path], out: str | Path, *,
     with open_run(runs_dir, "learn-demo", config, extra=extra) as run:
         with atomic_write(run.path / "transitions.csv", newline="") as handle:
             writer = csv.writer(handle)
-            writer.writerow(("source", "row", "current", "next", "touch", "distance_m",
-                             "dwell_s"))
+            header = ("source", "row", "current", "next", "touch", "distance_m", "dwell_s")
+            check_columns(header, "transitions.csv")
+            writer.writerow(header)
             for tr in learned.transitions:
                 writer.writerow((tr.source, tr.row, " ".join(tr.current), " ".join(tr.next),
                                  "".join("1" if b else "0" for b in tr.touch),

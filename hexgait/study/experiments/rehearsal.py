@@ -10,18 +10,22 @@ from typing import Any
 
 import numpy as np
 
+from hexgait.columns import check_columns
 from hexgait.config import ExperimentConfig
-from hexgait.gait.paths import path_summary
+from hexgait.gait.paths import PATH_FILE, path_summary, write_path
 from hexgait.gait.switching import turning_gaits
 from hexgait.hardware.virtual.robot import VirtualRobot
 from hexgait.runs import atomic_write
 from hexgait.study.rundata.motion import commanded_gaits
 
+#: events.csv: the board's events, t since the first ARM
+EVENT_COLUMNS = ("t_s", "event", "detail")
+
 
 def write_virtual_run(run_path: Path, config: ExperimentConfig, robot: VirtualRobot
                       ) -> dict[str, Any]:
-    """path.csv (t since the first ARM, x, y, yaw), events.csv, motion.npz (the full state at
-    the path samples, on the same clock), trajectory.png/.svg (coloured by the gait of the
+    """path.csv (t_s since the first ARM, x_m, y_m, yaw_deg), events.csv, motion.npz (the full
+    state at the path samples, on the same clock), trajectory.png/.svg (coloured by the gait of the
     commanded pose), gait.png/.svg (the gait diagram of the touch switches); returns the
     summary for the manifest."""
     from hexgait.study.rundata.motion import MOTION_FILE, write_motion
@@ -32,11 +36,12 @@ def write_virtual_run(run_path: Path, config: ExperimentConfig, robot: VirtualRo
     path = np.array(sim.path if sim is not None else [], dtype=float).reshape(-1, 4).copy()
     offset = robot.first_arm_s if robot.first_arm_s is not None else 0.0
     path[:, 0] -= offset
-    with atomic_write(run_path / "path.csv") as handle:
-        np.savetxt(handle, path, delimiter=",", header="t,x,y,yaw", comments="", fmt="%.6f")
+    with atomic_write(run_path / PATH_FILE) as handle:
+        write_path(handle, path)
     with atomic_write(run_path / "events.csv", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(("t_s", "event", "detail"))
+        check_columns(EVENT_COLUMNS, "events.csv")
+        writer.writerow(EVENT_COLUMNS)
         for ms, what, detail in robot.board.events:
             writer.writerow((f"{ms / 1000 - offset:.3f}", what, detail))
     motion = sim.motion if sim is not None else None

@@ -15,7 +15,7 @@ import numpy as np
 from hexgait.config import ExperimentConfig
 from hexgait.gait.baselines import build_controller
 from hexgait.gait.controller import GaitController, StepRecord, run_loop
-from hexgait.gait.paths import after_start, net_displacement, path_length
+from hexgait.gait.paths import PATH_FILE, after_start, net_displacement, path_length, write_path
 from hexgait.gait.records import RecordFiles
 from hexgait.gait.sensors import SensorFaults
 from hexgait.gait.switching import gait_switches
@@ -31,14 +31,15 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class Summary:
     recall_steps: int
-    sim_seconds: float
+    sim_time_s: float
     distance_walked_m: float  # length of the torso's path on the floor
     net_displacement_m: float
-    final_x: float
-    final_y: float
+    final_x_m: float
+    final_y_m: float
     final_heading_deg: float
     first_turn_step: int | None  # first recall that switched from forward to turning
-    first_turn_xy: tuple[float, float] | None
+    first_turn_x_m: float | None  # where the torso was at that recall
+    first_turn_y_m: float | None
     turn_selections: int  # times the gait changed from forward to turning
     min_clearance_m: float | None  # None without obstacles
     collided: bool
@@ -47,13 +48,14 @@ class Summary:
     forward_after_turn: bool  # walked forward again after turning
 
     def lines(self) -> list[str]:
-        out = [f"walked {self.distance_walked_m:.2f} m in {self.sim_seconds:.1f} s "
-               f"({self.recall_steps} recalls); ended at ({self.final_x:.2f}, {self.final_y:.2f})"
+        out = [f"walked {self.distance_walked_m:.2f} m in {self.sim_time_s:.1f} s "
+               f"({self.recall_steps} recalls); ended at "
+               f"({self.final_x_m:.2f}, {self.final_y_m:.2f})"
                f" m, heading {self.final_heading_deg:.0f} deg"]
         if self.first_turn_step is None:
             out.append("turning gait: never selected")
         else:
-            x, y = self.first_turn_xy or (math.nan, math.nan)
+            x, y = self.first_turn_x_m, self.first_turn_y_m
             out.append(f"turning gait: first selected at recall {self.first_turn_step}, at "
                        f"({x:.2f}, {y:.2f}) m; {self.turn_selections} switch(es) to turning; "
                        f"forward again afterwards: {'yes' if self.forward_after_turn else 'no'}")
@@ -73,12 +75,13 @@ def summarize(records: list[StepRecord], path: np.ndarray, robot: SimRobot,
     final = robot.torso_pose()
     return Summary(
         recall_steps=len(records),
-        sim_seconds=float(robot.time),
+        sim_time_s=float(robot.time),
         distance_walked_m=path_length(xy),
         net_displacement_m=net_displacement(xy),
-        final_x=final.x, final_y=final.y, final_heading_deg=math.degrees(final.yaw),
+        final_x_m=final.x, final_y_m=final.y, final_heading_deg=math.degrees(final.yaw),
         first_turn_step=first,
-        first_turn_xy=(records[first].x, records[first].y) if first is not None else None,
+        first_turn_x_m=records[first].x if first is not None else None,
+        first_turn_y_m=records[first].y if first is not None else None,
         turn_selections=switches.count,
         min_clearance_m=float(robot.min_clearance) if robot.has_obstacles else None,
         collided=bool(robot.collided), fell=bool(robot.fell), unstable=bool(robot.unstable),
@@ -157,9 +160,8 @@ def simulate(config: ExperimentConfig, out_dir: str | Path = "results", *,
             result = run_episode(config, memory, on_step=on_step)
         finally:
             files.close()
-        with atomic_write(run.path / "path.csv") as handle:
-            np.savetxt(handle, result.path, delimiter=",", header="t,x,y,yaw", comments="",
-                       fmt="%.6f")
+        with atomic_write(run.path / PATH_FILE) as handle:
+            write_path(handle, result.path)
         if result.motion is not None:
             write_motion(run.path / MOTION_FILE, result.motion)
         s = result.summary

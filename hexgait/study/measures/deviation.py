@@ -29,8 +29,8 @@ class Deviation:
     mean_m: float
     max_m: float
     final_m: float  # distance between the two positions at the last common time
-    t_start: float  # the common time window
-    t_end: float
+    t_start_s: float  # the common time window
+    t_end_s: float
     samples: int
 
     def as_dict(self) -> dict[str, float]:

@@ -1,26 +1,59 @@
 """A run folder as data, for notebooks and for the commands that read runs (`render`,
-`compare-runs`): `load_run(path)` gives the manifest, the config and pandas DataFrames of the
-folder's tables (`hexgait.load_run`); pandas is the `notebook` extra."""
+`compare-runs`): `load_run(path)` gives the manifest, the config, every table the folder's
+command wrote as an attribute (a NumPy structured array, or a pandas DataFrame with
+`pandas=True`) and motion.npz's arrays (`hexgait.load_run`, docs/seeing.md). pandas is
+needed only for DataFrames, pandas and pyarrow only for `RunData.to_parquet`."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import csv
+import io
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from hexgait.config import ExperimentConfig
 
-if TYPE_CHECKING:
-    import pandas as pd
+#: Every table a run folder may hold: the attribute of `RunData` -> the file.
+TABLES: dict[str, str] = {
+    "trajectory": "trajectory.csv", "joints": "joints.csv", "path": "path.csv",
+    "lessons": "learning.csv", "sensors": "sensors.csv", "frames": "frames.csv",
+    "events": "events.csv", "similarity": "similarity.csv", "poses": "poses.csv",
+    "episodes": "episodes.csv", "sweep": "sweep.csv", "summary_table": "summary.csv",
+    "benchmark": "benchmark.csv", "cells": "cells.csv", "noise": "noise.csv",
+    "patterns": "patterns.csv", "distances": "distances.csv", "runs": "runs.csv",
+    "config_diff": "config_diff.csv", "deviations": "deviations.csv",
+    "transitions": "transitions.csv", "history": "history.csv",
+    "candidates": "candidates.csv", "cue": "cue.csv", "confirmation": "confirmation.csv",
+    "tuning": "tuning.csv", "rough_gaits": "rough_gaits.csv",
+}
+#: The tables each command writes (its manifest's `command`), as `RunData` attributes.
+#: `simulate` adds `lessons` when a teacher stepped in (`controller.online`).
+COMMAND_TABLES: dict[str, tuple[str, ...]] = {
+    "simulate": ("trajectory", "joints", "path"),
+    "recall": ("similarity", "poses"),
+    "sweep-sensor-errors": ("episodes", "sweep"),
+    "sweep": ("sweep", "summary_table"),
+    "benchmark": ("benchmark", "cells"),
+    "robustness": ("episodes", "noise", "patterns"),
+    "noise-table": ("noise",),
+    "learn-demo": ("transitions",),
+    "learn-search": ("history", "candidates", "cue", "confirmation"),
+    "virtual-robot": ("path", "events"),
+    "run-robot": ("trajectory", "joints", "sensors", "frames"),
+    "compare": ("distances",),
+    "compare-runs": ("runs", "config_diff", "deviations"),
+    "tune-baseline": ("tuning",),
+    "rough-gaits": ("rough_gaits",),
+}
+#: Columns read as text even when every value looks like a number (a pattern named "1").
+TEXT_COLUMNS = frozenset({"pattern", "gait", "final_pattern", "label", "run", "touch",
+                          "current", "next", "source", "key"})
 
-#: Tables a run folder may hold, by the name load_run gives them.
-TABLES = {"trajectory": "trajectory.csv", "path": "path.csv", "joints": "joints.csv",
-          "sensors": "sensors.csv", "events": "events.csv", "frames": "frames.csv",
-          "similarity": "similarity.csv", "poses": "poses.csv", "episodes": "episodes.csv",
-          "sweep": "sweep.csv", "distances": "distances.csv"}
+Table = Any  # a NumPy structured array, or a pandas DataFrame (load_run(pandas=True))
 
 
 class RunDataError(ValueError):
@@ -40,25 +73,110 @@ def read_run_config(run_dir: str | Path) -> tuple[dict[str, Any], ExperimentConf
         raise RunDataError(str(exc)) from None
 
 
+def _column(name: str, values: list[str]) -> np.ndarray:
+    """A column typed as a whole: int when every cell is one, else float (an empty cell
+    nan) when every non-empty cell is one, else text."""
+    if name not in TEXT_COLUMNS:
+        try:
+            return np.array([int(v) for v in values], dtype=np.int64)
+        except ValueError:
+            pass
+        try:
+            return np.array([float(v) if v != "" else np.nan for v in values], dtype=float)
+        except ValueError:
+            pass
+    return np.array(values, dtype=str) if values else np.array([], dtype="U1")
+
+
+def read_table(path: str | Path) -> np.ndarray:
+    """A CSV with a header as a NumPy structured array, a field per column (int, float or
+    text, `_column`), read within the size limit; RunDataError (one line) otherwise."""
+    from hexgait.study.engine.table import DataError, read_limited
+
+    path = Path(path)
+    try:
+        records = list(csv.reader(io.StringIO(read_limited(path, str(path)), newline=""),
+                                  strict=True))
+    except DataError as exc:
+        raise RunDataError(str(exc)) from None
+    except csv.Error as exc:
+        raise RunDataError(f"{path}: not CSV ({exc})") from None
+    if not records:
+        raise RunDataError(f"{path}: empty (no header)")
+    header, body = records[0], records[1:]
+    if len(set(header)) != len(header):
+        raise RunDataError(f"{path}: a column is named twice")
+    for line, record in enumerate(body, start=2):
+        if len(record) != len(header):
+            raise RunDataError(f"{path}: line {line}: {len(record)} fields, the header has "
+                               f"{len(header)}")
+    columns = [_column(name, [r[i] for r in body]) for i, name in enumerate(header)]
+    out = np.empty(len(body), dtype=[(n, c.dtype) for n, c in zip(header, columns,
+                                                                     strict=True)])
+    for name, values in zip(header, columns, strict=True):
+        out[name] = values
+    return out
+
+
 @dataclass
 class RunData:
-    """One run folder (`folder`): `manifest` (dict), `config` (ExperimentConfig), `tables`
-    (name -> DataFrame, for each of TABLES the folder holds), `motion` (motion.npz's arrays,
-    or None). The tables are also attributes: `run.trajectory`, `run.path`, `run.joints`..."""
+    """One run folder (`folder`): `manifest` (dict), `config` (ExperimentConfig), `motion`
+    (motion.npz's arrays, or None), and each table (TABLES) as its own attribute, None when
+    the folder has no such file. Which command writes which table: COMMAND_TABLES and
+    docs/seeing.md. A table is a NumPy structured array (`run.trajectory["t_s"]`, a row
+    `run.trajectory[0]`), or a pandas DataFrame when loaded with `pandas=True`."""
 
     folder: Path
     manifest: dict[str, Any]
     config: ExperimentConfig
-    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
     motion: dict[str, np.ndarray] | None = None
-
-    def __getattr__(self, name: str) -> Any:
-        tables = self.__dict__.get("tables", {})
-        if name in TABLES:
-            if name in tables:
-                return tables[name]
-            raise AttributeError(f"{self.__dict__.get('folder')}: has no {TABLES[name]}")
-        raise AttributeError(name)
+    #: simulate, run-robot: a row per recall (step, t_s, x_m, y_m, yaw_deg, pattern, gait,
+    #: similarity, one 0/1 touch column a leg ...)
+    trajectory: Table | None = None
+    #: simulate, run-robot: sensed and commanded joint angles (degrees), contacts
+    joints: Table | None = None
+    #: simulate, virtual-robot: the torso path (t_s, x_m, y_m, yaw_deg)
+    path: Table | None = None
+    #: simulate with an online teacher: a row per lesson (learning.csv)
+    lessons: Table | None = None
+    #: run-robot: every sensor report, every frame on the link
+    sensors: Table | None = None
+    frames: Table | None = None
+    #: virtual-robot: the board's events
+    events: Table | None = None
+    #: recall: the similarity per pose and step, and each pose's outcome
+    similarity: Table | None = None
+    poses: Table | None = None
+    #: sweep-sensor-errors, robustness: a row per episode
+    episodes: Table | None = None
+    #: sweep: a row per episode; sweep-sensor-errors: a row per condition
+    sweep: Table | None = None
+    #: sweep: a row per grid point (summary.csv; `summary` is the manifest's summary)
+    summary_table: Table | None = None
+    #: benchmark: a row per episode, a row per cell
+    benchmark: Table | None = None
+    cells: Table | None = None
+    #: robustness, noise-table: cues recalled exactly by flip count; robustness: patterns
+    noise: Table | None = None
+    patterns: Table | None = None
+    #: compare: the time-aligned distance to the measured track
+    distances: Table | None = None
+    #: compare-runs: a row per run, the config keys that differ, the deviations
+    runs: Table | None = None
+    config_diff: Table | None = None
+    deviations: Table | None = None
+    #: learn demo: the transitions learned from
+    transitions: Table | None = None
+    #: learn search: the search's history, candidates, cue and confirmation
+    history: Table | None = None
+    candidates: Table | None = None
+    cue: Table | None = None
+    confirmation: Table | None = None
+    #: tune-baseline, rough-gaits: their tables
+    tuning: Table | None = None
+    rough_gaits: Table | None = None
+    #: the tables the folder holds, by attribute name (the same objects)
+    tables: dict[str, Table] = field(default_factory=dict, repr=False)
 
     @property
     def command(self) -> str:
@@ -66,7 +184,37 @@ class RunData:
 
     @property
     def summary(self) -> dict[str, Any]:
+        """The manifest's summary (a sweep's summary.csv is `summary_table`)."""
         return dict(self.manifest.get("summary") or {})
+
+    def table(self, name: str) -> Table:
+        """The table `name` (TABLES); RunDataError naming the file when the folder has none."""
+        if name not in TABLES:
+            raise RunDataError(f"no table {name!r}; the tables are {', '.join(TABLES)}")
+        if self.tables.get(name) is None:
+            raise RunDataError(f"{self.folder}: has no {TABLES[name]}")
+        return self.tables[name]
+
+    def to_parquet(self, out_dir: str | Path) -> list[Path]:
+        """Each table as `<attribute>.parquet` in `out_dir` (created; an existing file is
+        never overwritten); needs pandas and pyarrow (RunDataError, one line, otherwise)."""
+        try:
+            import pandas as pd
+            import pyarrow  # noqa: F401  (pandas writes Parquet through it)
+        except ImportError:
+            raise RunDataError("to_parquet needs pandas and pyarrow: pip install "
+                               "'hexgait[notebook]'") from None
+        out = Path(out_dir)
+        targets = {name: out / f"{name}.parquet" for name in self.tables}
+        taken = [str(p) for p in targets.values() if p.exists()]
+        if taken:
+            raise RunDataError(f"{taken[0]}: exists; refusing to overwrite it")
+        out.mkdir(parents=True, exist_ok=True)
+        for name, target in targets.items():
+            table = self.tables[name]
+            frame = table if isinstance(table, pd.DataFrame) else pd.DataFrame(table)
+            frame.to_parquet(target, index=False)
+        return list(targets.values())
 
     @cached_property
     def turning(self) -> frozenset[str]:
@@ -76,7 +224,7 @@ class RunData:
         return turning_gaits(self.config.gaits, self.config.layout)
 
     def has_gait_data(self) -> bool:
-        return self.motion is not None or "joints" in self.tables
+        return self.motion is not None or self.joints is not None
 
     def contact_series(self) -> tuple[np.ndarray, np.ndarray, float | None]:
         """(t, contact (n, 6), end time) of the feet: motion.npz's samples, else joints.csv's
@@ -87,24 +235,28 @@ class RunData:
             keep = self.motion["t"] >= 0
             t, contact = self.motion["t"][keep], self.motion["contact"][keep]
             return t, contact, float(t[-1]) if len(t) else None
-        if "joints" in self.tables:
-            joints = self.tables["joints"]
-            t, contact = joints["t"].to_numpy(), joints[list(CONTACT_COLUMNS)].to_numpy()
+        if self.joints is not None:
+            t = np.asarray(self.joints["t_s"], dtype=float)
+            contact = np.column_stack([np.asarray(self.joints[c]) for c in CONTACT_COLUMNS])
             return t, contact, float(t[-1]) + self.config.simulation.phase_s if len(t) else None
         raise RunDataError(f"{self.folder}: has neither motion.npz nor joints.csv")
 
     def path_array(self) -> np.ndarray:
-        """path.csv as an (n, 4) array of t, x, y, yaw."""
-        if "path" not in self.tables:
+        """path.csv as an (n, 4) array of t (s), x, y (m), yaw (rad)."""
+        from hexgait.gait.paths import PATH_FILE_COLUMNS, path_from_file
+
+        if self.path is None:
             raise RunDataError(f"{self.folder}: has no path.csv (no torso path)")
-        return self.tables["path"][["t", "x", "y", "yaw"]].to_numpy(dtype=float)
+        return path_from_file(np.column_stack([np.asarray(self.path[c], dtype=float)
+                                               for c in PATH_FILE_COLUMNS]))
 
     def recall_gaits(self) -> tuple[list[float], list[str]]:
         """(times, gaits) of the recalls (trajectory.csv), or for a virtual-robot folder of
         the commanded poses (`rundata.motion.commanded_gaits`)."""
-        if "trajectory" in self.tables:
-            rows = self.tables["trajectory"]
-            return rows["t"].astype(float).tolist(), rows["gait"].astype(str).tolist()
+        if self.trajectory is not None:
+            rows = self.trajectory
+            return (np.asarray(rows["t_s"], dtype=float).tolist(),
+                    [str(g) for g in np.asarray(rows["gait"])])
         if self.motion is not None:
             from hexgait.study.rundata.motion import commanded_gaits
 
@@ -112,37 +264,43 @@ class RunData:
         return [], []
 
 
-def load_run(path: str | Path) -> RunData:
-    """Read a run folder: its manifest, config, every table it holds as a pandas DataFrame
-    (`trajectory` with one 0/1 column a leg, `joints`, `path`, and for experiments
-    `similarity`, `poses`, `episodes`, `sweep`) and motion.npz's arrays."""
-    try:
-        import pandas as pd
-    except ImportError:
-        raise RunDataError("load_run needs pandas: pip install 'hexgait[notebook]'") from None
+#: RunData's table attributes, checked against TABLES when the module loads
+_TABLE_FIELDS = tuple(f.name for f in fields(RunData) if f.name in TABLES)
+assert set(_TABLE_FIELDS) == set(TABLES), "every table needs its RunData attribute"
+
+
+def load_run(path: str | Path, *, pandas: bool = False) -> RunData:
+    """Read a run folder: its manifest, config, each table it holds as an attribute of the
+    result (TABLES; a NumPy structured array, a pandas DataFrame with `pandas=True`) and
+    motion.npz's arrays. RunDataError (one line) for a folder or table that cannot be read."""
+    if pandas:
+        try:
+            import pandas as pd
+        except ImportError:
+            raise RunDataError("load_run(pandas=True) needs pandas: pip install "
+                               "'hexgait[notebook]'") from None
     from hexgait.study.rundata.motion import MOTION_FILE, read_motion
 
     path = Path(path)
     manifest, config = read_run_config(path)
-    tables = {}
-    from hexgait.study.engine.table import MAX_TABLE_BYTES
-
+    tables: dict[str, Table] = {}
     for name, file in TABLES.items():
         if (path / file).is_file():
-            size = (path / file).stat().st_size
-            if size > MAX_TABLE_BYTES:
-                raise RunDataError(f"{path / file}: {size:,} bytes; at most "
-                                   f"{MAX_TABLE_BYTES:,} are read")
-            try:
-                # strings stay strings (a pattern name is not a number)
-                tables[name] = pd.read_csv(path / file, dtype={"pattern": str, "gait": str,
-                                                               "final_pattern": str})
-            except (ValueError, OSError) as exc:
-                raise RunDataError(f"{path / file}: cannot be read ({exc})") from None
+            array = read_table(path / file)
+            tables[name] = pd.DataFrame(array) if pandas else array
     motion = None
     if (path / MOTION_FILE).is_file():
         try:
             motion = read_motion(path / MOTION_FILE)
         except ValueError as exc:
             raise RunDataError(str(exc)) from None
-    return RunData(path, manifest, config, tables, motion)
+    return RunData(path, manifest, config, motion, tables=tables, **tables)
+
+
+def tables_markdown() -> str:
+    """docs/seeing.md's table of the attributes each command's folder fills."""
+    lines = ["| command | tables (attributes of `load_run`'s result) |", "|---|---|"]
+    for command, names in COMMAND_TABLES.items():
+        lines.append(f"| `{command}` | " + ", ".join(f"`{n}` ({TABLES[n]})" for n in names)
+                     + " |")
+    return "\n".join(lines) + "\n"

@@ -9,7 +9,6 @@ gait.png/.svg (a gait diagram per run)."""
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from collections.abc import Callable, Sequence
@@ -18,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from hexgait.study.engine.table import write_csv
 from hexgait.study.measures.deviation import path_distance, time_aligned
 from hexgait.study.rundata.data import RunData, RunDataError, load_run
 
@@ -54,7 +54,7 @@ def summary_rows(runs: Sequence[RunData]) -> list[dict[str, Any]]:
 
 
 def _walked(run: RunData) -> np.ndarray | None:
-    if "path" not in run.tables:
+    if run.path is None:
         return None
     path = run.path_array()
     path = path[path[:, 0] >= 0]
@@ -83,14 +83,11 @@ def deviation_rows(runs: Sequence[RunData]) -> list[dict[str, Any]]:
     return rows
 
 
-def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
-    from hexgait.runs import atomic_write
-
-    fields = list(dict.fromkeys(k for row in rows for k in row))
-    with atomic_write(path, newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=fields or ["run"])
-        writer.writeheader()
-        writer.writerows(rows)
+def _write_csv(path: Path, rows: Sequence[dict[str, Any]], free: Sequence[str] = ()) -> None:
+    """The rows as a table, their columns in order of first appearance; `free`: columns
+    named by the runs (a manifest's summary keys, run folders), not by this module."""
+    fields = list(dict.fromkeys(k for row in rows for k in row)) or ["run"]
+    write_csv(path, fields, [{k: row.get(k) for k in fields} for row in rows], free=free)
 
 
 def _label(run: RunData) -> str:
@@ -116,8 +113,10 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
     with open_run(out_dir, "compare-runs", runs[0].config, extra=extra) as run:
         table, diffs, deviations = (summary_rows(runs), config_differences(runs),
                                     deviation_rows(runs))
-        _write_csv(run.path / "runs.csv", table)
-        _write_csv(run.path / "config_diff.csv", diffs)
+        fixed = ("run", "command", "status", "seed")
+        _write_csv(run.path / "runs.csv", table,
+                   free=[k for row in table for k in row if k not in fixed])
+        _write_csv(run.path / "config_diff.csv", diffs, free=names)
         _write_csv(run.path / "deviations.csv", deviations)
         paths = {_label(r): p for r in runs if (p := _walked(r)) is not None}
         if paths:
@@ -128,13 +127,13 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
         with_recalls = [r for r in runs if "trajectory" in r.tables]
         if with_recalls:
             fig, ax = plots._subplots(figsize=(7, 3))
-            low = min([100.0, *(100 * float(r.trajectory["similarity"].min())
+            low = min([100.0, *(100 * float(np.min(r.trajectory["similarity"]))
                                 for r in with_recalls)])
             for r in with_recalls:
                 rows = r.trajectory
-                plots.similarity_axes(ax, rows["step"].tolist(),
-                                      (100 * rows["similarity"]).tolist(), label=_label(r),
-                                      low=low)
+                plots.similarity_axes(ax, np.asarray(rows["step"]).tolist(),
+                                      (100 * np.asarray(rows["similarity"])).tolist(),
+                                      label=_label(r), low=low)
             fig.tight_layout()
             plots.save_figure(fig, run.path / "similarity")
         with_gait = [r for r in runs if r.has_gait_data()]

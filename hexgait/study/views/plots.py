@@ -478,10 +478,9 @@ def run_trajectory_figure(run, title: str = "") -> Figure:
     turning = run.turning
     t, gaits = run.recall_gaits()
     marks = []
-    if "trajectory" in run.tables:
-        rows = run.tables["trajectory"]
-        marks = [(float(rows["x"].iloc[k]), float(rows["y"].iloc[k]))
-                 for k in gait_switches(gaits, turning).steps]
+    if run.trajectory is not None:
+        x, y = np.asarray(run.trajectory["x_m"]), np.asarray(run.trajectory["y_m"])
+        marks = [(float(x[k]), float(y[k])) for k in gait_switches(gaits, turning).steps]
     return gait_trajectory_figure(run.config.world.obstacles, path[path[:, 0] >= 0], t, gaits,
                                   turning, heading_deg=run.config.start.heading_deg,
                                   title=title or run.folder.name, marks=marks)
