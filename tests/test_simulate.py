@@ -103,7 +103,7 @@ def test_run_folder_contents_and_no_overwrite(tmp_path):
     assert manifest["versions"]["mujoco"] and manifest["versions"]["numba"]
     rows = list(csv.DictReader((first / "trajectory.csv").open()))
     assert len(rows) == 6
-    assert {"t", "x", "y", "yaw", "pattern", "similarity"} <= set(rows[0])
+    assert {"t_s", "x_m", "y_m", "yaw_deg", "pattern", "similarity"} <= set(rows[0])
 
 
 def test_interrupted_run_is_marked_incomplete(tmp_path, monkeypatch):

@@ -19,6 +19,7 @@ from hexgait.study.measures.deviation import path_distance, time_aligned
 
 #: The columns of a measured track (hexgait's own path.csv has them), and of distances.csv
 MEASURED_COLUMNS = ("t_s", "x_m", "y_m")
+SHORT_COLUMNS = ("t", "x", "y")  # a measured track from elsewhere may name them so (s, m)
 DISTANCE_COLUMNS = ("t_s", "distance_m")
 
 
@@ -36,13 +37,16 @@ def load_measured(path: str | Path) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise CompareError(f"{path}: no such file")
+    try:  # the header names the track's columns one way or the other
+        with path.open("rb") as handle:
+            head = handle.read(4096).decode("utf-8-sig", "replace").split("\n", 1)[0]
+    except OSError as exc:
+        raise CompareError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    short = not set(MEASURED_COLUMNS) & {c.strip() for c in head.split(",")}
     try:
-        rows = numeric_columns(path, MEASURED_COLUMNS, str(path))
+        rows = numeric_columns(path, SHORT_COLUMNS if short else MEASURED_COLUMNS, str(path))
     except DataError as exc:
-        try:
-            rows = numeric_columns(path, ("t", "x", "y"), str(path))
-        except DataError:
-            raise CompareError(str(exc)) from None
+        raise CompareError(str(exc)) from None
     if len(rows) < 2:
         raise CompareError(f"{path}: needs at least 2 rows of t, x, y, got {len(rows)}")
     track = rows[np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))]
