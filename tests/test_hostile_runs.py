@@ -449,9 +449,10 @@ def test_too_large_tables_are_refused_before_they_are_read(tmp_path, sim_run, mo
     result = CliRunner().invoke(app, ["compare", str(sim_run), "--measured", str(measured),
                                       "--out", str(tmp_path / "cmp")])
     assert result.exit_code == 2 and "at most 4,096 are read" in result.output
+    monkeypatch.setattr(table, "MAX_TABLE_BYTES", 512)  # the short run's tables are smaller
     result = CliRunner().invoke(app, ["compare-runs", str(sim_run), str(sim_run), "--out",
                                       str(tmp_path / "cr")])
-    assert result.exit_code != 0 and "at most 4,096 are read" in result.output
+    assert result.exit_code != 0 and "at most 512 are read" in result.output
 
 
 def test_a_non_numeric_path_csv_is_one_line(tmp_path, short):

@@ -359,7 +359,9 @@ def test_end_to_end_over_a_real_pty(cal, reference, tmp_path):
     summary = robot_manifest["summary"]
     assert summary["board_decoder"]["bad"] == 0
     assert summary["board_decoder"]["frames"] == pc_manifest["summary"]["link"]["tx_frames"]
-    path = np.loadtxt(robot_run / "path.csv", delimiter=",", skiprows=1)
+    from hexgait.gait.paths import path_from_file  # path.csv's yaw is in degrees
+
+    path = path_from_file(np.loadtxt(robot_run / "path.csv", delimiter=",", skiprows=1))
     walked = path[path[:, 0] >= 0]
     s = path_summary(walked)
     # it walks as in `hexgait simulate`: straight on towards the box, on the simulated line
