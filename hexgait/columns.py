@@ -78,7 +78,11 @@ DIMENSIONLESS: Final[dict[str, str]] = {
     "gen": "generation", "budget": "episodes of budget", "samples": "samples compared",
     "patterns": "stored patterns", "note": "why a value is missing", "code": "pattern code",
     "residual": "||x - M x|| of a pattern", "cue_similarity": "overlap of a cue",
-    "time_aligned_samples": "samples compared", "path_distance_samples": "samples compared",
+    "time_aligned_samples": "samples compared", "config": "config name or file",
+    "size": "elements of a pattern (N)", "steps": "recalls of an episode",
+    "lifted_touching": "lifted legs touching, per recall", "lowered_free": "lowered legs "
+    "free, per recall", "falls": "episodes that fell", "baseline": "baseline name",
+    "seeds": "episodes (seeds) a row is of", "path_distance_samples": "samples compared",
     # flags (0/1)
     "success": "reached the goal line", "reached_goal": "ended inside the goal region",
     "fell": "fell", "collided": "touched an obstacle", "unstable": "physics went unstable",
@@ -98,7 +102,7 @@ DIMENSIONLESS: Final[dict[str, str]] = {
 #: Families of dimensionless columns: a touch bit or a fault flag a leg, a share of recalls a
 #: gait (`recalls_<gait>`), and config keys (dotted: their units are in the key's own name).
 _FAMILIES = (
-    re.compile(r"recalls_[A-Za-z0-9_]+"),  # share of recalls per gait
+    re.compile(r"(recalls|share)_[A-Za-z0-9_]+"),  # share of recalls per gait
     re.compile(r"[a-z_]+(\.[A-Za-z0-9_]+)+"),  # a config key (a grid column)
 )
 _LEG_FLAGS = frozenset((*TOUCH_SENSORS, *REVERSED_COLUMNS, *CONTACT_COLUMNS))

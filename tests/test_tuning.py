@@ -90,10 +90,10 @@ def test_a_tiny_spec_runs_end_to_end_and_picks_the_best_by_its_score(tmp_path):
     assert manifest["tuning"]["budget"] == {"slow_fast": 2, "rule": 2}
     with (run / "tuning.csv").open(newline="") as handle:
         rows = list(csv.DictReader(handle))
-    assert [(r["baseline"], r["params"]) for r in rows] == [
-        ("slow_fast", "simulation.phase_s=0.4"), ("slow_fast", "simulation.phase_s=0.2"),
-        ("rule", "controller.tripod.turn_below_m=0.3"),
-        ("rule", "controller.tripod.turn_below_m=0.35")]
+    # a column per tuned config key, empty where the baseline tunes another
+    assert [(r["baseline"], r["simulation.phase_s"], r["controller.tripod.turn_below_m"])
+            for r in rows] == [("slow_fast", "0.4", ""), ("slow_fast", "0.2", ""),
+                               ("rule", "", "0.3"), ("rule", "", "0.35")]
     for name in ("slow_fast", "rule"):
         mine = [r for r in rows if r["baseline"] == name]
         scores = [float(r["score"]) for r in mine]
@@ -111,7 +111,7 @@ def test_a_tiny_spec_runs_end_to_end_and_picks_the_best_by_its_score(tmp_path):
     best_rule = next(r for r in rows if r["baseline"] == "rule" and r["best"] == "1")
     assert record["baselines"]["rule"]["overrides"] == {
         "controller.kind": "tripod",
-        "controller.tripod.turn_below_m": float(best_rule["params"].split("=")[1])}
+        "controller.tripod.turn_below_m": float(best_rule["controller.tripod.turn_below_m"])}
     assert record["baselines"]["rule"]["budget_episodes"] == 2
     assert "best slow_fast: simulation.phase_s =" in out.output
     assert "| simulation.phase_s |" in (run / "tuning.md").read_text()

@@ -267,10 +267,12 @@ def _value(v: Any) -> str:
 
 
 def csv_rows(data: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """A row per baseline x set: the params as `key=value` pairs (the baselines' keys
-    differ), the measures and whether it is its baseline's best."""
+    """A row per baseline x set: a column per tuned config key (empty where the baseline
+    tunes no such key: one value a cell), the measures and whether it is its baseline's
+    best."""
+    keys = list(dict.fromkeys(k for r in data["rows"] for k in r["params"]))
     return [{"baseline": r["baseline"], "set": r["set"],
-             "params": "; ".join(f"{k}={_value(v)}" for k, v in r["params"].items()),
+             **{k: _value(r["params"][k]) if k in r["params"] else None for k in keys},
              **{k: r[k] for k in ("episodes", "success_rate", "progress_m", "fell", "collided",
                                   "score")},
              "best": int(data["best"][r["baseline"]] is r)} for r in data["rows"]]
