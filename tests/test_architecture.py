@@ -119,7 +119,7 @@ def test_each_room_is_a_folder():
              if p.is_dir() and (p / "__init__.py").exists()}
     assert rooms == {"gait", "sim", "hardware", "study", "cli"}
     flat = {p.stem for p in (REPO / "hexgait").glob("*.py")} - {"__init__"}
-    assert flat == {"names", "config", "reading", "runs"}
+    assert flat == {"names", "config", "reading", "runs", "columns"}
 
 
 def test_study_is_in_rooms_of_modules_under_500_lines():
