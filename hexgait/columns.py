@@ -82,7 +82,19 @@ DIMENSIONLESS: Final[dict[str, str]] = {
     "size": "elements of a pattern (N)", "steps": "recalls of an episode",
     "lifted_touching": "lifted legs touching, per recall", "lowered_free": "lowered legs "
     "free, per recall", "falls": "episodes that fell", "baseline": "baseline name",
-    "seeds": "episodes (seeds) a row is of", "path_distance_samples": "samples compared",
+    "seeds": "episodes (seeds) a row is of",
+    # learn search (docs/learning_search.md)
+    "evaluated": "candidates walked", "infeasible": "candidates with no gait table",
+    "popsize": "candidates a generation", "sigma": "CMA-ES step (unit box)",
+    "copies": "copies of a pattern", "feasible": "has a gait table", "phases": "phases",
+    "reason": "why infeasible", "table": "gait table (text)", "feet": "feet of the cue",
+    "at_least": "mismatching feet counted", "chosen": "the one chosen", "rank": "rank",
+    "learned_share": "share of recalls of learned patterns", "first_turn": "first recall "
+    "that turned", "passed": "check passed", "path_as_base": "walks the base's path",
+    "never": "poses never recalled", "poses": "poses", "within": "poses within the steps",
+    "worst_step": "latest full recall", "best_so_far": "best score so far",
+    "best_so_far_successes": "its successes", "candidates": "candidates", "rate": "share",
+    "path_distance_samples": "samples compared",
     # flags (0/1)
     "success": "reached the goal line", "reached_goal": "ended inside the goal region",
     "fell": "fell", "collided": "touched an obstacle", "unstable": "physics went unstable",
@@ -98,6 +110,10 @@ DIMENSIONLESS: Final[dict[str, str]] = {
     "turn_fraction": "share of recalls turning", "score": "search score",
     "progress_ratio": "progress / the reference's",
 }
+
+#: Qualifiers a dimensionless column may start with: where or of what it is measured.
+QUALIFIERS: Final[tuple[str, ...]] = ("train_", "confirm_", "flat_", "terrain_", "e1_",
+                                      "best_", "median_", "overall_")
 
 #: Families of dimensionless columns: a touch bit or a fault flag a leg, a share of recalls a
 #: gait (`recalls_<gait>`), and config keys (dotted: their units are in the key's own name).
@@ -141,6 +157,9 @@ def column_problem(name: str) -> str | None:
     base = _strip_statistic(name)
     if base in DIMENSIONLESS or name.startswith("n_"):
         return None
+    for qualifier in QUALIFIERS:  # train_successes: successes, on the training seeds
+        if name.startswith(qualifier) and column_problem(name[len(qualifier):]) is None:
+            return None
     if name.endswith("_n") and unit_of(base) is None:
         return None  # how many values of a quantity a statistic is of: a count
     if unit_of(base) is not None:

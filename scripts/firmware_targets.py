@@ -88,7 +88,7 @@ def recall_offset_s(run_dir: Path) -> float:
         arm_t = next(float(r["t_s"]) for r in csv.DictReader(handle)
                      if r["dir"] == "tx" and r["type"] == "ARM")
     with (Path(run_dir) / "trajectory.csv").open() as handle:
-        return float(next(csv.DictReader(handle))["t"]) - arm_t
+        return float(next(csv.DictReader(handle))["t_s"]) - arm_t
 
 
 def on_simulate_clock(path: np.ndarray, run_dir: Path) -> np.ndarray:

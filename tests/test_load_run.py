@@ -103,15 +103,21 @@ def runs(tmp_path_factory) -> dict[str, Path]:
     _cli("tune-baseline", "--spec", tmp / "tiny.yaml", "--out", tmp / "r")
     _cli("rough-gaits", REPO / "configs" / "robust" / "walsh63.yaml", "--terrain", "flat",
          "--seeds", "1", "--steps", "5", "--out", tmp / "r")
+    from test_learn_search import BASE, SUITE, TINY  # the cheap search of its tests
+
+    (tmp / "suite.yaml").write_text(SUITE)
+    (tmp / "base.yaml").write_text(BASE)
+    _cli("learn", "search", *TINY, "--base", tmp / "base.yaml", "--suite", tmp / "suite.yaml",
+         "--out", tmp / "r", "--quiet")
     for command in ("recall", "sweep-sensor-errors", "sweep", "benchmark", "robustness",
-                    "noise-table", "learn-demo", "compare", "compare-runs", "tune-baseline",
-                    "rough-gaits"):
+                    "noise-table", "learn-demo", "learn-search", "compare", "compare-runs",
+                    "tune-baseline", "rough-gaits"):
         out[command] = _only(tmp / "r", command)
     out["run-robot"], out["virtual-robot"] = _robot_pair(tmp)
     return out
 
 
-COMMANDS = [c for c in COMMAND_TABLES if c != "learn-search"]
+COMMANDS = list(COMMAND_TABLES)
 
 
 @pytest.mark.parametrize("command", COMMANDS)
