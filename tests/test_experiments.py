@@ -123,8 +123,8 @@ def test_seeds_are_independent_trials_with_t_intervals(tmp_path):
                       if (e["mode"], e["k"], e["interval"]) == (r["mode"], r["k"], r["interval"])])
         half = 2.570581836 * d.std(ddof=1) / np.sqrt(6)
         assert float(r["mean_deviation_m"]) == pytest.approx(d.mean(), abs=1e-6)
-        assert float(r["ci_high_m"]) - float(r["mean_deviation_m"]) == pytest.approx(half,
-                                                                                   rel=1e-4)
+        assert float(r["mean_deviation_ci_high_m"]) - float(r["mean_deviation_m"]) == \
+            pytest.approx(half, rel=1e-4)
     # the fault-free seeds vary too: different start poses, servos, friction
     reference = [r for r in table if r["k"] == "0"]
     assert all(int(r["distinct_outcomes"]) == 6 for r in reference)

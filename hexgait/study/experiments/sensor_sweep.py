@@ -113,8 +113,9 @@ SWEEP_DATA = "episodes.csv"  # what the claims are recomputed from
 EPISODE_FIELDS = ("fault_model", "mode", "k", "interval", "seed", "mean_deviation_m",
                   "final_error_m", "final_x_m", "final_y_m", "collided", "fell", "unstable",
                   "min_clearance_m")
-CONDITION_FIELDS = ("fault_model", "mode", "k", "interval", "n", "mean_deviation_m", "sd_m",
-                    "ci_low_m", "ci_high_m", "distinct_outcomes", "collided", "fell",
+CONDITION_FIELDS = ("fault_model", "mode", "k", "interval", "n", "mean_deviation_m",
+                    "mean_deviation_sd_m", "mean_deviation_ci_low_m", "mean_deviation_ci_high_m",
+                    "distinct_outcomes", "collided", "fell",
                     "unstable")
 _EPISODE_ARRAYS = ("paths", "lengths", "collided", "fell", "unstable", "min_clearance")
 
@@ -258,8 +259,10 @@ def condition_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     for (model, mode, k, interval), sel in groups.items():
         stats = mean_ci([r["mean_deviation_m"] for r in sel])
         out.append({"fault_model": model, "mode": mode, "k": k, "interval": interval,
-                    "n": stats.n, "mean_deviation_m": _r(stats.mean), "sd_m": _r(stats.sd),
-                    "ci_low_m": _r(stats.ci_low), "ci_high_m": _r(stats.ci_high),
+                    "n": stats.n, "mean_deviation_m": _r(stats.mean),
+                    "mean_deviation_sd_m": _r(stats.sd),
+                    "mean_deviation_ci_low_m": _r(stats.ci_low),
+                    "mean_deviation_ci_high_m": _r(stats.ci_high),
                     "distinct_outcomes": distinct_outcomes(
                         [(r["final_x_m"], r["final_y_m"]) for r in sel], decimals=3),
                     "collided": sum(r["collided"] for r in sel),

@@ -373,8 +373,8 @@ def _trend(stem: Path, cond: Sequence[dict[str, Any]], claim: dict[str, Any] | N
     cond = sorted(cond, key=lambda r: r[var])
     xs = np.arange(len(cond))  # the values themselves as tick labels, evenly spaced
     means = np.array([r["mean_deviation_m"] for r in cond], dtype=float)
-    low = means - np.array([r["ci_low_m"] for r in cond], dtype=float)
-    high = np.array([r["ci_high_m"] for r in cond], dtype=float) - means
+    low = means - np.array([r["mean_deviation_ci_low_m"] for r in cond], dtype=float)
+    high = np.array([r["mean_deviation_ci_high_m"] for r in cond], dtype=float) - means
     fig, ax = _subplots(figsize=(5.2, 3.6))
     ax.errorbar(xs, means, yerr=np.nan_to_num(np.vstack([low, high])), fmt="o-", capsize=3,
                 label=f"mean over seeds, {100 * CONFIDENCE:g} % t interval")
@@ -402,8 +402,9 @@ def _trend_by_model(stem: Path, conditions: Sequence[dict[str, Any]],
             continue
         xs = np.arange(len(cond)) + 0.06 * (j - (len(models) - 1) / 2)
         means = np.array([r["mean_deviation_m"] for r in cond], dtype=float)
-        err = np.nan_to_num(np.vstack([means - np.array([r["ci_low_m"] for r in cond]),
-                                       np.array([r["ci_high_m"] for r in cond]) - means]))
+        low = np.array([r["mean_deviation_ci_low_m"] for r in cond])
+        high = np.array([r["mean_deviation_ci_high_m"] for r in cond])
+        err = np.nan_to_num(np.vstack([means - low, high - means]))
         found = [c for c in claims if c.get("fault_model") == model
                  and c["name"].startswith("E3" if mode == "count" else "E4")]
         rho = f", rho {found[0]['value']:+.2f}" if found else ""
