@@ -146,6 +146,24 @@ def test_load_run_gives_every_table_the_command_wrote(runs, command):
 
 
 @pytest.mark.parametrize("command", COMMANDS)
+def test_the_rounded_tables_still_give_the_recorded_claims(runs, command):
+    """Numbers are written at their unit's resolution; `hexgait check` recomputes each
+    command's claims from those files and finds the manifest's values and verdicts (a claim
+    the tiny config misses is reported as such, not as a disagreement)."""
+    from hexgait.runs import read_manifest
+    from hexgait.study.experiments.registry import check_run
+
+    code, lines = check_run(runs[command])
+    claims = read_manifest(runs[command]).get("claims") or []
+    missed = {c["name"] for c in claims if not c["pass"]}
+    disagreeing = [line for line in lines if line.startswith("FAIL: ")
+                   and line[6:].split(": measured ")[0] not in missed]
+    assert disagreeing == [] and code == (1 if any(line.startswith("FAIL") for line in lines)
+                                          else 0)
+    assert len([line for line in lines if "measured" in line]) == len(missed)
+
+
+@pytest.mark.parametrize("command", COMMANDS)
 def test_every_table_follows_the_naming_rule(runs, command):
     """The header of every table every command writes: units last, statistics before them,
     angles in degrees, nothing undeclared (compare-runs' columns named by the runs aside)."""
