@@ -240,3 +240,18 @@ def test_load_run_is_the_package_name_and_the_attributes_are_fields():
     from hexgait.study.rundata.data import tables_markdown
 
     assert tables_markdown() in doc  # the per-command table of docs/seeing.md is current
+
+
+def test_a_folder_of_an_older_hexgait_is_a_one_line_error(runs, tmp_path):
+    """Columns without units (before issue 25): the figures' readers say so in one line."""
+    import shutil
+
+    old = tmp_path / "old"
+    shutil.copytree(runs["simulate"], old)
+    (old / "path.csv").write_text("t,x,y,yaw\n0,0,0,0\n0.02,0.001,0,0\n")
+    run = load_run(old)
+    with pytest.raises(RunDataError, match=r"path\.csv: no column t_s \(a folder of an older"):
+        run.path_array()
+    for pandas in (False, True):
+        pytest.importorskip("pandas")
+        assert load_run(runs["simulate"], pandas=pandas).path_array().shape[1] == 4

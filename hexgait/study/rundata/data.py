@@ -223,6 +223,18 @@ class RunData:
 
         return turning_gaits(self.config.gaits, self.config.layout)
 
+    def _columns(self, name: str, columns: tuple[str, ...]) -> None:
+        """RunDataError (one line) when table `name` lacks one of `columns` (a folder of an
+        older hexgait, whose columns had no units)."""
+        table = self.tables[name]  # a structured array's fields, or a DataFrame's columns
+        fields = getattr(getattr(table, "dtype", None), "names", None)
+        have = set(fields) if fields else set(getattr(table, "columns", ()))
+        missing = [c for c in columns if c not in have]
+        if missing:
+            raise RunDataError(f"{self.folder / TABLES[name]}: no column {missing[0]} (a "
+                               "folder of an older hexgait? columns are named with their "
+                               "units since issue 25, docs/tables.md)")
+
     def has_gait_data(self) -> bool:
         return self.motion is not None or self.joints is not None
 
@@ -236,6 +248,7 @@ class RunData:
             t, contact = self.motion["t"][keep], self.motion["contact"][keep]
             return t, contact, float(t[-1]) if len(t) else None
         if self.joints is not None:
+            self._columns("joints", ("t_s", *CONTACT_COLUMNS))
             t = np.asarray(self.joints["t_s"], dtype=float)
             contact = np.column_stack([np.asarray(self.joints[c]) for c in CONTACT_COLUMNS])
             return t, contact, float(t[-1]) + self.config.simulation.phase_s if len(t) else None
@@ -247,6 +260,7 @@ class RunData:
 
         if self.path is None:
             raise RunDataError(f"{self.folder}: has no path.csv (no torso path)")
+        self._columns("path", PATH_FILE_COLUMNS)
         return path_from_file(np.column_stack([np.asarray(self.path[c], dtype=float)
                                                for c in PATH_FILE_COLUMNS]))
 
@@ -254,6 +268,7 @@ class RunData:
         """(times, gaits) of the recalls (trajectory.csv), or for a virtual-robot folder of
         the commanded poses (`rundata.motion.commanded_gaits`)."""
         if self.trajectory is not None:
+            self._columns("trajectory", ("t_s", "gait"))
             rows = self.trajectory
             return (np.asarray(rows["t_s"], dtype=float).tolist(),
                     [str(g) for g in np.asarray(rows["gait"])])
