@@ -22,15 +22,16 @@ from hexgait.study.measures.deviation import path_distance, time_aligned
 from hexgait.study.rundata.data import RunData, RunDataError, load_run
 
 
-def flatten(value: Any, prefix: str = "") -> dict[str, Any]:
-    """Nested mappings as dotted keys; lists as JSON text (one cell)."""
+def flatten(value: Any, prefix: str = "", lists: bool = True) -> dict[str, Any]:
+    """Nested mappings as dotted keys; lists as JSON text (one cell), or with `lists`
+    False left out (a table of numbers: one value a cell, docs/tables.md)."""
     if isinstance(value, dict):
         out: dict[str, Any] = {}
         for key, item in value.items():
-            out |= flatten(item, f"{prefix}.{key}" if prefix else str(key))
+            out |= flatten(item, f"{prefix}.{key}" if prefix else str(key), lists)
         return out
     if isinstance(value, list | tuple):
-        return {prefix: json.dumps(value)}
+        return {prefix: json.dumps(value)} if lists else {}
     return {prefix: value}
 
 
@@ -45,7 +46,7 @@ def config_differences(runs: Sequence[RunData]) -> list[dict[str, Any]]:
 def summary_rows(runs: Sequence[RunData]) -> list[dict[str, Any]]:
     rows = []
     for r in runs:
-        numbers = {k: v for k, v in flatten(r.summary).items()
+        numbers = {k: v for k, v in flatten(r.summary, lists=False).items()
                    if isinstance(v, int | float | str | bool) or v is None}
         rows.append({"run": r.folder.name, "command": r.command,
                      "status": r.manifest.get("status"), "seed": r.manifest.get("seed"),
