@@ -13,7 +13,6 @@ changing a number."""
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 from collections.abc import Callable, Sequence
@@ -27,7 +26,7 @@ import numpy as np
 from hexgait.config import ExperimentConfig
 from hexgait.gait.baselines import build_controller
 from hexgait.gait.sensors import DistanceFaults, SensorFaults, TouchFaults
-from hexgait.runs import Run, atomic_write, read_regular
+from hexgait.runs import Run, read_regular
 from hexgait.sim.runner import BatchRun, run_episodes
 from hexgait.sim.world import EpisodeSpec
 from hexgait.study.engine.plan import Chunk
@@ -39,7 +38,7 @@ from hexgait.study.engine.runner import (
     Experiment,
     run_experiment,
 )
-from hexgait.study.engine.table import DataError, csv_rows, same, typed
+from hexgait.study.engine.table import DataError, csv_rows, same, typed, write_csv
 from hexgait.study.measures.deviation import sample_aligned
 from hexgait.study.measures.statistics import CONFIDENCE, distinct_outcomes, mean_ci, spearman
 
@@ -114,8 +113,9 @@ SWEEP_DATA = "episodes.csv"  # what the claims are recomputed from
 EPISODE_FIELDS = ("fault_model", "mode", "k", "interval", "seed", "mean_deviation_m",
                   "final_error_m", "final_x_m", "final_y_m", "collided", "fell", "unstable",
                   "min_clearance_m")
-CONDITION_FIELDS = ("fault_model", "mode", "k", "interval", "n", "mean_deviation_m", "sd_m",
-                    "ci_low_m", "ci_high_m", "distinct_outcomes", "collided", "fell",
+CONDITION_FIELDS = ("fault_model", "mode", "k", "interval", "n", "mean_deviation_m",
+                    "mean_deviation_sd_m", "mean_deviation_ci_low_m", "mean_deviation_ci_high_m",
+                    "distinct_outcomes", "collided", "fell",
                     "unstable")
 _EPISODE_ARRAYS = ("paths", "lengths", "collided", "fell", "unstable", "min_clearance")
 
@@ -259,8 +259,10 @@ def condition_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     for (model, mode, k, interval), sel in groups.items():
         stats = mean_ci([r["mean_deviation_m"] for r in sel])
         out.append({"fault_model": model, "mode": mode, "k": k, "interval": interval,
-                    "n": stats.n, "mean_deviation_m": _r(stats.mean), "sd_m": _r(stats.sd),
-                    "ci_low_m": _r(stats.ci_low), "ci_high_m": _r(stats.ci_high),
+                    "n": stats.n, "mean_deviation_m": _r(stats.mean),
+                    "mean_deviation_sd_m": _r(stats.sd),
+                    "mean_deviation_ci_low_m": _r(stats.ci_low),
+                    "mean_deviation_ci_high_m": _r(stats.ci_high),
                     "distinct_outcomes": distinct_outcomes(
                         [(r["final_x_m"], r["final_y_m"]) for r in sel], decimals=3),
                     "collided": sum(r["collided"] for r in sel),
@@ -314,18 +316,12 @@ def _sig(value: float) -> float:
     return float(f"{value:.4g}") if math.isfinite(value) else value
 
 
-def _write_csv(path: Path, fields: Sequence[str], rows: Sequence[dict[str, Any]]) -> None:
-    with atomic_write(path, newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(fields))
-        w.writeheader()
-        w.writerows(rows)
-
 
 def _write_tables(run_dir: Path, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """episodes.csv and sweep.csv; returns the condition rows written."""
     table = condition_rows(rows)
-    _write_csv(run_dir / SWEEP_DATA, EPISODE_FIELDS, rows)
-    _write_csv(run_dir / "sweep.csv", CONDITION_FIELDS, table)
+    write_csv(run_dir / SWEEP_DATA, EPISODE_FIELDS, rows)
+    write_csv(run_dir / "sweep.csv", CONDITION_FIELDS, table)
     return table
 
 

@@ -14,7 +14,6 @@ gait.png/.svg (a gait diagram per run)."""
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from collections.abc import Callable, Sequence
@@ -23,19 +22,21 @@ from typing import Any
 
 import numpy as np
 
+from hexgait.study.engine.table import write_csv
 from hexgait.study.measures.deviation import path_distance, time_aligned
 from hexgait.study.rundata.data import RunData, RunDataError, load_run
 
 
-def flatten(value: Any, prefix: str = "") -> dict[str, Any]:
-    """Nested mappings as dotted keys; lists as JSON text (one cell)."""
+def flatten(value: Any, prefix: str = "", lists: bool = True) -> dict[str, Any]:
+    """Nested mappings as dotted keys; lists as JSON text (one cell), or with `lists`
+    False left out (a table of numbers: one value a cell, docs/tables.md)."""
     if isinstance(value, dict):
         out: dict[str, Any] = {}
         for key, item in value.items():
-            out |= flatten(item, f"{prefix}.{key}" if prefix else str(key))
+            out |= flatten(item, f"{prefix}.{key}" if prefix else str(key), lists)
         return out
     if isinstance(value, list | tuple):
-        return {prefix: json.dumps(value)}
+        return {prefix: json.dumps(value)} if lists else {}
     return {prefix: value}
 
 
@@ -60,7 +61,7 @@ def run_labels(runs: Sequence[RunData]) -> list[str]:
 def summary_rows(runs: Sequence[RunData]) -> list[dict[str, Any]]:
     rows = []
     for r, label in zip(runs, run_labels(runs), strict=True):
-        numbers = {k: v for k, v in flatten(r.summary).items()
+        numbers = {k: v for k, v in flatten(r.summary, lists=False).items()
                    if isinstance(v, int | float | str | bool) or v is None}
         rows.append({"run": r.folder.name, "label": label, "command": r.command,
                      "status": r.manifest.get("status"), "seed": r.manifest.get("seed"),
@@ -69,7 +70,7 @@ def summary_rows(runs: Sequence[RunData]) -> list[dict[str, Any]]:
 
 
 def _walked(run: RunData) -> np.ndarray | None:
-    if "path" not in run.tables:
+    if run.path is None:
         return None
     path = run.path_array()
     path = path[path[:, 0] >= 0]
@@ -98,14 +99,11 @@ def deviation_rows(runs: Sequence[RunData]) -> list[dict[str, Any]]:
     return rows
 
 
-def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
-    from hexgait.runs import atomic_write
-
-    fields = list(dict.fromkeys(k for row in rows for k in row))
-    with atomic_write(path, newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=fields or ["run"])
-        writer.writeheader()
-        writer.writerows(rows)
+def _write_csv(path: Path, rows: Sequence[dict[str, Any]], free: Sequence[str] = ()) -> None:
+    """The rows as a table, their columns in order of first appearance; `free`: columns
+    named by the runs (a manifest's summary keys, run folders), not by this module."""
+    fields = list(dict.fromkeys(k for row in rows for k in row)) or ["run"]
+    write_csv(path, fields, [{k: row.get(k) for k in fields} for row in rows], free=free)
 
 
 def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results", *,
@@ -127,8 +125,10 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
     with open_run(out_dir, "compare-runs", runs[0].config, extra=extra) as run:
         table, diffs, deviations = (summary_rows(runs), config_differences(runs),
                                     deviation_rows(runs))
-        _write_csv(run.path / "runs.csv", table)
-        _write_csv(run.path / "config_diff.csv", diffs)
+        fixed = ("run", "command", "status", "seed")
+        _write_csv(run.path / "runs.csv", table,
+                   free=[k for row in table for k in row if k not in fixed])
+        _write_csv(run.path / "config_diff.csv", diffs, free=names)
         _write_csv(run.path / "deviations.csv", deviations)
         name = dict(zip((r.folder for r in runs), run_labels(runs), strict=True))
         paths = {name[r.folder]: p for r in runs if (p := _walked(r)) is not None}
@@ -141,12 +141,13 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path = "results"
         with_recalls = [r for r in runs if "trajectory" in r.tables]
         if with_recalls:
             fig, ax = plots._subplots(figsize=(8.6, 3))
-            low = min([100.0, *(100 * float(r.trajectory["similarity"].min())
+            low = min([100.0, *(100 * float(np.min(r.trajectory["similarity"]))
                                 for r in with_recalls)])
             for r in with_recalls:
                 rows = r.trajectory
-                plots.similarity_axes(ax, rows["step"].tolist(),
-                                      (100 * rows["similarity"]).tolist(), label=name[r.folder],
+                plots.similarity_axes(ax, np.asarray(rows["step"]).tolist(),
+                                      (100 * np.asarray(rows["similarity"])).tolist(),
+                                      label=name[r.folder],
                                       low=low)
             ax.set_title(f"similarity to the nearest stored pattern, {len(with_recalls)} runs",
                          fontsize=10)
