@@ -46,6 +46,7 @@ ENTRY_POINTS: dict[tuple[str, str], str] = {
     ("hexgait.sim.world", "BatchWorld.__init__"): "B simulations of the config's world",
     ("hexgait.sim.replay", "timing_check"): "the check of the config's timing arithmetic",
     ("hexgait.runs", "open_run"): "the run folder, whose manifest records the config whole",
+    ("hexgait.cli.common", "with_run_options"): "--set and --seed laid over the loaded config",
 }
 #: Modules whose every function may read the whole config: the config's own validation.
 ENTRY_MODULES = frozenset({"hexgait.config"})

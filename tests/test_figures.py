@@ -87,9 +87,9 @@ def _sweep_summary(grid, n=30):
     for i, v in enumerate(grid.values[0]):
         for j, w in enumerate(grid.values[1]):
             rows.append({grid.columns[0]: g.value_text(v), grid.columns[1]: g.value_text(w),
-                         "n": n, "progress_m_mean": 0.5 + 0.1 * i + 0.05 * j,
-                         "progress_m_ci_low": 0.4 + 0.1 * i,
-                         "progress_m_ci_high": 0.65 + 0.1 * i + 0.05 * j,
+                         "n": n, "progress_mean_m": 0.5 + 0.1 * i + 0.05 * j,
+                         "progress_ci_low_m": 0.4 + 0.1 * i,
+                         "progress_ci_high_m": 0.65 + 0.1 * i + 0.05 * j,
                          "success_rate": 0.9 - 0.2 * i, "success_ci_low": 0.7 - 0.2 * i,
                          "success_ci_high": 0.97 - 0.2 * i})
     return rows

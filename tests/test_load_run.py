@@ -205,8 +205,8 @@ def test_the_tables_are_typed_and_in_degrees(runs):
 def test_pandas_and_parquet_only_on_request(runs, tmp_path, monkeypatch):
     pd = pytest.importorskip("pandas")
     run = load_run(runs["benchmark"], pandas=True)
-    assert isinstance(run.cells, pd.DataFrame) and list(run.cells.columns)[:3] == [
-        "controller", "terrain", "fault"]
+    assert isinstance(run.cells, pd.DataFrame) and list(run.cells.columns)[:4] == [
+        "label", "controller", "terrain", "fault"]
     assert run.cells["progress_mean_m"].tolist() == load_run(runs["benchmark"]).cells[
         "progress_mean_m"].tolist()
     plain = load_run(runs["benchmark"])

@@ -126,8 +126,9 @@ def _trend_by_model(stem: Path, conditions: Sequence[dict[str, Any]],
             continue
         xs = np.arange(len(cond)) + 0.06 * (j - (len(models) - 1) / 2)
         means = np.array([r["mean_deviation_m"] for r in cond], dtype=float)
-        err = np.nan_to_num(np.vstack([means - np.array([r["mean_deviation_ci_low_m"] for r in cond]),
-                                       np.array([r["mean_deviation_ci_high_m"] for r in cond]) - means]))
+        low = np.array([r["mean_deviation_ci_low_m"] for r in cond], dtype=float)
+        high = np.array([r["mean_deviation_ci_high_m"] for r in cond], dtype=float)
+        err = np.nan_to_num(np.vstack([means - low, high - means]))
         found = [c for c in claims if c.get("fault_model") == model
                  and c["name"].startswith("E3" if mode == "count" else "E4")]
         rho = f", rho {found[0]['value']:+.2f}" if found else ""
