@@ -117,7 +117,7 @@ def test_the_cycle_finder_finds_a_planted_circle():
 def test_each_room_is_a_folder():
     rooms = {p.name for p in (REPO / "hexgait").iterdir()
              if p.is_dir() and (p / "__init__.py").exists()}
-    assert rooms == {"gait", "sim", "hardware", "study", "cli"}
+    assert rooms == {"gait", "sim", "hardware", "study", "env", "cli"}
     flat = {p.stem for p in (REPO / "hexgait").glob("*.py")} - {"__init__"}
     assert flat == {"names", "config", "config_docs", "reading", "runs", "columns"}
 
