@@ -93,8 +93,9 @@ class Episodes:
         self.done = np.zeros(w.nsim, dtype=bool)
         self.last_xy = w.torso_poses()[:, :2].copy()
         self.last_work = w.work_j.copy()
-        self.fell = w.fell.copy()
-        self.collided = w.collided.copy()
+        # a fall or contact while settling counts at the first step
+        self.fell = np.zeros(w.nsim, dtype=bool)
+        self.collided = np.zeros(w.nsim, dtype=bool)
         obs, info = self._sense()
         self.frozen_obs = obs.copy()
         return obs, info
