@@ -50,8 +50,10 @@ def _through_env(config, policy_config=None):
 
 @pytest.mark.parametrize("path, overrides", [
     (None, SHORT), ("configs/controllers/tripod.yaml", SHORT),
-    ("configs/controllers/cpg.yaml", SHORT), (None, FAULTY)],
-    ids=["associatron", "tripod", "cpg", "associatron-faults-obstacle-randomized"])
+    ("configs/controllers/cpg.yaml", SHORT), (None, FAULTY),
+    ("configs/worlds/mixed_course.yaml", {"simulation.recall_steps": 20})],
+    ids=["associatron", "tripod", "cpg", "associatron-faults-obstacle-randomized",
+         "associatron-mixed-terrain"])
 def test_the_controllers_through_the_env_walk_simulates_path(path, overrides):
     config = _config(path, overrides)
     result = run_episode(config)
@@ -70,6 +72,22 @@ def test_the_controllers_through_the_env_walk_simulates_path(path, overrides):
     work = env.world.work_j[0] - env.settle_work
     assert work > 0
     assert sum(rewards) == pytest.approx(-(end[0] - start[0]) - 1e-3 * work, abs=1e-12)
+
+
+def test_the_policy_on_the_vector_env_walks_each_seeds_simulate_path():
+    config = _config(None, {**FAULTY, "simulation.recall_steps": 12})
+    vec = HexapodVectorEnv(2, config)
+    obs, info = vec.reset(seed=[7, 8])
+    policy = ControllerPolicy(config)
+    policy.reset(info)
+    ended = np.zeros(2, dtype=bool)
+    while not ended.all():
+        obs, _, terminated, truncated, _ = vec.step(policy(obs))
+        ended |= terminated | truncated
+    for i, seed in enumerate((7, 8)):
+        result = run_episode(with_overrides(config, {"seed": seed}))
+        np.testing.assert_array_equal(vec.world.path(i), result.path)
+    assert not np.array_equal(vec.world.path(0), vec.world.path(1))
 
 
 def test_the_faulty_episode_turns_and_sees_nothing_beyond_range():
