@@ -25,7 +25,7 @@ def _lint(cwd: Path, pythonpath: Path) -> subprocess.CompletedProcess:
 def test_import_contracts_hold():
     out = _lint(REPO, REPO)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "6 kept, 0 broken" in out.stdout
+    assert "7 kept, 0 broken" in out.stdout
 
 
 @pytest.mark.parametrize(("module", "upward"), [
@@ -33,6 +33,8 @@ def test_import_contracts_hold():
     ("sim/world.py", "from hexgait.hardware import protocol"),  # sibling rooms
     ("hardware/robot.py", "import hexgait.sim.world"),  # only the virtual body may
     ("names.py", "import hexgait.gait.associatron"),  # the foundation imports nothing above
+    ("sim/world.py", "import gymnasium"),  # only the environment needs the gym extra
+    ("study/experiments/simulate.py", "import hexgait.env"),  # study and env: siblings
     # inside study: the engine knows no experiment, the views none either
     ("study/engine/runner.py", "from hexgait.study.experiments import recall"),
     ("study/engine/plan.py", "from hexgait.study.views import plots"),
