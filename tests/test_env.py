@@ -192,6 +192,15 @@ def test_bad_actions_and_configs_are_one_line_errors():
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"action: pattern index \[99\] outside 0..7"):
         env.step(99)
+    box = HexapodEnv(_config(None, SHORT))
+    box.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action: expected 12 finite joint targets .* got "
+                                         r"shape \(5,\)$"):
+        box.step(np.zeros(5))
+    with pytest.raises(ValueError, match="with an inf"):
+        box.step(np.full(12, np.inf))
+    with pytest.raises(RuntimeError, match=r"step: call reset\(\) first"):
+        HexapodEnv(_config(None, SHORT)).step(np.zeros(12))
     with pytest.raises(TypeError, match="config: expected an ExperimentConfig"):
         HexapodEnv(config=3)
     with pytest.raises(ValueError, match="num_envs: 0 is not a positive integer"):

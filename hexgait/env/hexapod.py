@@ -52,7 +52,12 @@ def _targets(core: Episodes, action: Any, discrete: bool) -> np.ndarray:
             raise ValueError(f"action: pattern index {index.tolist()} outside 0.."
                              f"{len(core.patterns.names) - 1}")
         return core.pattern_targets[index]
-    return np.asarray(action, dtype=float).reshape(-1, len(JOINTS))
+    targets = np.asarray(action, dtype=float)
+    if targets.shape[-1:] != (len(JOINTS),) or targets.ndim > 2 or np.isinf(targets).any():
+        raise ValueError(f"action: expected {len(JOINTS)} finite joint targets (rad; nan: "
+                         f"hold) per episode, got shape {targets.shape}"
+                         + (" with an inf" if np.isinf(targets).any() else ""))
+    return targets.reshape(-1, len(JOINTS))
 
 
 class HexapodEnv(gym.Env):
