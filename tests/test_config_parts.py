@@ -47,6 +47,13 @@ ENTRY_POINTS: dict[tuple[str, str], str] = {
     ("hexgait.sim.replay", "timing_check"): "the check of the config's timing arithmetic",
     ("hexgait.runs", "open_run"): "the run folder, whose manifest records the config whole",
     ("hexgait.cli.common", "with_run_options"): "--set and --seed laid over the loaded config",
+    # the Gymnasium environment (docs/gym.md): it builds a BatchWorld at every reset
+    ("hexgait.env.core", "as_config"): "the env's config from a path, a config or None",
+    ("hexgait.env.core", "Episodes.__init__"): "the env's episodes: model, faults, patterns",
+    ("hexgait.env.hexapod", "_episodes"): "... made for the single and the vector env",
+    ("hexgait.env.hexapod", "HexapodEnv.__init__"): "the single env",
+    ("hexgait.env.hexapod", "HexapodVectorEnv.__init__"): "the vector env",
+    ("hexgait.env.policies", "ControllerPolicy.__init__"): "the config's controller as a policy",
 }
 #: Modules whose every function may read the whole config: the config's own validation.
 ENTRY_MODULES = frozenset({"hexgait.config"})
@@ -216,3 +223,24 @@ if __name__ == "__main__":
         short.write_text("simulation: {recall_steps: 4}\nworld: {terrain: {kind: steps}}\n")
         print("cli simulate, terrain steps:")
         print("\n".join(trace_cli(["simulate", str(short), "--out", tmp, "--quiet"]).lines()))
+
+
+def test_the_gym_env_and_its_policy_cut_the_config_at_their_entry_points():
+    pytest.importorskip("gymnasium")
+    from hexgait.env import HexapodEnv
+    from hexgait.env.policies import ControllerPolicy
+
+    config = short_config()
+
+    def episode() -> None:
+        env = HexapodEnv(config)
+        obs, info = env.reset(seed=1)
+        policy = ControllerPolicy(config)
+        policy.reset(info)
+        for _ in range(config.simulation.recall_steps):
+            obs, *_ = env.step(policy(obs))
+
+    trace = trace_config(config, episode)
+    assert trace.outside_entry_points() == []
+    assert ("hexgait.sim.world", "BatchWorld.__init__") in trace.calls
+    assert trace.turning_gaits_calls == 1  # the policy's controller, once
