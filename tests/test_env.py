@@ -225,3 +225,19 @@ def test_the_gym_tour_runs_and_the_associatron_reproduces_run_episode():
                line.endswith("the torso path equals run_episode's: True") for line in lines)
     assert any("in turn: 40 steps" in line and line.endswith("collided: True")
                for line in lines)
+
+
+def test_a_vector_episode_that_ended_stays_ended_until_reset():
+    config = _config(None, {"simulation.recall_steps": 5, "simulation.fall_tilt_deg": 0.01})
+    vec = HexapodVectorEnv(2, config)
+    vec.reset(seed=0)
+    hold = vec.world.target.copy()
+    first = vec.step(hold)
+    second = vec.step(hold)
+    assert first[2].all() and second[2].all()  # terminated: the fall
+    np.testing.assert_array_equal(second[0], first[0])  # the observation frozen
+    np.testing.assert_array_equal(second[1], [0.0, 0.0])  # no reward after the end
+    with pytest.raises(ValueError, match="reset_mask: the batch restarts as a whole"):
+        vec.reset(options={"reset_mask": np.array([True, False])})
+    obs, _ = vec.reset(seed=0, options={"reset_mask": np.array([True, True])})
+    assert not vec.core.done.any() and obs.shape == (2, 19)
