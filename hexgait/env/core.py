@@ -114,22 +114,23 @@ class Episodes:
                  np.minimum(distance, self.range_m)[:, None]]  # inf: nothing within range
         if self.pose:
             parts.append(pose)
-        self.obs = np.concatenate(parts, axis=1)
+        obs = np.concatenate(parts, axis=1)
         info = {"step": np.full(w.nsim, self.k), "pose": pose, "distance_m": distance,
                 "touch_reversed": np.logical_xor(touch, w.touch), "target": w.target.copy()}
-        return self.obs.copy(), info
+        return obs, info
 
     def step(self, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                   np.ndarray, dict[str, np.ndarray]]:
         w = self.world
-        running = ~self.done & w.active
-        ids = np.flatnonzero(running)
+        ids = np.flatnonzero(~self.done & w.active)
         w.command(np.asarray(targets, dtype=float)[ids], ids)
         w.wait(self.phase_s)
         self.k += 1
         obs, info = self._sense()
         xy = info["pose"][:, :2]
-        progress = (xy - self.last_xy) @ self.heading
+        # MuJoCo resets a world that blew up: its last sensed state stands, with no progress
+        blown = w.unstable & ~self.done
+        progress = np.where(blown, 0.0, (xy - self.last_xy) @ self.heading)
         work = w.work_j - self.last_work
         fell_now = (w.fell | w.unstable) & ~self.fell
         hit_now = w.collided & ~self.collided
@@ -142,8 +143,8 @@ class Episodes:
         truncated = np.full(w.nsim, self.k >= self.steps) & ~terminated
         # an episode that ended stays where it ended: no reward, the same observation
         reward = np.where(self.done, 0.0, reward)
-        obs = np.where(self.done[:, None], self.frozen_obs, obs)
-        self.frozen_obs = np.where(self.done[:, None], self.frozen_obs, obs)
+        obs = np.where((self.done | blown)[:, None], self.frozen_obs, obs)
+        self.frozen_obs = obs.copy()
         self.last_xy, self.last_work = xy.copy(), w.work_j.copy()
         self.fell, self.collided = w.fell | w.unstable, w.collided.copy()
         info.update(progress_m=progress, work_j=work, fell=w.fell.copy(),
