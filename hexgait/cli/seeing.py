@@ -1,4 +1,5 @@
-"""Commands that show and compare runs: `render` (an MP4), `replay` (MuJoCo's viewer),
+"""Commands that show and compare runs: `render` (an MP4), `replay` (MuJoCo's viewer), `view`
+(a web page, for headless machines),
 `export-world` (the config's world as MJCF), `compare-runs`. Heavy modules (mujoco,
 matplotlib, imageio) are imported inside the commands."""
 
@@ -118,6 +119,62 @@ def replay(
             raise typer.Exit(130) from None
         raise fail(f"the viewer could not start: {type(exc).__name__}: {exc}") from None
     typer.echo(f"replayed {shown} of {len(motion.t)} samples at {speed:g}x")
+
+
+@app.command()
+def view(
+    run_dir: RunDirArg,
+    port: Annotated[int, typer.Option("--port", help="The TCP port to serve on (0: any free "
+                                      "one).")] = 8765,
+    host: Annotated[str, typer.Option("--host", help="The address to listen on; the default "
+                                      "is this machine only (reach it with ssh -L).")
+                    ] = "127.0.0.1",
+    episode: EpisodeOpt = None,
+    camera: Annotated[str, typer.Option("--camera", help="track (follows the torso), top "
+                                        "(the whole world from above) or side.")] = "track",
+    size: Annotated[str, typer.Option("--size", help="WIDTHxHEIGHT of the frames in pixels."
+                                      )] = "640x480",
+) -> None:
+    """Play a run in a web browser: play, pause, speed, a time scrubber, the recall, pattern
+    and gait of the moment and each foot's touch switch. Frames come from MuJoCo's offscreen
+    renderer (EGL or OSMesa): no display needed. Serves until Ctrl-C (docs/viewer.md)."""
+    from hexgait.study.experiments.episodes import run_motion
+    from hexgait.study.views.video import (
+        CAMERAS,
+        RenderUnavailable,
+        VideoError,
+        gl_backend,
+        parse_size,
+    )
+
+    try:
+        if camera not in CAMERAS:
+            raise VideoError(f"--camera {camera}: one of {', '.join(CAMERAS)}")
+        if not 0 <= port <= 65535:
+            raise VideoError(f"--port {port}: a TCP port, 0 to 65535 (0: any free one)")
+        width_height = parse_size(size)
+        gl_backend()  # before mujoco is imported
+        motion = run_motion(run_dir, episode, verb="view")
+        if motion.note:
+            typer.echo(f"warning: {motion.note}", err=True)
+        from hexgait.study.views.web_view import duration_text, start_viewer
+
+        viewer = start_viewer(motion, host=host, port=port, camera=camera,
+                              size=width_height)
+    except RenderUnavailable as exc:
+        raise fail(str(exc)) from None
+    except ValueError as exc:  # VideoError, ViewerError, RunDataError: the folder or an option
+        raise fail(str(exc), 2) from None
+    except OSError as exc:
+        raise fail(str(exc)) from None
+    typer.echo(f"serving {motion.title or run_dir} ({duration_text(motion)}) at {viewer.url}"
+               "  (Ctrl-C to stop)")
+    try:
+        viewer.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        viewer.stop()
 
 
 @app.command("export-world")

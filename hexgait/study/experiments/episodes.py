@@ -91,7 +91,8 @@ def run_motion(run_dir: str | Path, episode: str | None = None, *, verb: str = "
 
     return RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits,
                      title=f"{command} {run_dir.name}",
-                     turning=turning_gaits(config.gaits, config.layout))
+                     turning=turning_gaits(config.gaits, config.layout),
+                     contact=np.asarray(motion["contact"], dtype=bool))
 
 
 def _episode_motion(config: ExperimentConfig, spec, steps: int, memory=None, model=None
@@ -110,7 +111,7 @@ def _episode_motion(config: ExperimentConfig, spec, steps: int, memory=None, mod
     gaits = [memory.gait_name(int(s.patterns[0])) for s in active]
     labels = [f"recall {s.step}: {n}" for s, n in zip(active, names, strict=True)]
     return (RunMotion(config, motion["t"], motion["qpos"], label_t, labels, gaits,
-                      turning=memory.turning),
+                      turning=memory.turning, contact=motion["contact"]),
             run.world.path(0))
 
 

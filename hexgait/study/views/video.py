@@ -124,6 +124,8 @@ class RunMotion:
     title: str = ""
     note: str = ""  # for the user (a re-simulated episode that differs, say)
     turning: frozenset[str] = field(kw_only=True)
+    # (n, 6) each foot's touch switch at the samples (names.LEGS), where the source has it
+    contact: np.ndarray | None = field(default=None, kw_only=True)
 
 
 # ---------------------------------------------------------------------------------------------
