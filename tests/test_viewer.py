@@ -1,0 +1,199 @@
+"""`hexgait view` (docs/viewer.md): the page in a real headless browser (Debian's chromium
+driven by selenium) loads, shows the model and plays; bad input is one line.
+
+The browser test skips only when chromium, its driver or selenium is missing AND
+HEXGAIT_REQUIRE_BROWSER is unset; .ci/run sets it, so CI cannot skip it silently."""
+
+from __future__ import annotations
+
+import io
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexgait.config import load_config
+from hexgait.study.experiments.simulate import simulate
+
+REPO = Path(__file__).resolve().parents[1]
+HEXGAIT = [sys.executable, "-m", "hexgait.cli"]
+STEPS = 8  # recalls: 2.9 s of motion after 0.5 s of settling
+
+
+def _browser() -> tuple[str, str] | str:
+    """(chromium, chromedriver) paths, or why there are none."""
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    driver = shutil.which("chromedriver")
+    missing = [name for name, path in (("chromium", chromium), ("chromium-driver", driver))
+               if path is None]
+    try:
+        import selenium  # noqa: F401
+    except ImportError:
+        missing.append("selenium (pip install 'hexgait[test]')")
+    if missing:
+        return "missing: " + ", ".join(missing)
+    return chromium, driver
+
+
+@pytest.fixture(scope="module")
+def browser():
+    found = _browser()
+    if isinstance(found, str):
+        if os.environ.get("HEXGAIT_REQUIRE_BROWSER") == "1":
+            pytest.fail(f"HEXGAIT_REQUIRE_BROWSER=1 but the headless browser is {found}")
+        pytest.skip(f"no headless browser ({found}); apt-get install chromium "
+                    "chromium-driver, as .ci/run does")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = found[0]
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                "--window-size=900,900"):
+        options.add_argument(arg)
+    driver = webdriver.Chrome(service=Service(found[1]), options=options)
+    yield driver
+    driver.quit()
+
+
+@pytest.fixture(scope="module")
+def sim_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("view")
+    cfg_file = tmp / "short.yaml"
+    cfg_file.write_text(f"simulation: {{recall_steps: {STEPS}}}\n")
+    return simulate(load_config(cfg_file), tmp / "results", echo=lambda *_: None)
+
+
+def _start(*args) -> tuple[subprocess.Popen, str]:
+    """`hexgait view ARGS` in a child process (MuJoCo picks its GL backend at import, once a
+    process) and the URL it prints."""
+    proc = subprocess.Popen([*HEXGAIT, "view", *map(str, args)], cwd=REPO, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    line = proc.stdout.readline()  # blocks until the server listens, or the command ends
+    found = re.search(r"http://\S+", line)
+    if found is None:
+        proc.kill()
+        pytest.fail(f"view printed no URL: {line!r} {proc.stderr.read()}")
+    return proc, found.group(0)
+
+
+@pytest.fixture(scope="module")
+def viewer(sim_run):
+    proc, url = _start(sim_run, "--port", 0)
+    yield url
+    proc.terminate()
+    proc.wait(timeout=30)
+
+
+def _seconds(text: str) -> float:
+    return float(re.fullmatch(r"t = (-?[0-9.]+) s", text).group(1))
+
+
+def test_the_page_shows_the_model_and_its_playhead_moves(browser, viewer, sim_run):
+    from PIL import Image
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    assert viewer.startswith("http://127.0.0.1:")  # this machine only, by default
+    browser.get(viewer)
+    wait = WebDriverWait(browser, 20)
+    wait.until(lambda d: d.execute_script(
+        "const f = document.getElementById('frame');"
+        "return document.body.dataset.ready === '1' && f.complete && f.naturalWidth > 0"))
+    assert browser.execute_script("return document.getElementById('frame').naturalWidth") == 640
+    assert browser.find_element(By.ID, "title").text.startswith("simulate ")
+    # the model appears: MuJoCo's picture of floor and robot, not a blank image
+    shot = np.asarray(Image.open(io.BytesIO(
+        browser.find_element(By.ID, "frame").screenshot_as_png)).convert("RGB"))
+    colours = len(np.unique(shot.reshape(-1, 3), axis=0))
+    assert shot.shape[0] > 400 and colours > 500 and shot.std() > 20, (colours, shot.std())
+    start = _seconds(browser.find_element(By.ID, "time").text)
+    assert start == pytest.approx(-0.5)  # the first sample, while settling
+    assert len(browser.find_elements(By.CSS_SELECTOR, "#feet .foot")) == 6
+    first_src = browser.find_element(By.ID, "frame").get_attribute("src")
+    browser.find_element(By.ID, "play").click()  # at 1x
+    wait.until(lambda d: _seconds(d.find_element(By.ID, "time").text) > 0.5)
+    text, scrub, src = _read(browser)  # together: the page keeps playing
+    now = _seconds(text)
+    assert float(scrub) == pytest.approx(now, abs=0.02) and now > start + 1.0
+    assert src != first_src  # a later sample's frame
+    # the recall of the moment and some foot on the ground, from the run's own records
+    assert re.fullmatch(r"recall \d+: \w+", browser.find_element(By.ID, "label").text)
+    assert browser.find_element(By.ID, "gait").text != "-"
+    assert browser.find_elements(By.CSS_SELECTOR, "#feet .foot.down")
+    # pause holds the playhead
+    browser.find_element(By.ID, "play").click()
+    held = _seconds(_read(browser)[0])
+    time.sleep(0.5)
+    assert _seconds(_read(browser)[0]) == pytest.approx(held, abs=0.02)
+    # the scrubber moves the playhead; at 4x it runs about four seconds a second
+    browser.execute_script(
+        "const s = document.getElementById('scrub'); s.value = -0.5;"
+        "s.dispatchEvent(new Event('input'));"
+        "document.getElementById('speed').value = '4';")
+    wait.until(lambda d: _seconds(_read(d)[0]) == -0.5)
+    browser.find_element(By.ID, "play").click()
+    began = time.monotonic()
+    time.sleep(0.4)
+    rate = (_seconds(_read(browser)[0]) + 0.5) / (time.monotonic() - began)
+    assert 2.0 < rate < 4.5, rate  # less than 4: the click and the reads take some time
+
+
+def _read(browser) -> list[str]:
+    return browser.execute_script(
+        "const g = (id) => document.getElementById(id);"
+        "return [g('time').textContent, g('scrub').value, g('frame').src]")
+
+
+def test_the_motion_the_page_plays_is_the_runs(viewer, sim_run):
+    import json
+    import urllib.request
+
+    import hexgait
+
+    with urllib.request.urlopen(viewer + "motion.json", timeout=30) as response:
+        meta = json.load(response)
+    run = hexgait.load_run(sim_run)
+    np.testing.assert_allclose(meta["t"], run.motion["t"], atol=1e-6)
+    np.testing.assert_array_equal(meta["contact"], run.motion["contact"].astype(int))
+    assert len(meta["labels"]) == STEPS and meta["labels"][0].startswith("recall 0: F1")
+    with urllib.request.urlopen(viewer + "frame/3.jpg", timeout=30) as response:
+        assert response.headers["Content-Type"] == "image/jpeg"
+        assert response.read()[:2] == b"\xff\xd8"
+
+
+def _one_line_error(*args) -> str:
+    out = subprocess.run([*HEXGAIT, "view", *map(str, args)], cwd=REPO, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 2, out
+    assert "Traceback" not in out.stderr
+    (line,) = out.stderr.strip().splitlines()
+    return line
+
+
+def test_bad_input_is_one_line(tmp_path, sim_run, viewer):
+    line = _one_line_error(tmp_path)
+    assert line.startswith("error:") and str(tmp_path) in line
+    line = _one_line_error(sim_run, "--episode", "0")
+    assert "--episode" in line and "one episode" in line
+    from hexgait.config import default_config
+    from hexgait.runs import open_run
+
+    with open_run(tmp_path, "recall", default_config()) as recall:
+        pass
+    line = _one_line_error(recall.path)
+    assert "holds many episodes" in line and "--episode POSE" in line
+    with open_run(tmp_path, "benchmark-report", default_config()) as other:
+        pass
+    line = _one_line_error(other.path)
+    assert "is a benchmark-report run; view takes simulate or virtual-robot runs" in line
+    port = viewer.rstrip("/").rsplit(":", 1)[1]
+    line = _one_line_error(sim_run, "--port", port)
+    assert line == (f"error: --port {port}: already in use on 127.0.0.1; choose another, or "
+                    "--port 0 for any free one")
