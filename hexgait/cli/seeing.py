@@ -138,7 +138,7 @@ def view(
     """Play a run in a web browser: play, pause, speed, a time scrubber, the recall, pattern
     and gait of the moment and each foot's touch switch. Frames come from MuJoCo's offscreen
     renderer (EGL or OSMesa): no display needed. Serves until Ctrl-C (docs/viewer.md)."""
-    from hexgait.study.experiments.episodes import run_motion
+    from hexgait.study.experiments.episodes import check_motion_source, run_motion
     from hexgait.study.views.video import (
         CAMERAS,
         RenderUnavailable,
@@ -153,6 +153,7 @@ def view(
         if not 0 <= port <= 65535:
             raise VideoError(f"--port {port}: a TCP port, 0 to 65535 (0: any free one)")
         width_height = parse_size(size)
+        check_motion_source(run_dir, episode, verb="view")  # a wrong folder: say so at once
         gl_backend()  # before mujoco is imported
         motion = run_motion(run_dir, episode, verb="view")
         if motion.note:

@@ -40,13 +40,14 @@ WITH_MOTION = ("simulate", "virtual-robot")
 WITH_EPISODES = ("recall", "sweep-sensor-errors")
 
 
-def run_motion(run_dir: str | Path, episode: str | None = None, *, verb: str = "render"
-               ) -> RunMotion:
-    """The motion of a run folder (and of which episode, for recall and sweep runs); `verb`
-    is the command asking, for its one-line errors."""
+def check_motion_source(run_dir: str | Path, episode: str | None = None, *,
+                        verb: str = "render") -> tuple[str, ExperimentConfig]:
+    """(the command that made the folder, its config) when `run_motion` can show it with
+    this `episode`; VideoError (one line) otherwise. Cheap: nothing is simulated or
+    rendered, so a command can refuse a wrong folder before it sets up a GL context."""
     from hexgait.runs import RunFolderError, read_manifest
     from hexgait.study.rundata.data import read_run_config
-    from hexgait.study.rundata.motion import MOTION_FILE, read_motion
+    from hexgait.study.rundata.motion import MOTION_FILE
 
     run_dir = Path(run_dir)
     try:
@@ -64,8 +65,7 @@ def run_motion(run_dir: str | Path, episode: str | None = None, *, verb: str = "
             raise VideoError(f"{run_dir}: a {command} run holds many episodes; choose one "
                              "with --episode " + ("POSE (0, 1, ...)" if command == "recall"
                                                   else "CONDITION/SEED (e.g. none_k0_i1/0)"))
-        return (_recall_episode if command == "recall" else _sweep_episode)(config, run_dir,
-                                                                          episode)
+        return command, config
     if episode is not None:
         raise VideoError(f"--episode: a {command} run has one episode; leave --episode out")
     if command == "run-robot":
@@ -76,6 +76,20 @@ def run_motion(run_dir: str | Path, episode: str | None = None, *, verb: str = "
         raise VideoError(f"{run_dir}: a {command} run without {MOTION_FILE} (the robot's "
                          "state over time): made by a hexgait that did not record it, or the "
                          "file was removed")
+    return command, config
+
+
+def run_motion(run_dir: str | Path, episode: str | None = None, *, verb: str = "render"
+               ) -> RunMotion:
+    """The motion of a run folder (and of which episode, for recall and sweep runs); `verb`
+    is the command asking, for its one-line errors."""
+    from hexgait.study.rundata.motion import MOTION_FILE, read_motion
+
+    run_dir = Path(run_dir)
+    command, config = check_motion_source(run_dir, episode, verb=verb)
+    if command in WITH_EPISODES:
+        return (_recall_episode if command == "recall" else _sweep_episode)(config, run_dir,
+                                                                          episode)
     try:
         motion = read_motion(run_dir / MOTION_FILE)
     except ValueError as exc:

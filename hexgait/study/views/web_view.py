@@ -129,7 +129,7 @@ def motion_json(rm: RunMotion) -> dict:
         "label_t": [round(float(x), 6) for x in rm.label_t],
         "labels": list(rm.labels), "gaits": list(rm.gaits),
         "family": ["turning" if g in turning else "forward" if g else "" for g in rm.gaits],
-        "colours": {k: "#%02x%02x%02x" % v for k, v in GAIT_RGB.items()},
+        "colours": {k: "#" + "".join(f"{c:02x}" for c in v) for k, v in GAIT_RGB.items()},
         "legs": list(LEGS),
         "contact": (None if rm.contact is None
                     else np.asarray(rm.contact, dtype=int).tolist()),
