@@ -485,9 +485,9 @@ def test_composed_cli_has_each_command_once_and_keeps_help_light():
                          check=True, cwd=REPO)
     assert "DUPLICATES 0" in out.stdout and "HEAVY []" in out.stdout
     names = out.stdout.split("NAMES ", 1)[1].split("\n", 1)[0].split()
-    assert len(names) == 22  # 21 commands and the learn group
+    assert len(names) == 23  # 22 commands and the learn group
     for name in ("run-robot", "virtual-robot", "compare", "firmware-header", "simulate",
-                 "sweep-sensor-errors", "validate", "render", "replay", "export-world",
+                 "sweep-sensor-errors", "validate", "render", "replay", "view", "export-world",
                  "compare-runs", "benchmark", "sweep", "learn"):
         assert name in names
 
