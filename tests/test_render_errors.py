@@ -96,7 +96,7 @@ def test_simulate_from_python_raises_render_failed_with_the_run_folder(
     assert read_manifest(info.value.run_path)["status"] == COMPLETED
 
 
-@pytest.mark.parametrize("command", ["benchmark", "sweep", "compare-runs", "robustness"])
+@pytest.mark.parametrize("command", ["sweep", "compare-runs", "robustness"])
 def test_render_names_the_command_of_another_folder(tmp_path, command):
     from hexgait.study.experiments.episodes import run_motion
     from hexgait.study.views.video import VideoError
@@ -107,10 +107,11 @@ def test_render_names_the_command_of_another_folder(tmp_path, command):
         run_motion(run.path)
     assert str(info.value) == (
         f"{run.path} is a {command} run; render takes simulate or virtual-robot runs, or "
-        "--episode ID of a recall or sweep-sensor-errors run")
+        "--episode ID of a recall, sweep-sensor-errors or benchmark run")
 
 
-def test_render_cli_on_a_benchmark_folder_says_so_in_one_line(tmp_path, monkeypatch):
+def test_render_cli_on_a_benchmark_folder_without_an_episode_says_so_in_one_line(
+        tmp_path, monkeypatch):
     import hexgait.study.views.video as video
 
     monkeypatch.setattr(video, "gl_backend", lambda: "egl")
@@ -119,5 +120,5 @@ def test_render_cli_on_a_benchmark_folder_says_so_in_one_line(tmp_path, monkeypa
     result = _cli("render", run.path, "--out", tmp_path / "v.mp4")
     assert result.exit_code == 2
     (line,) = _error_lines(result)
-    assert line == (f"error: {run.path} is a benchmark run; render takes simulate or "
-                    "virtual-robot runs, or --episode ID of a recall or sweep-sensor-errors run")
+    assert line == (f"error: {run.path}: a benchmark run holds many episodes; choose one with "
+                    "--episode CONTROLLER/TERRAIN/FAULT/SEED (as in benchmark.csv)")

@@ -6,6 +6,7 @@ HEXGAIT_REQUIRE_BROWSER is unset; .ci/run sets it, so CI cannot skip it silently
 
 from __future__ import annotations
 
+import csv
 import io
 import os
 import re
@@ -197,3 +198,38 @@ def test_bad_input_is_one_line(tmp_path, sim_run, viewer):
     line = _one_line_error(sim_run, "--port", port)
     assert line == (f"error: --port {port}: already in use on 127.0.0.1; choose another, or "
                     "--port 0 for any free one")
+
+
+def test_a_benchmark_episode_is_simulated_again_as_the_benchmark_ran_it(tmp_path):
+    """`view` / `render` --episode CONTROLLER/TERRAIN/FAULT/SEED: the point's config from the
+    suite in the manifest, the episode run again alone walks what benchmark.csv says it
+    walked in its batch (with a fault-free reference beside it there)."""
+    from hexgait.study.experiments import benchmark as bench
+    from hexgait.study.experiments.episodes import run_motion
+    from hexgait.study.views.video import VideoError
+
+    faults = {"sensors.touch_faults.reversed": 2, "sensors.touch_faults.model": "periodic",
+              "sensors.touch_faults.interval_steps": 1}
+    suite = bench.parse_suite({
+        "name": "tiny", "seeds": 2, "chunk_size": 2, "duration_s": 1.2,
+        "base": {"world.obstacles": [], "experiments.grid.goal_m": 0.02},
+        "controllers": {"associatron": {}, "tripod": {"controller.kind": "tripod"}},
+        "terrains": {"flat": {}}, "faults": {"none": {}, "touch2": faults}}, "tiny.yaml")
+    run_dir = bench.run_benchmark(suite, tmp_path, echo=lambda _s: None)
+    rows = {(r["controller"], r["fault"], r["seed"]): float(r["progress_m"])
+            for r in csv.DictReader((run_dir / "benchmark.csv").open(newline=""))}
+    for episode in ("associatron/flat/touch2/1", "tripod/flat/none/0"):
+        rm = run_motion(run_dir, episode, verb="view")
+        assert rm.note == "", rm.note  # its progress is benchmark.csv's, to 1e-5 m
+        controller, _, fault, seed = episode.split("/")
+        assert rows[(controller, fault, seed)] > 0.01  # it walked: the check means something
+        assert rm.contact is not None and rm.contact.shape == (len(rm.t), 6)
+        assert rm.labels and rm.title == f"benchmark {run_dir.name}, {episode}"
+    with pytest.raises(VideoError, match=r"^--episode memory/flat/none/0: expected "
+                                         r"CONTROLLER/TERRAIN/FAULT/SEED, e\.g\. "
+                                         r"associatron/flat/none/0, with controllers "
+                                         r"associatron, tripod;"):
+        run_motion(run_dir, "memory/flat/none/0")
+    with pytest.raises(VideoError, match="holds many episodes; choose one with --episode "
+                                         "CONTROLLER/TERRAIN/FAULT/SEED"):
+        run_motion(run_dir)

@@ -17,8 +17,9 @@ app = new_app()
 
 RunDirArg = Annotated[Path, typer.Argument(help="A run folder.", show_default=False)]
 EpisodeOpt = Annotated[str | None, typer.Option(
-    "--episode", help="Which episode of a recall run (POSE) or sweep run (CONDITION/SEED, "
-                      "e.g. periodic_k2_i1/0).", show_default=False)]
+    "--episode", help="Which episode of a recall run (POSE), sweep run (CONDITION/SEED, "
+                      "e.g. periodic_k2_i1/0) or benchmark run (CONTROLLER/TERRAIN/FAULT/"
+                      "SEED).", show_default=False)]
 
 
 @app.command()

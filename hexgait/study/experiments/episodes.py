@@ -1,8 +1,9 @@
-"""Which motion a run folder shows (`hexgait render`, `hexgait replay`): a `simulate` or
-`virtual-robot` folder keeps it (motion.npz: the full state at the path samples); a `recall`
-or `sweep-sensor-errors` episode (chosen with --episode) is simulated again from the run's
-config and the episode's seed, which gives the same numbers (a batch of one is any batch's
-episode: tests/test_batch.py; a sweep episode's path is checked against the one stored). A
+"""Which motion a run folder shows (`hexgait render`, `replay`, `view`): a `simulate` or
+`virtual-robot` folder keeps it (motion.npz: the full state at the path samples); a `recall`,
+`sweep-sensor-errors` or `benchmark` episode (chosen with --episode) is simulated again from
+the run's config (a benchmark's: its point of the suite) and the episode's seed, which gives
+the same numbers (a batch of one is any batch's episode: tests/test_batch.py; a sweep
+episode's path and a benchmark episode's progress are checked against those stored). A
 `run-robot` folder has no simulated state to show. The views draw what this returns."""
 
 from __future__ import annotations
@@ -37,7 +38,10 @@ def _records(run_dir: Path) -> tuple[list[float], list[str], list[str]]:
 
 # the commands whose run folders keep the motion, and those whose episodes are simulated again
 WITH_MOTION = ("simulate", "virtual-robot")
-WITH_EPISODES = ("recall", "sweep-sensor-errors")
+WITH_EPISODES = ("recall", "sweep-sensor-errors", "benchmark")
+EPISODE_IDS = {"recall": "POSE (0, 1, ...)", "sweep-sensor-errors": "CONDITION/SEED (e.g. "
+               "none_k0_i1/0)", "benchmark": "CONTROLLER/TERRAIN/FAULT/SEED (as in "
+               "benchmark.csv)"}
 
 
 def check_motion_source(run_dir: str | Path, episode: str | None = None, *,
@@ -58,13 +62,12 @@ def check_motion_source(run_dir: str | Path, episode: str | None = None, *,
         # the manifest says which command made the folder: no need to guess
         raise VideoError(f"{run_dir} is a {command} run; {verb} takes "
                          f"{' or '.join(WITH_MOTION)} runs, or --episode ID of a "
-                         f"{' or '.join(WITH_EPISODES)} run")
+                         f"{', '.join(WITH_EPISODES[:-1])} or {WITH_EPISODES[-1]} run")
     _, config = read_run_config(run_dir)
-    if command in ("recall", "sweep-sensor-errors"):
+    if command in WITH_EPISODES:
         if episode is None:
             raise VideoError(f"{run_dir}: a {command} run holds many episodes; choose one "
-                             "with --episode " + ("POSE (0, 1, ...)" if command == "recall"
-                                                  else "CONDITION/SEED (e.g. none_k0_i1/0)"))
+                             "with --episode " + EPISODE_IDS[command])
         return command, config
     if episode is not None:
         raise VideoError(f"--episode: a {command} run has one episode; leave --episode out")
@@ -87,6 +90,8 @@ def run_motion(run_dir: str | Path, episode: str | None = None, *, verb: str = "
 
     run_dir = Path(run_dir)
     command, config = check_motion_source(run_dir, episode, verb=verb)
+    if command == "benchmark":
+        return _benchmark_episode(run_dir, episode)
     if command in WITH_EPISODES:
         return (_recall_episode if command == "recall" else _sweep_episode)(config, run_dir,
                                                                           episode)
@@ -166,4 +171,61 @@ def _sweep_episode(config: ExperimentConfig, run_dir: Path, episode: str) -> Run
         if stored.shape != path.shape or not np.allclose(stored, path, atol=1e-9):
             rm.note = ("the episode simulated again differs from the path the sweep stored "
                        "(another hexgait, MuJoCo or numba version?)")
+    return rm
+
+
+def _benchmark_episode(run_dir: Path, episode: str) -> RunMotion:
+    """A benchmark episode, CONTROLLER/TERRAIN/FAULT/SEED: its point's config from the suite
+    the manifest keeps, simulated again as `metrics.run_chunk` runs it (a batch of one), its
+    progress checked against benchmark.csv's row."""
+    from hexgait.config import ConfigError
+    from hexgait.gait.baselines import build_controller
+    from hexgait.gait.paths import along_heading
+    from hexgait.gait.sensors import SensorFaults
+    from hexgait.runs import RunFolderError
+    from hexgait.sim.world import EpisodeSpec
+    from hexgait.study.engine.plan import point_config
+    from hexgait.study.experiments.benchmark import DATA_FILE, resume_suite
+    from hexgait.study.experiments.benchmark_suite import plan_suite
+
+    try:
+        suite = resume_suite(run_dir)
+        plan = plan_suite(suite)
+    except (RunFolderError, ConfigError) as exc:
+        raise VideoError(f"{run_dir}: its suite cannot be read ({exc})") from None
+    *names, seed_text = episode.split("/")
+    wanted = dict(zip(("controller", "terrain", "fault"), names, strict=False))
+    point = next((i for i, lab in enumerate(plan.labels) if len(names) == 3
+                  and lab == wanted), None)
+    if point is None or not seed_text.isdigit() or int(seed_text) not in suite.seed_list:
+        first = "/".join(plan.labels[0].values())
+        raise VideoError(f"--episode {episode}: expected CONTROLLER/TERRAIN/FAULT/SEED, e.g. "
+                         f"{first}/{suite.seed_list[0]}, with controllers "
+                         f"{', '.join(suite.controllers)}; terrains {', '.join(suite.terrains)}"
+                         f"; faults {', '.join(suite.faults)}; seeds {suite.seed_list[0]} to "
+                         f"{suite.seed_list[-1]}")
+    seed = int(seed_text)
+    try:
+        config = point_config(plan.base, plan.points[point], f"{run_dir}: {episode}")
+    except ConfigError as exc:
+        raise VideoError(str(exc)) from None
+    spec = EpisodeSpec(seed=(config.seed, seed), faults=SensorFaults.from_config(config.sensors),
+                       randomize=config.randomization.in_experiments)
+    rm, path = _episode_motion(config, spec, config.simulation.recall_steps,
+                               build_controller(config))
+    rm.title = f"benchmark {run_dir.name}, {episode}"
+    stored = None
+    table = run_dir / DATA_FILE
+    if table.is_file():
+        with table.open(newline="") as handle:
+            for row in csv.DictReader(handle):
+                if all(row.get(k) == v for k, v in wanted.items()) and row.get("seed") == str(
+                        seed):
+                    stored = row.get("progress_m")
+    if stored in (None, ""):
+        rm.note = "benchmark.csv has no row of this episode to check against"
+    elif abs(float(stored) - float(along_heading(path)[-1])) > 1e-5:
+        rm.note = (f"the episode simulated again walks {float(along_heading(path)[-1]):.4f} m, "
+                   f"benchmark.csv says {float(stored):.4f} m (another hexgait, MuJoCo or "
+                   "numba version?)")
     return rm
