@@ -3,7 +3,8 @@ simulation and on hardware.
 
 For notebooks (docs/seeing.md): `hexgait.load_run(path)`, `hexgait.run_episode(config)`,
 `hexgait.load_config(path)`, `hexgait.with_overrides(config, {"dotted.key": value})`,
-`hexgait.plots` (figure functions). They are imported on first
+`hexgait.plots` (figure functions), `hexgait.view_run(path)` (the run in a web page:
+docs/viewer.md). They are imported on first
 use, so `import hexgait` stays light (no numba, mujoco, matplotlib or pandas)."""
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ _LAZY = {
     "default_config": ("hexgait.config", "default_config"),
     "with_overrides": ("hexgait.config", "with_overrides"),
     "plots": ("hexgait.study.views.plots", None),
+    "view_run": ("hexgait.study.experiments.episodes", "view_run"),
 }
 
 __all__ = ["__version__", *_LAZY]

@@ -24,7 +24,7 @@ from hexgait.study.experiments.simulate import simulate
 
 REPO = Path(__file__).resolve().parents[1]
 HEXGAIT = [sys.executable, "-m", "hexgait.cli"]
-STEPS = 8  # recalls: 2.9 s of motion after 0.5 s of settling
+STEPS = 12  # recalls: 3.6 s of motion after 0.5 s of settling
 
 
 def _browser() -> tuple[str, str] | str:
@@ -133,17 +133,21 @@ def test_the_page_shows_the_model_and_its_playhead_moves(browser, viewer, sim_ru
     held = _seconds(_read(browser)[0])
     time.sleep(0.5)
     assert _seconds(_read(browser)[0]) == pytest.approx(held, abs=0.02)
-    # the scrubber moves the playhead; at 4x it runs about four seconds a second
+    # the scrubber moves the playhead; at 2x it runs two seconds of the run a second
     browser.execute_script(
         "const s = document.getElementById('scrub'); s.value = -0.5;"
         "s.dispatchEvent(new Event('input'));"
-        "document.getElementById('speed').value = '4';")
+        "document.getElementById('speed').value = '2';")
     wait.until(lambda d: _seconds(_read(d)[0]) == -0.5)
     browser.find_element(By.ID, "play").click()
-    began = time.monotonic()
-    time.sleep(0.4)
-    rate = (_seconds(_read(browser)[0]) + 0.5) / (time.monotonic() - began)
-    assert 2.0 < rate < 4.5, rate  # less than 4: the click and the reads take some time
+    wait.until(lambda d: _seconds(_read(d)[0]) > -0.5)
+    # two readings of the playhead a wall-clock second apart (the lag of each, a frame of the
+    # page at most, is about the same)
+    first, began = _seconds(_read(browser)[0]), time.monotonic()
+    time.sleep(1.0)
+    second, ended = _seconds(_read(browser)[0]), time.monotonic()
+    rate = (second - first) / (ended - began)
+    assert second < 3.6 and 1.5 < rate < 2.5, (first, second, rate)
 
 
 def _read(browser) -> list[str]:
@@ -233,3 +237,24 @@ def test_a_benchmark_episode_is_simulated_again_as_the_benchmark_ran_it(tmp_path
     with pytest.raises(VideoError, match="holds many episodes; choose one with --episode "
                                          "CONTROLLER/TERRAIN/FAULT/SEED"):
         run_motion(run_dir)
+
+
+def test_view_run_from_python_serves_until_stopped(sim_run):
+    """`hexgait.view_run` in a fresh process (MuJoCo takes its GL backend at import):
+    a URL on 127.0.0.1 that serves the page, then nothing once stopped."""
+    code = (
+        "import sys, urllib.request, hexgait\n"
+        "viewer = hexgait.view_run(sys.argv[1])\n"
+        "page = urllib.request.urlopen(viewer.url, timeout=30).read()\n"
+        "print(viewer.url, b'id=\"scrub\"' in page)\n"
+        "viewer.stop()\n"
+        "try:\n"
+        "    urllib.request.urlopen(viewer.url, timeout=5)\n"
+        "except OSError:\n"
+        "    print('stopped')\n")
+    out = subprocess.run([sys.executable, "-c", code, str(sim_run)], cwd=REPO,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    url, has_scrubber, stopped = out.stdout.split()
+    assert re.fullmatch(r"http://127\.0\.0\.1:\d+/", url) and has_scrubber == "True"
+    assert stopped == "stopped"

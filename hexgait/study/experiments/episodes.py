@@ -229,3 +229,21 @@ def _benchmark_episode(run_dir: Path, episode: str) -> RunMotion:
                    f"benchmark.csv says {float(stored):.4f} m (another hexgait, MuJoCo or "
                    "numba version?)")
     return rm
+
+
+def view_run(run_dir: str | Path, episode: str | None = None, *, host: str = "127.0.0.1",
+             port: int = 0, camera: str = "track", size: tuple[int, int] = (640, 480)):
+    """`hexgait view` from Python: serve the run's motion (or one episode's) in a web page
+    from a background thread; returns a `web_view.RunningViewer` (`.url`, `.stop()`, a
+    context manager). Port 0: any free one. MuJoCo's GL backend is chosen here when mujoco
+    is not imported yet; VideoError / RenderUnavailable (one line) when it cannot start."""
+    import sys
+
+    from hexgait.study.views.video import gl_backend
+    from hexgait.study.views.web_view import start_viewer
+
+    check_motion_source(run_dir, episode, verb="view")
+    if "mujoco" not in sys.modules:
+        gl_backend()  # MuJoCo reads MUJOCO_GL once, when it is imported
+    return start_viewer(run_motion(run_dir, episode, verb="view"), host=host, port=port,
+                        camera=camera, size=size)
