@@ -173,8 +173,8 @@ def view(
                "  (Ctrl-C to stop)")
     try:
         viewer.wait()
-    except KeyboardInterrupt:
-        pass
+    except KeyboardInterrupt:  # Ctrl-C is how the viewer is meant to end: exit 0
+        typer.echo("stopped")
     finally:
         viewer.stop()
 
