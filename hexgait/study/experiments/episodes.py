@@ -73,7 +73,7 @@ def check_motion_source(run_dir: str | Path, episode: str | None = None, *,
         raise VideoError(f"--episode: a {command} run has one episode; leave --episode out")
     if command == "run-robot":
         raise VideoError(f"{run_dir}: a run-robot folder holds no simulated state (the real "
-                         "robot's joints are in joints.csv); render the virtual robot's "
+                         "robot's joints are in joints.csv); " + verb + " the virtual robot's "
                          "folder instead")
     if not (run_dir / MOTION_FILE).is_file():
         raise VideoError(f"{run_dir}: a {command} run without {MOTION_FILE} (the robot's "
