@@ -258,3 +258,22 @@ def test_view_run_from_python_serves_until_stopped(sim_run):
     url, has_scrubber, stopped = out.stdout.split()
     assert re.fullmatch(r"http://127\.0\.0\.1:\d+/", url) and has_scrubber == "True"
     assert stopped == "stopped"
+
+
+def test_a_virtual_robot_folder_shows_the_commanded_gaits_and_touch(tmp_path, sim_run):
+    """A virtual-robot folder (here: a simulate run's motion.npz under that command) plays
+    with the gaits of the poses the robot was sent and its feet's switches."""
+    from hexgait.runs import open_run
+    from hexgait.study.experiments.episodes import run_motion
+    from hexgait.study.rundata.data import read_run_config
+    from hexgait.study.views.web_view import motion_json
+
+    _, config = read_run_config(sim_run)
+    with open_run(tmp_path, "virtual-robot", config) as run:
+        shutil.copy(sim_run / "motion.npz", run.path / "motion.npz")
+    meta = motion_json(run_motion(run.path, verb="view"))
+    assert meta["labels"] and all(label.startswith("commanded: ") for label in meta["labels"])
+    assert meta["gaits"][0] == "forward" and meta["family"][0] == "forward"
+    motion = np.load(sim_run / "motion.npz")
+    assert meta["contact"] == motion["contact"].astype(int).tolist()
+    assert meta["legs"] == ["L1", "L2", "L3", "R1", "R2", "R3"]
