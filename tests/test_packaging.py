@@ -16,6 +16,7 @@ def test_wheel_carries_the_model_and_finds_it(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     assert "hexgait/models/hexapod.xml" in names and "hexgait/models/scene.xml" in names
     assert "hexgait/data/default.yaml" in names
+    assert "hexgait/study/views/web_view.html" in names  # `hexgait view`'s page
     assert "hexgait/examples/basic_motion.yaml" in names  # `hexgait config --example`
     assert "hexgait/examples/robust/walsh63.yaml" in names
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
