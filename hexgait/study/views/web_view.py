@@ -16,6 +16,7 @@ import io
 import json
 import math
 import os
+import socket
 import threading
 from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
@@ -176,6 +177,10 @@ class _Server(ThreadingHTTPServer):
     daemon_threads = True  # a browser's open connection must not keep the process alive
 
 
+class _Server6(_Server):
+    address_family = socket.AF_INET6  # --host ::1 and other IPv6 addresses
+
+
 @dataclass
 class RunningViewer:
     """A viewer serving in a thread of its own: open `url`; `stop()` ends it (also as a
@@ -218,7 +223,7 @@ def start_viewer(rm: RunMotion, *, host: str = DEFAULT_HOST, port: int = DEFAULT
     if n == 0:
         raise ViewerError("the run has no motion samples to show")
     try:
-        server = _Server((host, port), BaseHTTPRequestHandler)
+        server = (_Server6 if ":" in host else _Server)((host, port), BaseHTTPRequestHandler)
     except OSError as exc:
         if exc.errno == errno.EADDRINUSE:
             raise ViewerError(f"--port {port}: already in use on {host}; choose another, or "
