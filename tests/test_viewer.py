@@ -148,6 +148,14 @@ def test_the_page_shows_the_model_and_its_playhead_moves(browser, viewer, sim_ru
     second, ended = _seconds(_read(browser)[0]), time.monotonic()
     rate = (second - first) / (ended - began)
     assert second < 3.6 and 1.5 < rate < 2.5, (first, second, rate)
+    # the space bar pauses (the scrubber has the focus, as after a drag)
+    from selenium.webdriver.common.keys import Keys
+
+    browser.find_element(By.ID, "scrub").send_keys(Keys.SPACE)
+    assert browser.find_element(By.ID, "play").text == "play"
+    held = _seconds(_read(browser)[0])
+    time.sleep(0.3)
+    assert _seconds(_read(browser)[0]) == pytest.approx(held, abs=0.02)
 
 
 def _read(browser) -> list[str]:
