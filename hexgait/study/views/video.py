@@ -36,6 +36,21 @@ class VideoError(ValueError):
     """A one-line reason the video cannot be made (bad folder, episode, option)."""
 
 
+def offscreen_model(rm: RunMotion, width: int, height: int,
+                    error: type[VideoError] = VideoError):
+    """The world a run's motion was recorded in, compiled with an offscreen buffer of at least
+    width x height; `error` when the stored state is not that world's."""
+    from hexgait.sim.model import build_model
+
+    model = build_model(rm.config)
+    if rm.qpos.shape[1] != model.nq:
+        raise error(f"the stored state has {rm.qpos.shape[1]} coordinates, the config's "
+                    f"world {model.nq}: not the world this run was made in")
+    model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
+    model.vis.global_.offheight = max(height, model.vis.global_.offheight)
+    return model
+
+
 class RenderUnavailable(RuntimeError):
     """No OpenGL context can be made on this machine (one line: what was tried)."""
 
@@ -215,8 +230,6 @@ def render_video(rm: RunMotion, out: str | Path, *, fps: float = DEFAULT_FPS,
     import mujoco
     from PIL import ImageFont
 
-    from hexgait.sim.model import build_model
-
     out = Path(out)
     if camera not in CAMERAS:
         raise VideoError(f"--camera {camera}: one of {', '.join(CAMERAS)}")
@@ -228,12 +241,7 @@ def render_video(rm: RunMotion, out: str | Path, *, fps: float = DEFAULT_FPS,
     if len(times) == 0:
         raise VideoError("the run has no motion samples to show")
     width, height = size
-    model = build_model(rm.config)
-    if rm.qpos.shape[1] != model.nq:
-        raise VideoError(f"the stored state has {rm.qpos.shape[1]} coordinates, the config's "
-                         f"world {model.nq}: not the world this run was made in")
-    model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
-    model.vis.global_.offheight = max(height, model.vis.global_.offheight)
+    model = offscreen_model(rm, width, height)
     data = mujoco.MjData(model)
     try:
         renderer = mujoco.Renderer(model, height=height, width=width)

@@ -35,6 +35,7 @@ from hexgait.study.views.video import (
     RunMotion,
     VideoError,
     _camera,
+    offscreen_model,
 )
 
 DEFAULT_HOST, DEFAULT_PORT = "127.0.0.1", 8765
@@ -60,16 +61,9 @@ class _Frames:
     def _open(self) -> None:
         import mujoco
 
-        from hexgait.sim.model import build_model
-
         rm = self._rm
         width, height = self._size
-        model = build_model(rm.config)
-        if rm.qpos.shape[1] != model.nq:
-            raise ViewerError(f"the stored state has {rm.qpos.shape[1]} coordinates, the "
-                              f"config's world {model.nq}: not the world this run was made in")
-        model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
-        model.vis.global_.offheight = max(height, model.vis.global_.offheight)
+        model = offscreen_model(rm, width, height, ViewerError)
         try:
             renderer = mujoco.Renderer(model, height=height, width=width)
         except Exception as exc:  # no EGL/OSMesa context on this machine
