@@ -2,19 +2,20 @@
 
     make -C firmware
     PYTHONPATH=. python scripts/firmware_targets.py [--steps 120] [--phases 0,0.01,0.02,0.03]
-        [--losses 2.0,2.1,...,3.1] [--rehearsal] [--json PATH] [--out DIR]
+        [--losses 2.0,2.1,...,3.1] [--sensitivity N] [--rehearsal] [--json PATH] [--out DIR]
 
 1. The basic motion (`--steps` recalls) by `run-robot` in lockstep (one process, one clock)
-   through the firmware ELF and through the Python board (the same session: the same
-   phase), for each phase of the PC against
+   through the firmware ELF and through the Python board beside the emulator
+   (`VirtualBoard.beside_emulator`; the same session: the same phase), for each phase of
+   the PC against
    the board (`--phases`: seconds the board runs before the PC starts; the PC's 50 Hz poses
    then meet the firmware's 20 ms pulse slots at another point): first turning recall,
    collision, disarm, the time-aligned and path-shape distance of the torso paths (whole, and
    before 6.0 s: the straight walk to the box), the Python board against itself at phase 0
-   (how much the PC's phase alone moves the path). Then the
-   explanation: each servo channel's delay through the firmware against the Python board
-   (the cross-correlation of the body's servo targets), and the Python board again with
-   those delays (whole 10 ms body steps) on its channels: its distance to the firmware path.
+   (how much the PC's phase alone moves the path), and the firmware's own pulse trains
+   replayed into a fresh body (the body is deterministic in its pins).
+   `--sensitivity N`: N runs of the Python board with one slew step of one channel one
+   period late, at random moments: how far one pin-level difference moves the walk.
 2. Link loss (`--losses`: seconds after the first ARM at which the robot goes deaf): from
    the last valid frame to the safe stance on every pin and to the joints within 2 deg of
    it; the torso speed 1.5 s later; falls.
@@ -32,7 +33,6 @@ import os
 import subprocess
 import sys
 import time
-from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -115,52 +115,6 @@ def targets(robot) -> tuple[np.ndarray, np.ndarray]:
     return m["t"] - robot.first_arm_s, m["target"]
 
 
-def channel_delays_ms(fw, py, span=(1.0, 30.0), search_ms=40) -> list[int]:
-    """Per channel, the delay (ms) of the firmware's servo targets behind the Python
-    board's, by least squares over shifts of 1 ms."""
-    grid = np.arange(*span, 0.001)
-    tf, a = targets(fw)
-    tp, b = targets(py)
-    out = []
-    for ch in range(a.shape[1]):
-        x, y = np.interp(grid, tf, a[:, ch]), np.interp(grid, tp, b[:, ch])
-        cut = slice(search_ms, -search_ms)
-        out.append(min(range(-search_ms, search_ms + 1),
-                       key=lambda k, x=x, y=y: float(np.mean((np.roll(y, k) - x)[cut] ** 2))))
-    return out
-
-
-def delayed_python_board(cal, delays_steps: list[int]):
-    """The Python board whose channel c reaches the body delays_steps[c] body steps late."""
-    from hexgait.hardware.virtual.board import VirtualBoard
-
-    class Delayed(VirtualBoard):
-        def __post_init__(self) -> None:
-            super().__post_init__()
-            self._history: deque = deque(maxlen=max(delays_steps) + 1)
-
-        def step(self, now_ms, body):
-            out = self.tick(now_ms, body.read_sensors)
-            now = None if self.outputs_us is None else self.outputs_us.copy()
-            self._history.append(now)
-            self.shown = now
-            if now is not None:
-                shown = now.copy()
-                for ch, d in enumerate(delays_steps):
-                    past = self._history[max(len(self._history) - 1 - d, 0)]
-                    if past is not None:
-                        shown[ch] = past[ch]
-                self.shown = shown
-            return out
-
-    return Delayed(cal)
-
-
-def show_delayed(robot) -> None:
-    real = robot.body.set_pulses
-    robot.body.set_pulses = lambda pulses: real(robot.board.shown)
-
-
 #: the basic motion's first turning recall is 19 or 23 (0.7 s standing up, 0.3 s a recall):
 #: the paths before 6.0 s are the straight walk towards the box
 BEFORE_TURN_S = 6.0
@@ -179,58 +133,32 @@ def deviation(a: np.ndarray, b: np.ndarray) -> dict:
             "final_cm": round(t.final_m * 100, 2), "shape_mean_cm": round(s.mean_m * 100, 2)}
 
 
-def replay_paths(cfg, cal, log: Path, first_arm_s: float, end_s: float) -> dict:
-    """The PC's frames as they reached the firmware's UART (rx.csv), replayed open loop into
-    a fresh body of the same world, stepped as in the run (10 ms): the servo targets from
-    (a) the firmware's own pulses (pulses.csv: each channel's last complete pulse before the
-    step, as FirmwareBoard does) and (b) the Python board's servo model on the same frames
-    at the same times (all 12 channels one slew step every 20 ms, at once). The PC's poses
-    do not depend on the body's motion here (the same recalls in both runs), so (a) must
-    give the firmware's path and the difference (a) - (b) is what the pins' timing alone
-    does to the walk."""
+def replay_paths(cfg, cal, log: Path, first_arm_s: float, end_s: float) -> np.ndarray:
+    """The firmware's own pulse trains (pulses.csv: each channel's last complete pulse before
+    the step, as FirmwareBoard reads the pins) replayed open loop into a fresh body of the
+    same world, stepped as in the run (10 ms): the body is deterministic in its pins if this
+    gives the firmware's path."""
     import bisect
 
     import emulator as em
 
     from hexgait.hardware.virtual.bodies import SimBody
 
-    changes = em.replay_targets(em.read_rx(log), cal)
-    change_ms = [c.cycle * 1000 / em.F_CPU for c in changes]
-    pulses = em.read_pulses(log)
     trains = {ch: ([q.end * 1000 / em.F_CPU for q in train], [q.width_us for q in train])
-              for ch, train in pulses.items()}
-    slew = cal.slew_us_per_period
-    out = {}
-    for kind in ("firmware_pins", "python_servo_model"):
-        body = SimBody.from_config(cfg, cal, keep_motion=False)
-        positions = np.full(12, np.nan)
-        model = None  # the Python board's outputs; None: relaxed
-        next_servo = 0.0
-        while body.time + 0.5 * body.dt <= end_s:
-            now = body.time * 1000
-            if kind == "firmware_pins":
-                for ch, (ends, widths) in trains.items():
-                    k = bisect.bisect_right(ends, now) - 1
-                    if k >= 0 and widths[k] >= 300:
-                        positions[ch] = widths[k]
-                body.set_pulses(None if np.isnan(positions).any() else positions.copy())
-            else:
-                k = bisect.bisect_right(change_ms, now) - 1
-                targets = changes[k].targets
-                if targets is None:
-                    model = None
-                elif model is None:
-                    model = np.array(cal.safe_pulses_us, dtype=float)
-                if now >= next_servo:
-                    next_servo = now + 20.0
-                    if model is not None and targets is not None:
-                        model = model + np.clip(np.asarray(targets) - model, -slew, slew)
-                body.set_pulses(model)
-            body.step()
-        path = body.robot.path.copy()
-        path[:, 0] -= first_arm_s
-        out[kind] = path[path[:, 0] >= 0]
-    return out
+              for ch, train in em.read_pulses(log).items()}
+    body = SimBody.from_config(cfg, cal, keep_motion=False)
+    positions = np.full(12, np.nan)
+    while body.time + 0.5 * body.dt <= end_s:
+        now = body.time * 1000
+        for ch, (ends, widths) in trains.items():
+            k = bisect.bisect_right(ends, now) - 1
+            if k >= 0 and widths[k] >= 300:
+                positions[ch] = widths[k]
+        body.set_pulses(None if np.isnan(positions).any() else positions.copy())
+        body.step()
+    path = body.robot.path.copy()
+    path[:, 0] -= first_arm_s
+    return path[path[:, 0] >= 0]
 
 
 def walk_row(robot, summary) -> dict:
@@ -272,20 +200,7 @@ def basic_motion(cfg, cal, out: Path, phases: list[float]) -> dict:
         np.save(out / f"path-python-{pre:g}.npy", walked(py))
         np.save(out / f"path-firmware-{pre:g}.npy", walked(fw))
         replayed = replay_paths(cfg, cal, folder / "board", fw.first_arm_s, fw.time)
-        row["replay"] = {
-            "firmware_pins_vs_firmware": deviation(walked(fw), replayed["firmware_pins"]),
-            "python_servo_model_vs_firmware": deviation(walked(fw),
-                                                        replayed["python_servo_model"]),
-            "python_servo_model_vs_python": deviation(walked(py),
-                                                      replayed["python_servo_model"])}
-        delays = channel_delays_ms(fw, py)
-        steps = [max(0, round(d / 10)) for d in delays]
-        lagged, s3, _ = lockstep(cfg, cal, out / f"python-delayed-{pre:g}",
-                                 delayed_python_board(cal, steps), pre_s=pre,
-                                 body_hook=show_delayed)
-        row |= {"channel_delays_ms": delays, "delays_in_body_steps": steps,
-                "python_delayed": walk_row(lagged, s3),
-                "python_delayed_vs_firmware": deviation(walked(fw), walked(lagged))}
+        row["firmware_pins_replayed_vs_firmware"] = deviation(walked(fw), replayed)
         print("phase:", row, flush=True)
         result["phases"].append(row)
     return result

@@ -436,77 +436,82 @@ def test_the_uart_byte_time_delays_a_frame_until_its_last_byte(cal):
 
 
 class _Inputs:
-    """A body for `VirtualBoard.step`: fixed-length steps, inputs set by the test."""
+    """A body for `VirtualBoard.step`: steps of `dt`, inputs from `inputs(t_ms)`."""
 
-    def __init__(self, dt: float = 0.01) -> None:
-        self.dt, self.touch, self.volts = dt, 0, 1.0
+    def __init__(self, dt: float = 0.01, inputs=lambda t_ms: (0, 1.0)) -> None:
+        self.dt, self.time, self.inputs = dt, 0.0, inputs
 
     def read_inputs(self):
-        return self.touch, self.volts
+        return self.inputs(round(self.time * 1000))
 
     def read_sensors(self):  # not used by like_firmware
         raise AssertionError("like_firmware reads the inputs, not read_sensors")
 
 
-def _armed_like_firmware(cal, **options):
+def _armed_like_firmware(cal, body=None, **options):
     board = VirtualBoard.like_firmware(cal, **options)
-    body = _Inputs()
+    body = body or _Inputs()
     board.receive(p.encode_frame(p.Hello(), 0) + p.encode_frame(p.Arm(), 1), 0)
-    for ms in range(0, 200, 10):
-        board.step(ms, body)
+    _run(board, body, 0, 200)
     return board, body
+
+
+def _run(board, body, start_ms, end_ms):
+    """Step the board from start_ms to end_ms; the frames it sent, decoded."""
+    sent = []
+    body.time = start_ms / 1000
+    while body.time * 1000 < end_ms - 1e-6:
+        sent += [f.msg for f in frames_of(board.step(round(body.time * 1000), body))]
+        body.time += body.dt
+    return sent
 
 
 def test_like_firmware_takes_a_frame_when_its_last_byte_is_in_and_decoded(cal):
     """A POSE crosses the line a byte at a time (10 bits at 57600 baud); its targets are the
     pulse generator's FIRMWARE_DECODE_MS after the last byte: a channel whose slot comes
-    sooner takes the old target for one more period."""
+    between the last byte and the end of the decoding takes the old target one more period."""
     from hexgait.hardware.virtual.board import FIRMWARE_DECODE_MS, LINE_BYTE_MS
 
-    board, body = _armed_like_firmware(cal)
     frame = p.encode_frame(p.Pose([1700] * 12), 2)
-    arrive = 200 + len(frame) * LINE_BYTE_MS  # the delimiter's arrival, in board ms
-    board.receive(frame, 200)
-    board.step(200, body)
-    assert board.last_valid_rx_ms == pytest.approx(arrive)
-    assert list(board.targets_us) == [1700] * 12
-    ready = arrive + FIRMWARE_DECODE_MS
-    for ch in range(12):  # the slot that took the first step towards 1700
-        slot = board.slot_ms[ch] + 20 * math.ceil((ready - board.slot_ms[ch]) / 20)
-        before = board.slot_ms[ch] + 20 * math.ceil((arrive - board.slot_ms[ch]) / 20)
-        assert slot >= ready and (slot == before or before < ready)
-    for ms in range(210, 260, 10):
-        board.step(ms, body)
-    assert np.all(board.outputs_us > 1500)  # every channel has stepped towards it
-    # with the decoding at 0 the same frame is taken at its arrival: channels whose slot
-    # falls between the two take their first step a period earlier
-    quick, body2 = _armed_like_firmware(cal, decode_ms=0.0)
-    quick.receive(frame, 200)
-    quick.step(200, body2)
-    assert quick.last_valid_rx_ms == pytest.approx(arrive)
+    first_step_ms = {}
+    for decode in (FIRMWARE_DECODE_MS, 0.0):
+        board, body = _armed_like_firmware(cal, _Inputs(dt=0.001), decode_ms=decode)
+        slot = board.slot_ms[0] + 20 * 10  # channel 0's slot at 214.4 ms
+        at = slot - 0.1 - len(frame) * LINE_BYTE_MS  # the last byte 0.1 ms before it
+        board.receive(frame, at)
+        steps = []
+        body.time = 0.2
+        while body.time < 0.26:
+            board.step(round(body.time * 1000), body)
+            steps.append((round(body.time * 1000), board._slew_out[0]))
+            body.time += body.dt
+        assert board.last_valid_rx_ms == pytest.approx(slot - 0.1)
+        first_step_ms[decode] = next(ms for ms, out in steps if out != 1500)
+    # decoded in 0.26 ms, the frame misses the slot 0.1 ms after its last byte: a period later
+    assert first_step_ms[0.0] == math.ceil(board.slot_ms[0] + 200)
+    assert first_step_ms[FIRMWARE_DECODE_MS] == first_step_ms[0.0] + 20
 
 
 def test_like_firmware_debounces_touch_and_filters_the_distance(cal):
     """Reports carry the debounced switches (a new level after 3 equal 1 ms samples) and
     the median of the last 5 distance samples (one every 2 ms), converted as simavr's ADC:
     floor(mV * 1023 / 5000)."""
-    board, body = _armed_like_firmware(cal)
-    body.touch, body.volts = 0b000101, 2.0
-    reports = []
-    for ms in range(200, 260, 10):
-        reports += [f.msg for f in frames_of(board.step(ms, body))]
+    board, body = _armed_like_firmware(cal, _Inputs(dt=0.001, inputs=lambda t: (0b000101, 2.0)))
+    reports = _run(board, body, 200, 260)
     assert reports and reports[-1].touch == 0b000101
     assert reports[-1].distance_adc == 2000 * 1023 // 5000
-    # a switch that flickers for 2 ms of every 10 never counts; a distance spike for one
-    # sample (2 ms of a step) never reaches the median
-    b2, body2 = _armed_like_firmware(cal)
-    out = []
-    for ms in range(200, 400, 10):
-        body2.touch, body2.volts = 0, 1.0
-        b2._sense_in = (0, 1000 * 1023 // 5000)
-        out += [f.msg for f in frames_of(b2.step(ms, body2))]
-    assert {r.touch for r in out} == {0}
-    assert {r.distance_adc for r in out} == {1000 * 1023 // 5000}
+
+    def flicker(t_ms):
+        # L1 closes for 2 ms of every 10 (never 3 in a row); the distance spikes to 3 V for
+        # 2 ms of every 10 (one sample of the 5 in the median)
+        on = t_ms % 10 < 2
+        return (0b000001 if on else 0), (3.0 if on else 1.0)
+
+    board, body = _armed_like_firmware(cal, _Inputs(dt=0.001, inputs=flicker))
+    reports = _run(board, body, 200, 400)
+    assert len(reports) >= 9
+    assert {r.touch for r in reports} == {0}
+    assert {r.distance_adc for r in reports} == {1000 * 1023 // 5000}
 
 
 def test_like_firmware_shows_the_pins_pulse_by_pulse_from_power_up(cal):

@@ -36,12 +36,13 @@ AVCC_MV = 5000
 #: 11 bit times of the firmware's 57600 setting (UBRR 16: 272 cycles a bit), 2992 cycles,
 #: 0.187 ms (measured in rx.csv), where the line itself (and a real board) takes 10 bits at
 #: 57600 baud, 0.174 ms. The Python board uses this when it stands beside the emulated ELF.
-EMULATED_UART_BYTE_MS = 2992 / 16000.0
+CYCLES_PER_MS = 16_000  # the ATmega2560's 16 MHz
+EMULATED_UART_BYTE_MS = 2992 / CYCLES_PER_MS
 #: A byte on the robot's line: 10 bits at the link's 57600 baud.
 LINE_BYTE_MS = 10 * 1000.0 / 57600
 #: and the emulator's harness feeds the PC's bytes into that UART on a free-running timer of
 #: one 57600-baud byte time, 2777 cycles (hexgait_sim.c's byte_cycles), from cycle 0
-EMULATED_UART_FEED_CYCLES = 16_000_000 * 10 // 57600
+EMULATED_UART_FEED_CYCLES = 1000 * CYCLES_PER_MS * 10 // 57600
 
 #: From a frame's last byte reaching the UART to its targets being what the pulse generator
 #: asks for: the firmware's loop reads and decodes the frame (COBS, CRC) and a slot asks for
@@ -248,10 +249,10 @@ class VirtualBoard:
             for byte in data:
                 fed = float(now_ms)
                 if grid:  # the next tick of the feeding timer, one a tick
-                    cycles = max(-(-round(now_ms * 16000) // grid) * grid,
+                    cycles = max(-(-round(now_ms * CYCLES_PER_MS) // grid) * grid,
                                  self._line_fed_cycles + grid)
                     self._line_fed_cycles = cycles
-                    fed = cycles / 16000.0
+                    fed = cycles / CYCLES_PER_MS
                 self._line_free_ms = max(fed, self._line_free_ms) + self.uart_byte_ms
                 self._rx_line.append((self._line_free_ms, byte))
             return self._take_line(now_ms)
@@ -270,9 +271,9 @@ class VirtualBoard:
 
     def _decode(self, data: bytes, now_ms: float) -> bytes:
         out = b""
-        # slots before the frame's arrival (and its decoding) took the older targets
-        self._run_slots(now_ms + (self.decode_ms or 0.0), show=False)
         for frame in self.decoder.feed(data):
+            # slots before the frame's arrival (and its decoding) took the older targets
+            self._run_slots(now_ms + (self.decode_ms or 0.0), show=False)
             self.last_rx_seq = frame.seq
             self.last_valid_rx_ms = now_ms  # every valid frame feeds the watchdog
             out += self._handle(frame, now_ms)
