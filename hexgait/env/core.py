@@ -14,7 +14,7 @@ import numpy as np
 
 from hexgait.config import ExperimentConfig, load_config
 from hexgait.gait.patterns import PatternCodec, build_patterns
-from hexgait.gait.sensors import SensorFaults
+from hexgait.gait.sensors import FaultProcesses, SensorFaults
 from hexgait.names import JOINTS, LEGS
 from hexgait.sim.model import build_model
 from hexgait.sim.world import TORSO_POSE_COLUMNS, BatchWorld, EpisodeSpec
@@ -88,7 +88,7 @@ class Episodes:
         w = BatchWorld(self.config, specs, nthread=self.nthread, model=self.model)
         self.world = w
         # the faults draw from each episode's own stream, as in `run_loop`
-        self.processes = [self.faults.start(rng) for rng in w.fault_rng]
+        self.processes = FaultProcesses([self.faults] * w.nsim, w.fault_rng)
         self.k = 0
         self.done = np.zeros(w.nsim, dtype=bool)
         self.last_xy = w.torso_poses()[:, :2].copy()
@@ -105,10 +105,8 @@ class Episodes:
         and fault draws (the distance read, then each episode's touch and distance faults)."""
         w = self.world
         sensed = w.sense_distance()
-        touch = np.array([f.touch(self.k, t) for f, t in zip(self.processes, w.touch,
-                                                               strict=True)]).reshape(w.nsim, -1)
-        distance = np.array([f.distance(float(d)) for f, d in zip(self.processes, sensed,
-                                                                   strict=True)])
+        touch = self.processes.touch(self.k, w.touch)
+        distance = self.processes.distance(sensed)
         pose = w.torso_poses()
         parts = [w.joint_angles(), touch.astype(float),
                  np.minimum(distance, self.range_m)[:, None]]  # inf: nothing within range

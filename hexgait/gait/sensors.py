@@ -31,11 +31,24 @@ CURVE_V = np.array([0.30, 1.60, 2.90, 3.20, 2.25, 1.30, 0.90, 0.75, 0.60, 0.50, 
 FIT_A, FIT_B = 26.93, -1.197
 
 
+def psd_voltages(ranges_m: np.ndarray) -> np.ndarray:
+    """Noise-free output voltages for objects at `ranges_m` (inf, nan or negative: nothing
+    seen, the curve's floor)."""
+    ranges = np.asarray(ranges_m, dtype=float)
+    seen = np.isfinite(ranges) & (ranges >= 0)
+    return np.where(seen, np.interp(np.where(seen, ranges, 0.0) * 100.0, CURVE_CM, CURVE_V),
+                    CURVE_V[-1])
+
+
 def psd_voltage(range_m: float) -> float:
     """Noise-free output voltage for an object at `range_m` (inf or nan: nothing seen)."""
-    if not np.isfinite(range_m) or range_m < 0:
-        return float(CURVE_V[-1])
-    return float(np.interp(range_m * 100.0, CURVE_CM, CURVE_V))
+    return float(psd_voltages(np.array([range_m], dtype=float))[0])
+
+
+def adc_values(volts: np.ndarray, vref: float = 5.0) -> np.ndarray:
+    """The 10-bit ADC values of output voltages (rounded half to even, clipped to 0-1023)."""
+    return np.clip(np.rint(np.asarray(volts, dtype=float) / vref * 1023.0), 0, 1023
+                   ).astype(np.int64)
 
 
 def psd_distance_from_adc(adc: int, vref: float = 5.0, window_m: tuple[float, float] = (0.10,
@@ -51,75 +64,142 @@ def psd_distance_from_adc(adc: int, vref: float = 5.0, window_m: tuple[float, fl
     return max(distance, near)
 
 
+def adc_distance_table(vref: float, window_m: tuple[float, float]) -> np.ndarray:
+    """(1024,) the distance `psd_distance_from_adc` computes from each ADC value: how a batch
+    of sensors converts readings, one lookup each."""
+    return np.array([psd_distance_from_adc(a, vref, window_m) for a in range(1024)])
+
+
 @dataclass
 class NearestHold:
     """The nearest finite distance of the last `hold_s` seconds (0: no hold). The single
     narrow beam loses an obstacle at its edge while the body is still in line with it; the
-    robot's software holds the nearest recent reading (simulation and hardware alike)."""
+    robot's software holds the nearest recent reading (simulation and hardware alike).
+    Call it with one distance or with an array of them (a batch of robots read at the same
+    times): it holds each element separately."""
 
     hold_s: float = 0.0
-    _recent: list[tuple[float, float]] = field(default_factory=list, repr=False)
+    _recent: list[tuple[float, np.ndarray]] = field(default_factory=list, repr=False)
 
-    def __call__(self, t: float, distance: float) -> float:
+    def __call__(self, t: float, distance):
         if self.hold_s <= 0:
             return distance
-        self._recent = [(tr, d) for tr, d in self._recent if t - tr < self.hold_s]
-        if np.isfinite(distance):
-            self._recent.append((t, distance))
-        return min((d for _, d in self._recent), default=distance)
+        d = np.asarray(distance, dtype=float)
+        self._recent = [(tr, v) for tr, v in self._recent if t - tr < self.hold_s]
+        # a lost reading (inf) holds nothing: it is never the nearest while a finite one is
+        self._recent.append((t, np.where(np.isfinite(d), d, np.inf)))
+        held = np.minimum.reduce([v for _, v in self._recent])
+        return float(held) if d.ndim == 0 else held
+
+
+class PrefetchedDraws:
+    """One draw a call from each of B generators, taken from them `block` at a time: the
+    same numbers, in the same order, as a call to each generator every time (numpy's
+    generators give an array of draws exactly as the same number of single draws), at one
+    Python call per generator per `block` calls instead of one per call. The generators
+    must serve nothing else. `kind`: the Generator method, "standard_normal" or "random"."""
+
+    def __init__(self, rngs: list[np.random.Generator], kind: str, block: int = 64):
+        if kind not in ("standard_normal", "random"):
+            raise ValueError(f"PrefetchedDraws: kind must be standard_normal or random, "
+                             f"got {kind!r}")
+        self.rngs = list(rngs)
+        self.kind = kind
+        self.block = block
+        self._buffer = np.zeros((len(self.rngs), 0))
+        self._next = 0
+
+    def __call__(self) -> np.ndarray:
+        """(B,) the next draw of every generator."""
+        if self._next == self._buffer.shape[1]:
+            self._buffer = (np.array([getattr(r, self.kind)(self.block) for r in self.rngs])
+                            .reshape(len(self.rngs), self.block))
+            self._next = 0
+        self._next += 1
+        return self._buffer[:, self._next - 1]
 
 
 @dataclass
-class DistanceSensor:
-    """GP2Y0A21YK as the robot sees it. Call `read(t, range_m, rng)` at any rate; the sensor
-    takes a new measurement every `period_s` and holds it in between."""
+class DistanceSensors:
+    """B GP2Y0A21YK sensors as their robots see them, read at the same times (a batch in
+    lockstep). Each takes a new measurement every `period_s` and holds it in between; the
+    noise of a measurement is `noise_v` x the next draw `noise()` gives (B,), so each robot's
+    noise comes from its own stream."""
 
+    nsim: int
     noise_v: float = 0.02
     period_s: float = 0.038
     vref: float = 5.0
     window_m: tuple[float, float] = (0.10, 0.80)
     hold_s: float = 0.0
     _hold: NearestHold = field(init=False, repr=False)
+    _distances: np.ndarray = field(init=False, repr=False)
     _next_sample_t: float = field(default=0.0, repr=False)
-    _volts: float = field(default=0.0, repr=False)
-    _have: bool = field(default=False, repr=False)
+    _volts: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         self._hold = NearestHold(self.hold_s)
+        self._distances = adc_distance_table(self.vref, tuple(self.window_m))
+
+    def measure_volts(self, ranges_m: np.ndarray, noise: np.ndarray) -> np.ndarray:
+        """One measurement each: the sensors' output voltages, with their noise."""
+        return psd_voltages(ranges_m) + self.noise_v * noise
+
+    def read_volts(self, t: float, ranges_m: np.ndarray, noise) -> np.ndarray:
+        """(B,) the output voltages at time t (the board's ADC pin; the firmware-in-the-loop
+        board puts it there). `noise()`: the next noise draw of each sensor, (B,)."""
+        # A measurement is due at every multiple of the period; between them the output holds.
+        if self._volts is None or t >= self._next_sample_t:
+            self._volts = self.measure_volts(ranges_m, noise())
+            periods = np.floor(t / self.period_s) + 1
+            self._next_sample_t = float(periods * self.period_s)
+        return self._volts.copy()
+
+    def read_adc(self, t: float, ranges_m: np.ndarray, noise) -> np.ndarray:
+        return adc_values(self.read_volts(t, ranges_m, noise), self.vref)
+
+    def read(self, t: float, ranges_m: np.ndarray, noise) -> np.ndarray:
+        """(B,) the distances (m) the robots compute at time t; inf beyond the window. With
+        `hold_s` > 0 each reports the nearest reading of its last `hold_s` seconds: the
+        single narrow ray loses an obstacle as soon as it passes the obstacle's edge, while
+        the robot's body is still in line with it."""
+        return self._hold(t, self._distances[self.read_adc(t, ranges_m, noise)])
+
+
+class DistanceSensor:
+    """One GP2Y0A21YK (a batch of one `DistanceSensors`), its noise drawn from the generator
+    passed to each call. Call `read(t, range_m, rng)` at any rate; the sensor takes a new
+    measurement every `period_s` and holds it in between."""
+
+    def __init__(self, noise_v: float = 0.02, period_s: float = 0.038, vref: float = 5.0,
+                 window_m: tuple[float, float] = (0.10, 0.80), hold_s: float = 0.0):
+        self.sensors = DistanceSensors(1, noise_v, period_s, vref, tuple(window_m), hold_s)
+
+    @staticmethod
+    def _noise(rng: np.random.Generator):
+        return lambda: np.array([rng.standard_normal()])
 
     def measure_volts(self, range_m: float, rng: np.random.Generator) -> float:
         """One measurement: the sensor's output voltage, with its noise."""
-        return psd_voltage(range_m) + self.noise_v * rng.standard_normal()
+        return float(self.sensors.measure_volts(np.array([range_m]), self._noise(rng)())[0])
 
     def adc_of(self, volts: float) -> int:
         """The 10-bit ADC value of an output voltage (rounded, clipped to 0-1023)."""
-        return int(np.clip(round(volts / self.vref * 1023.0), 0, 1023))
+        return int(adc_values(np.array([volts]), self.sensors.vref)[0])
 
     def measure(self, range_m: float, rng: np.random.Generator) -> int:
         return self.adc_of(self.measure_volts(range_m, rng))
 
     def read_volts(self, t: float, range_m: float, rng: np.random.Generator) -> float:
-        """The output voltage at time t (the board's ADC pin; the firmware-in-the-loop
-        board puts it there)."""
-        # A measurement is due at every multiple of the period; between them the output holds.
-        if not self._have or t >= self._next_sample_t:
-            self._volts = self.measure_volts(range_m, rng)
-            self._have = True
-            periods = np.floor(t / self.period_s) + 1
-            self._next_sample_t = float(periods * self.period_s)
-        return self._volts
+        return float(self.sensors.read_volts(t, np.array([range_m]), self._noise(rng))[0])
 
     def read_adc(self, t: float, range_m: float, rng: np.random.Generator) -> int:
-        return self.adc_of(self.read_volts(t, range_m, rng))
+        return int(self.sensors.read_adc(t, np.array([range_m]), self._noise(rng))[0])
 
     def read(self, t: float, range_m: float, rng: np.random.Generator) -> float:
-        """Distance (m) the robot computes at time t; inf when beyond the window. With
-        `hold_s` > 0 it reports the nearest reading of the last `hold_s` seconds: the single
-        narrow ray loses an obstacle as soon as it passes the obstacle's edge, while the
-        robot's body is still in line with it."""
-        distance = psd_distance_from_adc(self.read_adc(t, range_m, rng), self.vref,
-                                         self.window_m)
-        return self._hold(t, distance)
+        """Distance (m) the robot computes at time t; inf when beyond the window (see
+        `DistanceSensors.read`)."""
+        return float(self.sensors.read(t, np.array([range_m]), self._noise(rng))[0])
 
 
 @dataclass
@@ -247,68 +327,134 @@ class SensorFaults:
         return FaultProcess(self, rng)
 
 
+_MODEL_CODES = {name: code for code, name in enumerate(FAULT_MODELS)}
+
+
+class FaultProcesses:
+    """The sensor faults of B episodes as they unfold, each with its own `SensorFaults` and
+    fault stream, for the whole batch at once: each episode's model phase and stuck state
+    are arrays over the batch, and the arithmetic (which recalls are faulty, the flips, the
+    stuck holds, the distance faults) is vectorised. An episode draws exactly what it would
+    alone: leg draws (and the `random` model's coin) come from its stream itself, one
+    `Generator` call per faulty episode, since numpy cannot draw a choice for many
+    generators at once; the phase and the distance faults from child streams of it, so they
+    shift no leg draw (and `periodic` with n = 1 draws exactly as before phases existed).
+    The distance faults' child stream serves nothing else, so its draws are taken a block
+    at a time (`PrefetchedDraws`)."""
+
+    def __init__(self, faults: list[SensorFaults], rngs: list[np.random.Generator]) -> None:
+        if len(faults) != len(rngs):
+            raise ValueError(f"FaultProcesses: {len(faults)} fault specs for {len(rngs)} "
+                             "streams")
+        self.faults = list(faults)
+        self.rngs = list(rngs)
+        nsim, nlegs = len(faults), len(LEGS)
+        touch = [f.touch for f in faults]
+        self.reversed = np.array([t.reversed for t in touch], dtype=int)
+        self.interval = np.array([t.interval_steps for t in touch], dtype=int)
+        self.model = np.array([_MODEL_CODES[t.model] for t in touch], dtype=int)
+        self.fixed = np.zeros((nsim, nlegs), dtype=bool)
+        self.has_fixed = np.array([t.legs is not None for t in touch], dtype=bool)
+        self.phase = np.zeros(nsim, dtype=int)
+        distance_rngs = []
+        for i, (f, rng) in enumerate(zip(faults, rngs, strict=True)):
+            phase_rng, distance_rng = rng.spawn(2)
+            distance_rngs.append(distance_rng)
+            t = f.touch
+            n = t.interval_steps
+            if t.model != "random" and n > 1:
+                self.phase[i] = int(phase_rng.integers(n))
+            if t.legs is not None:
+                self.fixed[i, [LEGS.index(g) for g in t.legs]] = True
+        self.distance_rngs = distance_rngs
+        # stuck: whether each episode's sensors are stuck now, which ones, at what readings
+        self.stuck = np.zeros(nsim, dtype=bool)
+        self.stuck_mask = np.zeros((nsim, nlegs), dtype=bool)
+        self.stuck_held = np.zeros((nsim, nlegs), dtype=bool)
+        self.last = np.zeros((nsim, nlegs), dtype=bool)  # the previous recall's true states
+        self.has_last = np.zeros(nsim, dtype=bool)
+        d = [f.distance for f in faults]
+        self.dropout = np.array([x.dropout_rate for x in d])
+        self.spurious = np.array([x.spurious_rate for x in d])
+        self.spurious_m = np.array([x.spurious_m for x in d])
+        self.distance_ids = np.flatnonzero([x.active for x in d])
+        self._distance_draws = PrefetchedDraws([distance_rngs[i] for i in self.distance_ids],
+                                               "random")
+
+    def _legs(self, i: int) -> np.ndarray:
+        """Episode i's faulty legs now: its fixed ones, or a draw from its stream."""
+        if self.has_fixed[i]:
+            return self.fixed[i].copy()
+        mask = np.zeros(len(LEGS), dtype=bool)
+        mask[self.rngs[i].choice(len(LEGS), size=int(self.reversed[i]), replace=False)] = True
+        return mask
+
+    def _faulty(self, step: int, hit: np.ndarray) -> np.ndarray:
+        """(B,) which of the episodes `hit` (those with faults) are faulty at recall `step`."""
+        n, k = self.interval, step + self.phase
+        model = self.model
+        faulty = np.where(model == _MODEL_CODES["periodic"], k % n == 0, (k // n) % 2 == 0)
+        random = hit & (model == _MODEL_CODES["random"])
+        faulty[random] = n[random] == 1
+        for i in np.flatnonzero(random & (n > 1)):
+            faulty[i] = bool(self.rngs[i].random() < 1.0 / n[i])
+        return faulty & hit
+
+    def touch(self, step: int, touch: np.ndarray) -> np.ndarray:
+        """(B, 6) the touch states (L1..R3) the memory sees at recall `step` (0-based), from
+        the true ones `touch` (B, 6)."""
+        touch = np.asarray(touch, dtype=bool)
+        seen = touch.copy()
+        hit = self.reversed > 0
+        if not hit.any():
+            return seen
+        faulty = self._faulty(step, hit)
+        stuck_model = self.model == _MODEL_CODES["stuck"]
+        for i in np.flatnonzero(faulty & ~stuck_model):
+            seen[i] ^= self._legs(i)
+        stuck = hit & stuck_model
+        if stuck.any():
+            last, had_last = self.last.copy(), self.has_last.copy()
+            self.last[stuck] = touch[stuck]
+            self.has_last[stuck] = True
+            self.stuck[stuck & ~faulty] = False
+            for i in np.flatnonzero(stuck & faulty & ~self.stuck):
+                self.stuck_mask[i] = self._legs(i)
+                self.stuck_held[i] = last[i] if had_last[i] else touch[i]
+                self.stuck[i] = True
+            held = stuck & faulty
+            seen[held] = np.where(self.stuck_mask[held], self.stuck_held[held], touch[held])
+        return seen
+
+    def distance(self, distance_m: np.ndarray) -> np.ndarray:
+        """(B,) the distances (m) the memory sees, from the sensed ones."""
+        seen = np.array(distance_m, dtype=float)
+        ids = self.distance_ids
+        if ids.size == 0:
+            return seen
+        u = self._distance_draws()
+        dropout, spurious = self.dropout[ids], self.spurious[ids]
+        seen[ids] = np.where(u < dropout, np.inf,
+                             np.where(u < dropout + spurious, self.spurious_m[ids], seen[ids]))
+        return seen
+
+
 class FaultProcess:
-    """The sensor faults of one episode as they unfold: the model's phase and stuck state, and
-    the episode's fault stream. Leg draws come from the stream itself (so `periodic` with
-    n = 1 draws exactly as before phases existed); the phase and the distance faults from
-    child streams of it, so they shift no leg draw."""
+    """The sensor faults of one episode as they unfold (a batch of one `FaultProcesses`)."""
 
     def __init__(self, faults: SensorFaults, rng: np.random.Generator) -> None:
         self.faults = faults
         self.rng = rng
-        phase_rng, self.distance_rng = rng.spawn(2)
-        touch = faults.touch
-        n = touch.interval_steps
-        self.phase = int(phase_rng.integers(n)) if touch.model != "random" and n > 1 else 0
-        self._fixed = (None if touch.legs is None
-                       else np.isin(np.arange(len(LEGS)), [LEGS.index(g) for g in touch.legs]))
-        self._stuck: tuple[np.ndarray, np.ndarray] | None = None  # (mask, held readings)
-        self._last: np.ndarray | None = None  # the previous recall's true touch states
+        self.batch = FaultProcesses([faults], [rng])
 
-    def _faulty(self, step: int) -> bool:
-        touch = self.faults.touch
-        n, k = touch.interval_steps, step + self.phase
-        if touch.model == "periodic":
-            return k % n == 0
-        if touch.model == "random":
-            return n == 1 or bool(self.rng.random() < 1.0 / n)
-        return (k // n) % 2 == 0  # burst, stuck: n on, n off
-
-    def _legs(self) -> np.ndarray:
-        if self._fixed is not None:
-            return self._fixed.copy()
-        mask = np.zeros(len(LEGS), dtype=bool)
-        mask[self.rng.choice(len(LEGS), size=self.faults.touch.reversed, replace=False)] = True
-        return mask
+    @property
+    def phase(self) -> int:
+        return int(self.batch.phase[0])
 
     def touch(self, step: int, touch: np.ndarray) -> np.ndarray:
         """The touch states (L1..R3) the memory sees at recall `step` (0-based)."""
-        touch = np.asarray(touch, dtype=bool)
-        faults = self.faults.touch
-        if faults.reversed == 0:
-            return touch.copy()
-        faulty = self._faulty(step)
-        if faults.model == "stuck":
-            last, self._last = self._last, touch.copy()
-            if not faulty:
-                self._stuck = None
-                return touch.copy()
-            if self._stuck is None:
-                mask = self._legs()
-                self._stuck = (mask, (touch if last is None else last)[mask].copy())
-            seen = touch.copy()
-            seen[self._stuck[0]] = self._stuck[1]
-            return seen
-        return np.logical_xor(touch, self._legs()) if faulty else touch.copy()
+        return self.batch.touch(step, np.asarray(touch, dtype=bool)[None])[0]
 
     def distance(self, distance_m: float) -> float:
         """The distance (m) the memory sees."""
-        d = self.faults.distance
-        if not d.active:
-            return distance_m
-        u = float(self.distance_rng.random())
-        if u < d.dropout_rate:
-            return float("inf")
-        if u < d.dropout_rate + d.spurious_rate:
-            return d.spurious_m
-        return distance_m
+        return float(self.batch.distance(np.array([distance_m], dtype=float))[0])

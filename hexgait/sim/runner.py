@@ -12,15 +12,14 @@ from contextvars import ContextVar
 from dataclasses import dataclass, field
 
 import mujoco
-import mujoco.batch
 import numpy as np
 
 from hexgait.config import ExperimentConfig
 from hexgait.gait.baselines import build_controller
 from hexgait.gait.controller import GaitController
-from hexgait.gait.sensors import FaultProcess, SensorFaults
-from hexgait.names import LEGS
+from hexgait.gait.sensors import FaultProcesses, SensorFaults
 from hexgait.sim.model import build_model, model_sha256
+from hexgait.sim.physics import BackendFactory
 from hexgait.sim.world import BatchWorld, EpisodeSpec
 
 #: Told after each lockstep step of a batch run in this context the episodes that step was
@@ -55,16 +54,21 @@ class BatchRun:
     steps: list[StepBatch] = field(default_factory=list)
 
 
+def episode_faults(world: BatchWorld) -> FaultProcesses:
+    """The fault processes of the world's episodes, each drawing from its own fault stream
+    (as `hexgait.gait.controller.run_loop` does for one)."""
+    return FaultProcesses([SensorFaults.of(e.faults) for e in world.episodes], world.fault_rng)
+
+
 def control_step_batch(world: BatchWorld, memory: GaitController, step: int,
-                       faults: Sequence[FaultProcess]) -> StepBatch:
+                       faults: FaultProcesses) -> StepBatch:
     """`hexgait.gait.controller.control_step` for every episode at once: sense, fault,
-    complete, command. `faults`: each episode's fault process."""
+    complete, command. `faults`: the episodes' fault processes."""
     ids = np.flatnonzero(world.active)
     sensed = world.sense_distance()
-    touch = np.array([f.touch(step, t) for f, t in zip(faults, world.touch, strict=True)]
-                     ).reshape(world.nsim, len(LEGS))
+    touch = faults.touch(step, world.touch)
     reversed_mask = np.logical_xor(touch, world.touch)
-    distance = np.array([f.distance(float(d)) for f, d in zip(faults, sensed, strict=True)])
+    distance = faults.distance(sensed)
     done = memory.complete_batch(world.joint_angles(), touch, distance)
     world.command(done.command(memory.codec)[ids], ids)
     return StepBatch(step, world.time, world.torso_poses(), done.nearest, done.similarity,
@@ -76,14 +80,16 @@ def run_episodes(config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
                  memory: GaitController | None = None, *,
                  steps: int | None = None, nthread: int | None = None,
                  on_step: Callable[[StepBatch], None] | None = None,
-                 model: mujoco.MjModel | None = None, keep_motion: bool = False) -> BatchRun:
+                 model: mujoco.MjModel | None = None, keep_motion: bool = False,
+                 backend: BackendFactory | None = None) -> BatchRun:
     """The paper's closed loop for every episode, in lockstep (`keep_motion`: the world
-    keeps each episode's full state at the path samples, `BatchWorld.motion_arrays`)."""
+    keeps each episode's full state at the path samples, `BatchWorld.motion_arrays`;
+    `backend`: the physics, `mujoco.batch` by default, `hexgait.sim.physics`)."""
     memory = memory or build_controller(config)
-    world = BatchWorld(config, episodes, nthread=nthread, model=model, keep_motion=keep_motion)
+    world = BatchWorld(config, episodes, nthread=nthread, model=model, keep_motion=keep_motion,
+                       backend=backend)
     run = BatchRun(world)
-    faults = [SensorFaults.of(e.faults).start(rng)
-              for e, rng in zip(world.episodes, world.fault_rng, strict=True)]
+    faults = episode_faults(world)
     memory.reset(world.nsim)
     total = steps if steps is not None else config.simulation.recall_steps
     listener = STEP_LISTENER.get()

@@ -1,10 +1,12 @@
-"""Many episodes of one world advancing in lockstep on `mujoco.batch.Batch`.
+"""Many episodes of one world advancing in lockstep on a batch physics backend.
 
 `BatchWorld` is the physics layer for B simulations at once: readouts by name, each a (B, ...)
 array; servos that follow their targets at the configured speed, in chunks of
 `simulation.control_substeps` physics steps; touch switches, collision and clearance checks
-between chunks. `run_episodes` runs the paper's closed loop for all of them with one batched
-encode, recall and decode per step. A single simulated robot (`hexgait.sim.SimRobot`) is a
+between chunks (numba kernels over the batch, `hexgait.sim.chunk_kernels`). It talks to
+physics through `hexgait.sim.physics.PhysicsBackend`, `mujoco.batch` unless told otherwise.
+`run_episodes` runs the paper's closed loop for all of them with one batched encode, recall
+and decode per step. A single simulated robot (`hexgait.sim.SimRobot`) is a
 world of one: both paths do the same arithmetic, so an episode gives the same numbers run
 alone or in a batch of any size, on any thread count (tests/test_batch.py)."""
 
@@ -16,13 +18,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import mujoco
-import mujoco.batch
 import numpy as np
 
 from hexgait.config import ExperimentConfig, RandomizationConfig
 from hexgait.gait.patterns import PatternCodec, start_joint_angles
 from hexgait.gait.sensors import (
-    DistanceSensor,
+    DistanceSensors,
+    PrefetchedDraws,
     SensorFaults,
     Stream,
     TouchFaults,
@@ -31,16 +33,18 @@ from hexgait.gait.sensors import (
 )
 from hexgait.names import DISTANCE_SENSOR, JOINTS, LEGS, ORIENTATION_SENSOR
 from hexgait.reading import THREADS_ENV, thread_limit  # noqa: F401 (THREADS_ENV: re-exported)
+from hexgait.sim.chunk_kernels import after_chunk, check_chunk_arrays, slew_toward
 from hexgait.sim.model import OBSTACLE_PREFIX, TERRAIN_GROUP, build_model
+from hexgait.sim.physics import BackendFactory, mujoco_batch
 from hexgait.sim.randomization import EpisodeVariation
 from hexgait.sim.worlds import world_obstacles
 
 POSITION_SENSOR = "torso_position"
 TORSO_POSE_COLUMNS = ("x", "y", "z", "yaw", "tilt")
-_INSTABILITY_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
-                                          mujoco.mjtWarning.mjWARN_BADQVEL,
-                                          mujoco.mjtWarning.mjWARN_BADQACC,
-                                          mujoco.mjtWarning.mjWARN_BADCTRL)]
+_INSTABILITY_WARNINGS = np.array([int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
+                                                   mujoco.mjtWarning.mjWARN_BADQVEL,
+                                                   mujoco.mjtWarning.mjWARN_BADQACC,
+                                                   mujoco.mjtWarning.mjWARN_BADCTRL)])
 
 
 #: The most threads the batch physics may use in this process, when set to a positive
@@ -83,7 +87,7 @@ class BatchWorld:
 
     def __init__(self, config: ExperimentConfig, episodes: Sequence[EpisodeSpec],
                  nthread: int | None = None, model: mujoco.MjModel | None = None,
-                 keep_motion: bool = False):
+                 keep_motion: bool = False, backend: BackendFactory | None = None):
         self.episodes = list(episodes)
         self.nsim = len(self.episodes)
         if self.nsim == 0:
@@ -92,8 +96,7 @@ class BatchWorld:
         self.model = m
         # the cap holds for explicit thread counts too (a config's experiments.threads)
         self.nthread = min(nthread or default_threads(), thread_limit() or 1 << 30)
-        self.batch = mujoco.batch.Batch(m, self.nsim, min(self.nthread, self.nsim),
-                                        persistent=True)
+        self.physics = (backend or mujoco_batch)(m, self.nsim, self.nthread)
         actuators = [m.actuator(i).name for i in range(m.nu)]
         if actuators != list(JOINTS):
             raise ValueError(f"model actuators {actuators} do not follow names.JOINTS")
@@ -127,22 +130,27 @@ class BatchWorld:
         self.fall_tilt = math.radians(sim.fall_tilt_deg)
         s = config.sensors
         thresholds = np.array([v.touch_threshold_factor for v in self.variations])
-        self.touch_switch = TouchSwitch(s.touch.on_n * thresholds, s.touch.off_n * thresholds,
-                                        np.zeros((self.nsim, len(LEGS)), dtype=bool))
-        self.distance = [DistanceSensor(s.distance.noise_v, s.distance.period_s,
+        # the touch switches' thresholds (B, 6); TouchSwitch checks the hysteresis is one
+        switch = TouchSwitch(s.touch.on_n * thresholds, s.touch.off_n * thresholds)
+        self.touch_on_n = np.ascontiguousarray(switch.on_n, dtype=float)
+        self.touch_off_n = np.ascontiguousarray(switch.off_n, dtype=float)
+        self.distance = DistanceSensors(self.nsim, s.distance.noise_v, s.distance.period_s,
                                         window_m=tuple(s.distance.window_m),
-                                        hold_s=s.distance.hold_s) for _ in self.episodes]
-        # one stream for sensor noise, one for faults, per episode
-        self.noise_rng = [episode_rng(e.seed, Stream.NOISE) for e in self.episodes]
+                                        hold_s=s.distance.hold_s)
+        # one stream for sensor noise, one for faults, per episode; the noise stream serves
+        # the distance sensor alone, so its draws can be taken a block at a time
+        self.distance_noise = PrefetchedDraws(
+            [episode_rng(e.seed, Stream.NOISE) for e in self.episodes], "standard_normal")
         self.fault_rng = [episode_rng(e.seed, Stream.FAULT) for e in self.episodes]
 
-        self.qpos = self.batch.bind("qpos")
-        self.ctrl = self.batch.bind("ctrl")
-        self.sensordata = self.batch.bind("sensordata")
-        self.geom_xpos = self.batch.bind("geom_xpos")
+        physics = self.physics
+        self.qpos = physics.qpos
+        self.ctrl = physics.ctrl
+        self.sensordata = physics.sensordata
+        self.geom_xpos = physics.geom_xpos
         # mechanical power of the servos, for the cost of transport (`work_j`)
-        self.actuator_force = self.batch.bind("actuator_force")
-        self.actuator_velocity = self.batch.bind("actuator_velocity")
+        self.actuator_force = physics.actuator_force
+        self.actuator_velocity = physics.actuator_velocity
         #: kg: the robot's mass (everything under the torso), for the cost of transport
         self.robot_mass = float(m.body_subtreemass[torso])
         self.gravity = float(np.linalg.norm(m.opt.gravity))
@@ -158,14 +166,14 @@ class BatchWorld:
         self.touch = np.zeros((self.nsim, len(LEGS)), dtype=bool)
         self.physics_steps = 0
         self.chunks = 0
-        self.paths: list[list[tuple[float, float, float, float]]] = [[] for _ in self.episodes]
+        self.paths = PathLog(self.nsim)
         #: with keep_motion, per episode at each path sample: the time, the full qpos, the
         #: touch switches and the servo targets (replay and video); batches keep only paths
         self.motion: list[list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]] | None = (
             [[] for _ in self.episodes] if keep_motion else None)
 
         # start: keyframe, then position, heading, joint angles, drop height
-        self.batch.reset(keyframe=m.keyframe("home").id, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        physics.reset(m.keyframe("home").id)
         default_angles = start_joint_angles(config.start.pose, config.gaits,
                                             PatternCodec.from_layout(config.layout))
         if any(e.randomize for e in self.episodes):
@@ -183,7 +191,14 @@ class BatchWorld:
             self._spawn_above_ground(m)
         self.target = self.qpos[:, self.joint_qpos].copy()
         self.ctrl[:] = self.target
-        self.batch.forward()
+        self._all_ids = np.arange(self.nsim)
+        self._chunk_s = self.substeps * self.dt
+        check_chunk_arrays(self.nsim, m.nu, ctrl=self.ctrl, target=self.target,
+                           max_delta=self.max_delta, qpos=self.qpos, warning=physics.warning,
+                           sensordata=self.sensordata, actuator_force=self.actuator_force,
+                           actuator_velocity=self.actuator_velocity,
+                           touch_on_n=self.touch_on_n, touch_off_n=self.touch_off_n)
+        physics.forward()
         self.t0 = config.simulation.settle_s  # the run's clock starts after settling
         self._update_touch()
         self._sample_path()
@@ -195,7 +210,7 @@ class BatchWorld:
         down at each foot's centre and 8 points of its rim, on the terrain's geoms only), so
         that it starts as it would on a flat floor at that height and no foot starts inside
         the ground. The flat floor skips this: its robot starts exactly where it always has."""
-        self.batch.forward()
+        self.physics.forward()
         static = mujoco.MjData(m)
         mujoco.mj_kinematics(m, static)
         feet = np.array([m.geom(f"{leg}_foot").id for leg in LEGS])
@@ -221,9 +236,9 @@ class BatchWorld:
     def _vary_model(self, m: mujoco.MjModel) -> None:
         """Per-simulation servo gains (the position loop's kp: gain and bias together) and
         the feet's sliding friction (the feet's friction wins over the floor's)."""
-        gain = self.batch.expand("actuator_gainprm")
-        bias = self.batch.expand("actuator_biasprm")
-        friction = self.batch.expand("geom_friction")
+        gain = self.physics.model_field("actuator_gainprm")
+        bias = self.physics.model_field("actuator_biasprm")
+        friction = self.physics.model_field("geom_friction")
         feet = np.array([m.geom(f"{leg}_foot").id for leg in LEGS])
         for i, v in enumerate(self.variations):
             gain[i, :, 0] *= v.servo_gain_factor
@@ -274,10 +289,16 @@ class BatchWorld:
     # -- the robot's side -------------------------------------------------------------------------
     def sense_distance(self) -> np.ndarray:
         """(B,) the distance each robot computes now (its sensor's model and its own noise)."""
-        ranges = self.range_ahead()
-        t = self.time
-        return np.array([sensor.read(t, r, rng) for sensor, r, rng
-                         in zip(self.distance, ranges, self.noise_rng, strict=True)])
+        return self.distance.read(self.time, self.range_ahead(), self.distance_noise)
+
+    def distance_adc(self) -> np.ndarray:
+        """(B,) the distance sensors' 10-bit readings now (the same model, noise stream and
+        38 ms update as `sense_distance`, before the robot's conversion to metres)."""
+        return self.distance.read_adc(self.time, self.range_ahead(), self.distance_noise)
+
+    def distance_volts(self) -> np.ndarray:
+        """(B,) the distance sensors' output voltages now (before the ADC)."""
+        return self.distance.read_volts(self.time, self.range_ahead(), self.distance_noise)
 
     def command(self, targets: np.ndarray, ids: np.ndarray | None = None) -> None:
         """New joint targets (B, 12) rad, nan: hold; clamped to the joint limits."""
@@ -293,32 +314,24 @@ class BatchWorld:
     def _chunk(self) -> None:
         if self.active.all():
             ids = None  # the common case: no index arrays
-            self.ctrl += np.clip(self.target - self.ctrl, -self.max_delta, self.max_delta)
+            slew_toward(self.ctrl, self.target, self.max_delta, self._all_ids)
         else:
             ids = np.flatnonzero(self.active)
             if ids.size == 0:
                 return
-            self.ctrl[ids] += np.clip(self.target[ids] - self.ctrl[ids], -self.max_delta[ids],
-                                      self.max_delta[ids])
-        try:
-            self.batch.step(ids=ids, nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
-        except mujoco.batch.SimulationError as exc:
-            self._mark_unstable(np.asarray(exc.ids))
+            slew_toward(self.ctrl, self.target, self.max_delta, ids)
+        raised = self.physics.step(self.substeps, ids)
+        if raised.size:
+            self._mark_unstable(raised)
         self.physics_steps += self.substeps
         self.chunks += 1
         # MuJoCo resets a simulation whose state blows up and counts a warning: such an
-        # episode is over, recorded as unstable
-        blown = (self.batch.warning[:, _INSTABILITY_WARNINGS, 1] > 0).any(axis=1)
-        bad = (blown | ~np.isfinite(self.qpos).all(axis=1)) & self.active
-        if bad.any():
-            self._mark_unstable(np.flatnonzero(bad))
-        # after the check: an episode that just blew up adds no (meaningless) work
-        power = np.abs(self.actuator_force * self.actuator_velocity).sum(axis=1)
-        self.work_j += np.where(self.active, power, 0.0) * (self.substeps * self.dt)
-        self._update_touch()
-        if self.obstacle_touch_adr.size:
-            hit = (self.sensordata[:, self.obstacle_touch_adr] > 0).any(axis=1)
-            self.collided |= hit & self.active
+        # episode is over, recorded as unstable; one that just blew up adds no work
+        after_chunk(self.active, self.unstable, self.qpos, self.physics.warning,
+                    _INSTABILITY_WARNINGS, self.actuator_force, self.actuator_velocity,
+                    self._chunk_s, self.work_j, self.sensordata, self.touch_adr,
+                    self.touch_on_n, self.touch_off_n, self.touch, self.obstacle_touch_adr,
+                    self.collided)
         if self.chunks % self.path_every == 0:
             self._sample_path()
 
@@ -327,15 +340,17 @@ class BatchWorld:
         self.active[ids] = False
 
     def _update_touch(self) -> None:
-        self.touch = self.touch_switch.update(self.foot_forces())
+        forces = self.foot_forces()
+        self.touch[:] = np.where(forces > self.touch_on_n, True,
+                                 np.where(forces < self.touch_off_n, False, self.touch))
 
     def _sample_path(self) -> None:
         pose = self.torso_poses()
         t = self.time
         clearance = self.clearance()
-        for i in np.flatnonzero(self.active):
-            self.paths[i].append((t, pose[i, 0], pose[i, 1], pose[i, 3]))
-            if self.motion is not None:
+        self.paths.append(t, pose[:, [0, 1, 3]], self.active)
+        if self.motion is not None:
+            for i in np.flatnonzero(self.active):
                 self.motion[i].append((t, self.qpos[i].copy(), self.touch[i].copy(),
                                        self.target[i].copy()))
         self.fell |= (pose[:, 4] > self.fall_tilt) & self.active
@@ -343,7 +358,9 @@ class BatchWorld:
                                       self.min_clearance)
 
     def path(self, i: int) -> np.ndarray:
-        return np.array(self.paths[i], dtype=float).reshape(-1, 4)
+        """(n, 4) episode i's torso path: t (s), x, y (m), yaw (rad) at each sample it was
+        active for."""
+        return self.paths.episode(i)
 
     def motion_arrays(self, i: int) -> dict[str, np.ndarray] | None:
         """Episode i's motion at the path samples (`keep_motion`): `t` (n,), `qpos` (n, nq),
@@ -359,3 +376,35 @@ class BatchWorld:
                 "target": np.array([r[3] for r in rows], dtype=float).reshape(-1, len(JOINTS))}
 
 
+
+
+class PathLog:
+    """The torso path of every episode, sampled at the world's shared times: one (B, n, 3)
+    array (x, y, yaw) that doubles when full, so a sample costs one row write and an episode
+    holds 24 bytes a sample, whatever the batch's size. Episodes stop being sampled when
+    they stop (never to resume), so episode i's samples are the first `lengths[i]`."""
+
+    def __init__(self, nsim: int, capacity: int = 64):
+        self.times = np.zeros(capacity)
+        self.values = np.zeros((nsim, capacity, 3))
+        self.lengths = np.zeros(nsim, dtype=int)
+        self.count = 0
+
+    def append(self, t: float, values: np.ndarray, active: np.ndarray) -> None:
+        if self.count == self.times.shape[0]:
+            grown = 2 * self.count
+            self.times = np.concatenate([self.times, np.zeros(grown - self.count)])
+            self.values = np.concatenate(
+                [self.values, np.zeros((self.values.shape[0], grown - self.count, 3))], axis=1)
+        self.times[self.count] = t
+        self.values[:, self.count] = values
+        self.lengths += active
+        self.count += 1
+
+    def episode(self, i: int) -> np.ndarray:
+        n = int(self.lengths[i])
+        return np.column_stack([self.times[:n], self.values[i, :n]])
+
+    @property
+    def nbytes(self) -> int:
+        return self.times.nbytes + self.values.nbytes + self.lengths.nbytes

@@ -109,14 +109,10 @@ class SimBody:
 
     def read_sensors(self) -> tuple[int, int]:
         world = self.robot.world
-        adc = world.distance[0].read_adc(world.time, float(world.range_ahead()[0]),
-                                         world.noise_rng[0])
-        return touch_bits(world.touch[0]), int(adc)
+        return touch_bits(world.touch[0]), int(world.distance_adc()[0])
 
     def read_inputs(self) -> tuple[int, float]:
         """The touch switches and the GP2Y0A21YK's output voltage (the same sensor model,
         noise stream and 38 ms update as `read_sensors`, before the ADC)."""
         world = self.robot.world
-        volts = world.distance[0].read_volts(world.time, float(world.range_ahead()[0]),
-                                             world.noise_rng[0])
-        return touch_bits(world.touch[0]), float(volts)
+        return touch_bits(world.touch[0]), float(world.distance_volts()[0])

@@ -1,0 +1,132 @@
+"""The world's work between two physics calls, as numba kernels over the whole batch.
+
+Every control chunk (`simulation.control_substeps` physics steps) the batch world moves each
+servo's command toward its target at the servo's speed, and after the physics it checks each
+simulation for a blow-up, adds the servos' work, runs the touch switches' hysteresis and
+notes obstacle contact. Done as a dozen NumPy calls that is a fixed cost per chunk of tens
+of microseconds, which at small batches is a tenth of the physics time (docs/benchmarks.md);
+here it is one pass over preallocated arrays per side of the physics call.
+
+The kernels are pure: every array they read or write is passed in, nothing is global, and
+they do exactly the NumPy arithmetic they replace (tests/naive.py holds those NumPy
+versions; tests/test_chunk_kernels.py checks them bit for bit), so an episode's numbers do
+not depend on which is used. `check_chunk_arrays` is the plain-Python check of shapes and
+types the world runs once, when it binds its arrays."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+#: numpy sums a row of up to this many elements in one pairwise block (its PW_BLOCKSIZE);
+#: `servo_work` reproduces that order of additions, so it needs the servos to fit in one
+PAIRWISE_BLOCK = 128
+
+
+@numba.njit(cache=True)
+def slew_toward(ctrl, target, max_delta, ids):
+    """Each simulation in `ids` moves its commands `ctrl` (B, U) toward `target` by at most
+    `max_delta` (B, U) per servo, in place: `ctrl += clip(target - ctrl, -max_delta,
+    max_delta)`."""
+    for i in ids:
+        for j in range(ctrl.shape[1]):
+            step = target[i, j] - ctrl[i, j]
+            limit = max_delta[i, j]
+            if step > limit:
+                step = limit
+            elif step < -limit:
+                step = -limit
+            ctrl[i, j] += step
+
+
+@numba.njit(cache=True)
+def _pairwise_row_sum(values):
+    """numpy's sum of one short row (its pairwise order of additions, for bit-equal sums)."""
+    n = values.shape[0]
+    if n < 8:
+        total = 0.0
+        for j in range(n):
+            total += values[j]
+        return total
+    r0, r1, r2, r3 = values[0], values[1], values[2], values[3]
+    r4, r5, r6, r7 = values[4], values[5], values[6], values[7]
+    j = 8
+    while j < n - n % 8:
+        r0 += values[j]
+        r1 += values[j + 1]
+        r2 += values[j + 2]
+        r3 += values[j + 3]
+        r4 += values[j + 4]
+        r5 += values[j + 5]
+        r6 += values[j + 6]
+        r7 += values[j + 7]
+        j += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while j < n:
+        total += values[j]
+        j += 1
+    return total
+
+
+@numba.njit(cache=True)
+def after_chunk(active, unstable, qpos, warning, instability_warnings, actuator_force,
+                actuator_velocity, chunk_s, work_j, sensordata, touch_adr, touch_on_n,
+                touch_off_n, touch, obstacle_adr, collided):
+    """The checks and records after a chunk of physics, in place, in this order:
+
+    1. a still-active simulation whose instability warnings rose, or whose qpos is not
+       finite, is over: `unstable` set, `active` cleared;
+    2. each still-active simulation adds its servos' power, sum |force x velocity|, times
+       `chunk_s` to `work_j`;
+    3. every simulation's touch switches (B, 6) update from the foot forces at `touch_adr`
+       of `sensordata`: on above `touch_on_n`, off below `touch_off_n`, else unchanged;
+    4. an active simulation with a positive obstacle-touch sensor (`obstacle_adr`) has
+       `collided` set.
+
+    Returns how many simulations step 1 stopped."""
+    nsim, nu = actuator_force.shape
+    stopped = 0
+    power = np.empty(nu)
+    for i in range(nsim):
+        if active[i]:
+            blown = False
+            for w in instability_warnings:
+                if warning[i, w, 1] > 0:
+                    blown = True
+            if not blown:
+                for q in qpos[i]:
+                    if not np.isfinite(q):
+                        blown = True
+                        break
+            if blown:
+                unstable[i] = True
+                active[i] = False
+                stopped += 1
+        if active[i]:
+            for j in range(nu):
+                power[j] = abs(actuator_force[i, j] * actuator_velocity[i, j])
+            work_j[i] += _pairwise_row_sum(power) * chunk_s
+        for leg in range(touch_adr.shape[0]):
+            force = sensordata[i, touch_adr[leg]]
+            if force > touch_on_n[i, leg]:
+                touch[i, leg] = True
+            elif force < touch_off_n[i, leg]:
+                touch[i, leg] = False
+        if active[i]:
+            for a in obstacle_adr:
+                if sensordata[i, a] > 0:
+                    collided[i] = True
+                    break
+    return stopped
+
+
+def check_chunk_arrays(nsim: int, nu: int, **arrays: np.ndarray) -> None:
+    """Raise ValueError naming the array whose leading size is not the batch's, or whose
+    servo count the kernels cannot sum exactly."""
+    if nu > PAIRWISE_BLOCK:
+        raise ValueError(f"{nu} servos: the chunk kernels sum at most {PAIRWISE_BLOCK} a row")
+    for name, array in arrays.items():
+        if not isinstance(array, np.ndarray) or array.shape[:1] != (nsim,):
+            shape = getattr(array, "shape", type(array).__name__)
+            raise ValueError(f"chunk kernels: {name} has shape {shape}; its first axis must "
+                             f"be the batch's {nsim} simulations")

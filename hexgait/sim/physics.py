@@ -1,0 +1,180 @@
+"""The seam between the batch world and the physics that steps it.
+
+`BatchWorld` (hexgait.sim.world) talks to physics only through `PhysicsBackend`: B
+simulations of one model, host arrays the world reads and writes between calls, and four
+calls (reset to a keyframe, forward, step N, per-simulation model fields). `MujocoBatch`, on
+`mujoco.batch.Batch`, is the one implementation. A GPU batch (MuJoCo Warp, MJX) fits behind
+the same interface: keep device arrays, copy the host `qpos`/`ctrl` in before a call and the
+readouts out after it. `compare_backends` runs the same episodes on a candidate backend and
+on `MujocoBatch` and reports, episode for episode, how far they drift apart: the check any
+new backend must pass before its numbers are trusted (docs/physics.md).
+
+The contract, which `MujocoBatch` meets and tests/test_physics.py checks of a second
+implementation (one `mujoco.MjData` per simulation, tests/naive.py):
+
+- `qpos` (B, nq) and `ctrl` (B, nu) are the simulations' state: a write is the state at the
+  next call;
+- `sensordata`, `geom_xpos`, `actuator_force`, `actuator_velocity` are read-only readouts,
+  current after each call at the state it left (position and velocity stages);
+- `warning` (B, mjNWARNING, 2) holds MuJoCo's warning counters (number, last info): a
+  simulation whose instability counters rise has blown up;
+- `step(nstep, ids)` advances the simulations in `ids` (None: all) by `nstep` physics steps
+  and returns the ids of those that raised (they keep their state from before the call);
+- `model_field(name)` gives a model field per-simulation values, (B, ...), writable, before
+  the first step;
+- `state()` / `set_state(rows)`: the full integration state (mjSTATE_INTEGRATION) per
+  simulation, to replay or compare from the same start."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+#: The readouts every backend refreshes after each call, by MjData field name.
+READOUTS = ("sensordata", "geom_xpos", "actuator_force", "actuator_velocity")
+#: The state every backend keeps and accepts writes to between calls.
+STATE = ("qpos", "ctrl")
+#: The model fields the world varies per simulation (`randomization`).
+MODEL_FIELDS = ("actuator_gainprm", "actuator_biasprm", "geom_friction")
+
+
+@runtime_checkable
+class PhysicsBackend(Protocol):
+    """B simulations of one model (see the module's description for the contract)."""
+
+    model: mujoco.MjModel
+    qpos: np.ndarray
+    ctrl: np.ndarray
+    sensordata: np.ndarray
+    geom_xpos: np.ndarray
+    actuator_force: np.ndarray
+    actuator_velocity: np.ndarray
+    warning: np.ndarray
+
+    @property
+    def nsim(self) -> int: ...
+
+    def reset(self, keyframe: int) -> None:
+        """Every simulation to the model's keyframe, no forward stages (writes follow)."""
+
+    def forward(self) -> None:
+        """The position and velocity stages (and sensors) at the current state."""
+
+    def step(self, nstep: int, ids: np.ndarray | None = None) -> np.ndarray:
+        """`nstep` physics steps of the simulations `ids` (None: all); the ids that raised."""
+
+    def model_field(self, name: str) -> np.ndarray:
+        """(B, ...) writable per-simulation values of a model field (one of MODEL_FIELDS)."""
+
+    def state(self) -> np.ndarray:
+        """(B, nstate) a copy of every simulation's integration state."""
+
+    def set_state(self, rows: np.ndarray) -> None:
+        """Every simulation's integration state from `rows` (B, nstate)."""
+
+
+#: Makes a backend: (model, simulations, threads) -> PhysicsBackend.
+BackendFactory = Callable[[mujoco.MjModel, int, int], PhysicsBackend]
+
+
+class MujocoBatch:
+    """`PhysicsBackend` on `mujoco.batch.Batch`: the simulations stepped on a thread pool,
+    one persistent MjData each, bit-identical to a loop over one MjData per simulation."""
+
+    def __init__(self, model: mujoco.MjModel, nsim: int, nthread: int):
+        self.model = model
+        self.batch = mujoco.batch.Batch(model, nsim, min(nthread, nsim), persistent=True)
+        self.qpos = self.batch.bind("qpos")
+        self.ctrl = self.batch.bind("ctrl")
+        self.sensordata = self.batch.bind("sensordata")
+        self.geom_xpos = self.batch.bind("geom_xpos")
+        self.actuator_force = self.batch.bind("actuator_force")
+        self.actuator_velocity = self.batch.bind("actuator_velocity")
+        self.warning = self.batch.warning
+
+    @property
+    def nsim(self) -> int:
+        return self.batch.nsim
+
+    def reset(self, keyframe: int) -> None:
+        self.batch.reset(keyframe=keyframe, stage=mujoco.mjtStage.mjSTAGE_NONE)
+
+    def forward(self) -> None:
+        self.batch.forward()
+
+    def step(self, nstep: int, ids: np.ndarray | None = None) -> np.ndarray:
+        # mjSTAGE_VEL: sensors current at the new state; a persistent batch continues its
+        # next step from those stages, so this costs nothing extra
+        try:
+            self.batch.step(ids=ids, nstep=nstep, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        except mujoco.batch.SimulationError as exc:
+            return np.asarray(exc.ids, dtype=int)
+        return np.zeros(0, dtype=int)
+
+    def model_field(self, name: str) -> np.ndarray:
+        return self.batch.expand(name)
+
+    def state(self) -> np.ndarray:
+        return self.batch.state.copy()
+
+    def set_state(self, rows: np.ndarray) -> None:
+        self.batch.state[:] = rows
+
+
+def mujoco_batch(model: mujoco.MjModel, nsim: int, nthread: int) -> MujocoBatch:
+    """The default `BackendFactory`."""
+    return MujocoBatch(model, nsim, nthread)
+
+
+# -- checking a backend against mujoco.batch ------------------------------------------------------
+
+@dataclass(frozen=True)
+class EpisodeDrift:
+    """How far one episode on a candidate backend drifted from the same episode on
+    `MujocoBatch`: the largest torso-path gap (m, over the path samples both have), the
+    largest heading gap (rad), how many recalls completed a different pattern, and whether
+    both ended the same way (fell, collided, unstable and the number of path samples)."""
+
+    episode: int
+    path_m: float
+    heading_rad: float
+    pattern_steps: int
+    same_outcome: bool
+
+    def within(self, path_m: float, heading_rad: float, pattern_steps: int = 0) -> bool:
+        return (self.same_outcome and self.path_m <= path_m
+                and self.heading_rad <= heading_rad and self.pattern_steps <= pattern_steps)
+
+
+def compare_backends(config, episodes: Sequence, candidate: BackendFactory, *,
+                     steps: int | None = None, nthread: int | None = None,
+                     model: mujoco.MjModel | None = None) -> list[EpisodeDrift]:
+    """Run `episodes` (EpisodeSpec) of `config` with the closed loop on `MujocoBatch` and on
+    `candidate`, and measure each episode's drift between the two (EpisodeDrift). A CPU
+    backend doing MuJoCo's arithmetic drifts by exactly 0; a GPU one (float32, another
+    solver) by what its `within` tolerances must then be argued for."""
+    from hexgait.sim.model import build_model
+    from hexgait.sim.runner import run_episodes
+
+    model = model if model is not None else build_model(config)
+    runs = [run_episodes(config, episodes, steps=steps, nthread=nthread, model=model,
+                         backend=backend) for backend in (mujoco_batch, candidate)]
+    reference, other = (r.world for r in runs)
+    drifts = []
+    for i in range(len(episodes)):
+        a, b = reference.path(i), other.path(i)
+        n = min(len(a), len(b))
+        gap = float(np.abs(a[:n, 1:3] - b[:n, 1:3]).max(initial=0.0))
+        heading = np.angle(np.exp(1j * (a[:n, 3] - b[:n, 3])))
+        patterns = sum(int(sa.patterns[i] != sb.patterns[i])
+                       for sa, sb in zip(runs[0].steps, runs[1].steps, strict=False))
+        outcome = all(bool(getattr(reference, k)[i]) == bool(getattr(other, k)[i])
+                      for k in ("fell", "collided", "unstable")) and len(a) == len(b)
+        drifts.append(EpisodeDrift(i, gap, float(np.abs(heading).max(initial=0.0)), patterns,
+                                   outcome))
+    return drifts

@@ -1,0 +1,168 @@
+"""The batch world's vectorised work between physics calls against the NumPy and
+one-episode-at-a-time references of tests/naive.py: bit for bit, on random inputs that
+cover the branches (blow-ups, inactive episodes, hysteresis band, obstacle contact), and
+for the sensors and faults, on every fault model with the episodes' own streams."""
+
+from __future__ import annotations
+
+import naive
+import numpy as np
+import pytest
+
+from hexgait.gait.sensors import (
+    DistanceFaults,
+    DistanceSensors,
+    FaultProcess,
+    FaultProcesses,
+    PrefetchedDraws,
+    SensorFaults,
+    TouchFaults,
+)
+from hexgait.sim import chunk_kernels
+
+
+def _chunk_inputs(rng, nsim=37, nu=12, nq=19, nsensor=15):
+    qpos = rng.standard_normal((nsim, nq))
+    qpos[3, 5] = np.nan
+    qpos[8, 0] = np.inf
+    warning = np.zeros((nsim, 7, 2), dtype=np.int32)
+    warning[5, 1, 1] = 2  # a bad qvel
+    warning[6, 4, 1] = 1  # not an instability warning
+    active = rng.random(nsim) > 0.15
+    active[[3, 5, 8]] = True
+    sensordata = rng.standard_normal((nsim, nsensor)) * 0.6
+    touch_adr = np.arange(6)
+    on = 0.5 * (1 + 0.1 * rng.standard_normal((nsim, 6)))
+    off = 0.2 * np.ones((nsim, 6))
+    sensordata[:, 0] = 0.3  # inside the band: the switch keeps its state
+    return dict(active=active, unstable=np.zeros(nsim, dtype=bool), qpos=qpos, warning=warning,
+                instability_warnings=np.array([0, 1, 2, 3]),
+                actuator_force=rng.standard_normal((nsim, nu)) * np.exp(
+                    2 * rng.standard_normal((nsim, nu))),
+                actuator_velocity=rng.standard_normal((nsim, nu)), chunk_s=0.01,
+                work_j=rng.random(nsim), sensordata=sensordata, touch_adr=touch_adr,
+                touch_on_n=on, touch_off_n=off, touch=rng.random((nsim, 6)) > 0.5,
+                obstacle_adr=np.array([12, 14]), collided=np.zeros(nsim, dtype=bool))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_after_chunk_equals_the_numpy_reference_bit_for_bit(seed):
+    fast, slow = _chunk_inputs(np.random.default_rng(seed)), None
+    slow = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in fast.items()}
+    stopped = chunk_kernels.after_chunk(**fast)
+    assert stopped == naive.after_chunk(**slow)
+    assert stopped == 3  # the nan, the inf and the bad qvel; the other warning is harmless
+    for key in ("active", "unstable", "work_j", "touch", "collided"):
+        np.testing.assert_array_equal(fast[key], slow[key], err_msg=key)
+    assert fast["collided"].any() and not fast["collided"].all()
+
+
+def test_slew_equals_the_numpy_reference_and_respects_the_speed_limit():
+    rng = np.random.default_rng(4)
+    ctrl = rng.standard_normal((20, 12))
+    target = rng.standard_normal((20, 12))
+    max_delta = np.abs(rng.standard_normal((20, 12))) * 0.3
+    ids = np.array([0, 3, 4, 19])
+    fast, slow = ctrl.copy(), ctrl.copy()
+    chunk_kernels.slew_toward(fast, target, max_delta, ids)
+    naive.slew_toward(slow, target, max_delta, ids)
+    np.testing.assert_array_equal(fast, slow)
+    moved = np.abs(fast - ctrl)
+    assert (moved[ids] <= max_delta[ids] + 1e-12).all()  # (ctrl + step) - ctrl: an ulp off
+    assert (moved[np.setdiff1d(np.arange(20), ids)] == 0).all()
+
+
+def test_slew_works_on_the_batch_state_rows_view():
+    """The world's ctrl is a strided view of mujoco.batch's state rows."""
+    state = np.zeros((5, 40))
+    ctrl = state[:, 10:22]
+    target = np.ones((5, 12))
+    chunk_kernels.slew_toward(ctrl, target, np.full((5, 12), 0.25), np.arange(5))
+    assert (state[:, 10:22] == 0.25).all() and (state[:, :10] == 0).all()
+
+
+def test_chunk_arrays_of_the_wrong_batch_size_are_refused():
+    with pytest.raises(ValueError, match=r"work_j has shape \(4,\).*5 simulations"):
+        chunk_kernels.check_chunk_arrays(5, 12, ctrl=np.zeros((5, 12)), work_j=np.zeros(4))
+    with pytest.raises(ValueError, match="129 servos"):
+        chunk_kernels.check_chunk_arrays(5, 129)
+
+
+def test_prefetched_draws_equal_single_draws():
+    streams = [np.random.default_rng([7, i]) for i in range(3)]
+    singles = [np.random.default_rng([7, i]) for i in range(3)]
+    draws = PrefetchedDraws(streams, "standard_normal", block=5)
+    got = np.array([draws() for _ in range(12)])
+    want = np.array([[r.standard_normal() for r in singles] for _ in range(12)])
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("hold_s", [0.0, 0.5])
+def test_batched_distance_sensors_equal_one_sensor_each(hold_s):
+    nsim = 6
+    sensors = DistanceSensors(nsim, noise_v=0.05, period_s=0.038, hold_s=hold_s)
+    noise = PrefetchedDraws([np.random.default_rng([3, i]) for i in range(nsim)],
+                            "standard_normal")
+    singles = [naive.DistanceSensor(noise_v=0.05, period_s=0.038, hold_s=hold_s)
+               for _ in range(nsim)]
+    rngs = [np.random.default_rng([3, i]) for i in range(nsim)]
+    rng = np.random.default_rng(11)
+    got, want = [], []
+    for k in range(60):
+        t = 0.013 * k
+        ranges = rng.uniform(0.02, 1.2, nsim)
+        ranges[k % nsim] = np.inf  # nothing seen
+        got.append(sensors.read(t, ranges, noise))
+        want.append([s.read(t, r, g) for s, r, g in zip(singles, ranges, rngs, strict=True)])
+    np.testing.assert_array_equal(np.array(got), np.array(want))
+    assert np.isinf(np.array(got)).any() and np.isfinite(np.array(got)).any()
+
+
+FAULT_CASES = [
+    SensorFaults(),
+    SensorFaults(TouchFaults(2, 1)),
+    SensorFaults(TouchFaults(1, 3)),
+    SensorFaults(TouchFaults(3, 4, model="random")),
+    SensorFaults(TouchFaults(2, 1, model="random")),
+    SensorFaults(TouchFaults(2, 3, model="burst")),
+    SensorFaults(TouchFaults(2, 2, model="stuck")),
+    SensorFaults(TouchFaults(2, 3, legs=("L1", "R2"), model="stuck")),
+    SensorFaults(TouchFaults(2, 2, legs=("L2", "R3"))),
+    SensorFaults(TouchFaults(1, 2), DistanceFaults(0.2, 0.3, 0.12)),
+    SensorFaults(distance=DistanceFaults(0.5, 0.0)),
+]
+
+
+def test_fault_processes_equal_one_process_each_in_a_mixed_batch():
+    """Episodes of every fault model in one batch, each with its own stream, see what they
+    would see alone (the old one-episode process), recall by recall."""
+    rng = np.random.default_rng(2)
+    batch = FaultProcesses(list(FAULT_CASES), [np.random.default_rng([9, i])
+                                              for i in range(len(FAULT_CASES))])
+    alone = [naive.FaultProcess(f, np.random.default_rng([9, i]))
+             for i, f in enumerate(FAULT_CASES)]
+    np.testing.assert_array_equal(batch.phase, [p.phase for p in alone])
+    changed = 0
+    for step in range(40):
+        touch = rng.random((len(FAULT_CASES), 6)) > 0.5
+        distance = rng.uniform(0.1, 0.8, len(FAULT_CASES))
+        seen = batch.touch(step, touch)
+        want = np.array([p.touch(step, t) for p, t in zip(alone, touch, strict=True)])
+        np.testing.assert_array_equal(seen, want, err_msg=f"touch at step {step}")
+        got_d = batch.distance(distance)
+        want_d = [p.distance(float(d)) for p, d in zip(alone, distance, strict=True)]
+        np.testing.assert_array_equal(got_d, want_d, err_msg=f"distance at step {step}")
+        changed += int((seen != touch).any(axis=1)[1:].sum())
+    assert changed > 40  # the faults did act
+
+
+def test_one_fault_process_is_the_batch_of_one():
+    faults = SensorFaults(TouchFaults(2, 3, model="stuck"), DistanceFaults(0.3, 0.3))
+    one = FaultProcess(faults, np.random.default_rng(5))
+    ref = naive.FaultProcess(faults, np.random.default_rng(5))
+    assert one.phase == ref.phase
+    rng = np.random.default_rng(6)
+    for step in range(20):
+        touch = rng.random(6) > 0.5
+        np.testing.assert_array_equal(one.touch(step, touch), ref.touch(step, touch))
+        assert one.distance(0.4) == ref.distance(0.4)
