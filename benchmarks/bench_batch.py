@@ -2,6 +2,8 @@
 
     python benchmarks/bench_batch.py [--poses 100] [--steps 30] [--threads N] [--serial 10]
                                      [--terrain heightfield] [--json PATH]
+                                     [--growth 10,100,1000,4000] [--growth-steps 10]
+                                     [--growth-terrain-steps 2]
 
 1. `hexgait recall`'s closed loop (the poses in lockstep on mujoco.batch.Batch, batched encode,
    recall and decode), in physics steps per second summed over episodes;
@@ -15,7 +17,11 @@
 5. numba compile time of the recall kernels: cold (empty cache) and warm (cache filled);
 6. items 1 and 2 again on a terrain (`--terrain`, default a heightfield at difficulty 0.5,
    docs/terrain.md; `none` skips it): the closed loop against the bare replay of its
-   controls on the same terrain model.
+   controls on the same terrain model;
+7. the growth table (`--growth`, `none` skips it): items 1 and 2 at each batch size B, on
+   flat ground with `--growth-steps` recalls and on the terrain with
+   `--growth-terrain-steps`, each B in a fresh process, with the peak resident memory of
+   the closed loop and the memory it held per episode (JSON `growth`, `growth_terrain`).
 
 Absolute rates depend on the machine and its load; compare the ratios.
 """
@@ -69,7 +75,7 @@ def record_controls(world_cls):
 
     def chunk(self):
         if "state" not in log:
-            log["state"] = self.batch.state.copy()
+            log["state"] = self.physics.state()
         original(self)
         log["ctrl"].append(self.ctrl.copy())
 
@@ -78,13 +84,14 @@ def record_controls(world_cls):
 
 
 def replay(model, nthread: int, log: dict, substeps: int) -> float:
-    """The recorded controls on a bare Batch from the recorded start: the same physics."""
+    """The recorded controls on a bare Batch from the recorded start: the same physics. The
+    time includes making the Batch, as the closed loop's does."""
     nsim = log["state"].shape[0]
-    batch = mujoco.batch.Batch(model, nsim, nthread, persistent=True)
+    t = time.perf_counter()
+    batch = mujoco.batch.Batch(model, nsim, min(nthread, nsim), persistent=True)
     batch.state[:] = log["state"]
     ctrl = batch.bind("ctrl")
     batch.forward()
-    t = time.perf_counter()
     for c in log["ctrl"]:
         ctrl[:] = c
         batch.step(nstep=substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
@@ -115,6 +122,83 @@ def loop_and_replay(run_config, memory, model, specs, steps: int, threads: int, 
     return t_loop, t_replay, holder["run"].world.physics_steps * len(specs)
 
 
+def _rss_kb(field: str) -> int:
+    """This process's VmRSS or VmHWM (peak) in kB (Linux)."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    raise RuntimeError(f"/proc/self/status has no {field}")
+
+
+def _reset_peak_rss() -> None:
+    """VmHWM back to the current VmRSS (Linux: 5 > /proc/self/clear_refs)."""
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
+
+
+def growth_point(episodes: int, steps: int, terrain: str, threads: int, repeat: int) -> dict:
+    """One row of the growth table, in this (fresh) process: the closed loop of `episodes`
+    random poses against the bare replay of its controls, and the closed loop's memory."""
+    from hexgait.sim.world import BatchWorld
+
+    overrides = {"experiments": {"recall": {"poses": episodes, "steps": steps}}}
+    if terrain != "flat":
+        overrides["world"] = {"terrain": {"kind": terrain}}
+    config = config_from_mapping(_merge(_default_mapping(), overrides), "bench")
+    run_config, memory, model, specs = recall_setup(config)
+    # numba's compile and the first allocations, on a small batch
+    run_episodes(run_config, specs[:2], memory, steps=1, nthread=threads, model=model)
+    held = {}
+
+    def closed_loop():
+        held["run"] = run_episodes(run_config, specs, memory, steps=steps, nthread=threads,
+                                   model=model)
+
+    rss_before = _rss_kb("VmRSS")
+    _reset_peak_rss()
+    t_loop = best_of(closed_loop, 1)
+    peak = _rss_kb("VmHWM")
+    total = held["run"].world.physics_steps * len(specs)
+    del held["run"]
+    if repeat > 1:
+        t_loop = min(t_loop, best_of(closed_loop, repeat - 1))
+        held.clear()
+    log, restore = record_controls(BatchWorld)
+    try:
+        closed_loop()
+    finally:
+        restore()
+    held.clear()
+    t_replay = min(replay(model, threads, log, run_config.simulation.control_substeps)
+                   for _ in range(repeat))
+    return {"episodes": len(specs), "terrain": terrain, "recall_steps": steps,
+            "physics_steps_total": total, "repeat": repeat,
+            "closed_loop_steps_per_s": total / t_loop,
+            "bare_replay_steps_per_s": total / t_replay, "ratio": t_replay / t_loop,
+            "peak_rss_mb": peak / 1024, "memory_per_episode_kb": (peak - rss_before) / len(specs),
+            "load_average_1min": os.getloadavg()[0]}
+
+
+def growth_table(sizes: list[int], steps: int, terrain: str, threads: int) -> list[dict]:
+    """`growth_point` at each size, each in a fresh process (so that one size's memory is
+    not another's); repeats: 3 up to 100 episodes, 2 up to 1000, 1 beyond."""
+    rows = []
+    for n in sizes:
+        repeat = 3 if n <= 100 else 2 if n <= 1000 else 1
+        out = subprocess.run(
+            [sys.executable, __file__, "--point", str(n), "--steps", str(steps), "--terrain",
+             terrain, "--threads", str(threads), "--repeat", str(repeat)],
+            capture_output=True, text=True, check=True)
+        row = json.loads(out.stdout.strip().splitlines()[-1])
+        rows.append(row)
+        print(f"  {terrain:<12} B={n:<5} {row['closed_loop_steps_per_s']:>12,.0f} "
+              f"{row['bare_replay_steps_per_s']:>12,.0f} {row['ratio']:>6.3f} "
+              f"{row['peak_rss_mb']:>8.0f} MB {row['memory_per_episode_kb']:>7.1f} kB/episode "
+              f"(load {row['load_average_1min']:.1f})", flush=True)
+    return rows
+
+
 def startup_seconds(cmd: list[str], repeat: int) -> float:
     return best_of(lambda: subprocess.run(cmd, capture_output=True, check=True), repeat)
 
@@ -129,7 +213,16 @@ def main() -> int:
     parser.add_argument("--terrain", default="heightfield",
                         help="world.terrain.kind of the terrain case (none: skip it)")
     parser.add_argument("--json", default=None)
+    parser.add_argument("--growth", default="10,100,1000,4000",
+                        help="batch sizes of the growth table, comma-separated (none: skip)")
+    parser.add_argument("--growth-steps", type=int, default=10)
+    parser.add_argument("--growth-terrain-steps", type=int, default=2)
+    parser.add_argument("--point", type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.point:  # one row of the growth table, in its own process
+        print(json.dumps(growth_point(args.point, args.steps, args.terrain,
+                                      args.threads or default_threads(), args.repeat)))
+        return 0
 
     config = default_config()
     config = config.model_copy(update={"experiments": config.experiments.model_copy(update={
@@ -200,6 +293,16 @@ def main() -> int:
                    "terrain_bare_batch_replay_steps_per_s": tt / tr,
                    "terrain_ratio_vs_bare_replay": tr / tl}
 
+    growth, growth_terrain = [], []
+    if args.growth != "none":
+        sizes = [int(n) for n in args.growth.split(",")]
+        print(f"growth table: {'':<16} {'closed loop':>12} {'bare replay':>12} {'ratio':>6} "
+              f"{'peak RSS':>11} {'held':>17}", flush=True)
+        growth = growth_table(sizes, args.growth_steps, "flat", threads)
+        if args.terrain != "none":
+            growth_terrain = growth_table(sizes, args.growth_terrain_steps, args.terrain,
+                                          threads)
+
     rate = total / t_loop
     results = {
         "episodes": len(specs), "recall_steps": args.steps, "threads": threads,
@@ -216,6 +319,8 @@ def main() -> int:
         "python_startup_s": t_pass, "hexgait_help_s": t_help,
         "numba_first_call_cold_s": cold, "numba_first_call_warm_s": warm,
         **terrain,
+        "growth": growth, "growth_terrain": growth_terrain,
+        "load_average_1min_at_end": os.getloadavg()[0],
     }
     print(f"{len(specs)} episodes x {args.steps} recalls, {threads} thread(s), "
           f"{total:,} physics steps; best of {args.repeat}\n")

@@ -9,6 +9,7 @@ majority of the joint signs of its legs, 0 on a tie or when a joint sits in the 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -202,8 +203,18 @@ class PatternCodec:
         if self.high_matrix is not None and high is not None:
             fields = fields + np.asarray(high, dtype=float) @ self.high_matrix.T
         variables = np.sign(fields)
-        elements = [np.prod(variables[..., list(t)], axis=-1) for t in self.element_terms]
-        return np.stack(elements, axis=-1).astype(np.int8)
+        # each element the product of its variables (all -1, 0 or 1: exact in any order),
+        # gathered in one call; the padding index points at a column of ones
+        padded = np.concatenate([variables, np.ones((*variables.shape[:-1], 1))], axis=-1)
+        return np.prod(padded[..., self._term_index], axis=-1).astype(np.int8)
+
+    @functools.cached_property
+    def _term_index(self) -> np.ndarray:
+        """(n_elements, most terms) the variables of each element, padded with n_vars."""
+        width = max((len(t) for t in self.element_terms), default=0)
+        pad = self.variable_matrix.shape[0]
+        return np.array([list(t) + [pad] * (width - len(t)) for t in self.element_terms],
+                        dtype=np.intp).reshape(len(self.element_terms), width)
 
     def encode_angles(self, angles_rad: np.ndarray) -> np.ndarray:
         high = self.high_signs(angles_rad) if self.high_matrix is not None else None

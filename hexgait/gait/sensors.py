@@ -11,6 +11,7 @@ the same seed gives the same readings."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -64,10 +65,13 @@ def psd_distance_from_adc(adc: int, vref: float = 5.0, window_m: tuple[float, fl
     return max(distance, near)
 
 
+@functools.lru_cache(maxsize=8)
 def adc_distance_table(vref: float, window_m: tuple[float, float]) -> np.ndarray:
     """(1024,) the distance `psd_distance_from_adc` computes from each ADC value: how a batch
-    of sensors converts readings, one lookup each."""
-    return np.array([psd_distance_from_adc(a, vref, window_m) for a in range(1024)])
+    of sensors converts readings, one lookup each (read-only; made once per sensor model)."""
+    table = np.array([psd_distance_from_adc(a, vref, window_m) for a in range(1024)])
+    table.flags.writeable = False
+    return table
 
 
 @dataclass
@@ -88,7 +92,9 @@ class NearestHold:
         self._recent = [(tr, v) for tr, v in self._recent if t - tr < self.hold_s]
         # a lost reading (inf) holds nothing: it is never the nearest while a finite one is
         self._recent.append((t, np.where(np.isfinite(d), d, np.inf)))
-        held = np.minimum.reduce([v for _, v in self._recent])
+        held = self._recent[0][1]
+        for _, v in self._recent[1:]:  # a few readings: cheaper than stacking them
+            held = np.minimum(held, v)
         return float(held) if d.ndim == 0 else held
 
 
@@ -240,7 +246,9 @@ def episode_rng(seed: int | tuple[int, ...], stream: int) -> np.random.Generator
     """The generator of one of an episode's streams (`Stream`). The one home of this seeding,
     for simulation, batches and the real robot alike."""
     words = (seed,) if isinstance(seed, int) else tuple(seed)
-    return np.random.default_rng([*words, int(stream)])
+    # default_rng's generator, built directly: the same stream at half default_rng's cost,
+    # which a batch of thousands of episodes pays several times each
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([*words, int(stream)])))
 
 
 # -- sensor faults -------------------------------------------------------------------------------

@@ -347,15 +347,16 @@ class BatchWorld:
     def _sample_path(self) -> None:
         pose = self.torso_poses()
         t = self.time
-        clearance = self.clearance()
         self.paths.append(t, pose[:, [0, 1, 3]], self.active)
         if self.motion is not None:
             for i in np.flatnonzero(self.active):
                 self.motion[i].append((t, self.qpos[i].copy(), self.touch[i].copy(),
                                        self.target[i].copy()))
         self.fell |= (pose[:, 4] > self.fall_tilt) & self.active
-        self.min_clearance = np.where(self.active, np.minimum(self.min_clearance, clearance),
-                                      self.min_clearance)
+        if self.obstacles:  # without obstacles the clearance stays inf
+            self.min_clearance = np.where(self.active,
+                                          np.minimum(self.min_clearance, self.clearance()),
+                                          self.min_clearance)
 
     def path(self, i: int) -> np.ndarray:
         """(n, 4) episode i's torso path: t (s), x, y (m), yaw (rad) at each sample it was
