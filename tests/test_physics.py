@@ -12,8 +12,9 @@ import pytest
 
 from hexgait.config import default_config
 from hexgait.gait.sensors import SensorFaults, TouchFaults
+from hexgait.sim.backend_check import compare_backends
 from hexgait.sim.model import build_model
-from hexgait.sim.physics import MujocoBatch, PhysicsBackend, compare_backends
+from hexgait.sim.physics import MujocoBatch, PhysicsBackend
 from hexgait.sim.world import BatchWorld, EpisodeSpec
 
 

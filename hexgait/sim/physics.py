@@ -5,9 +5,10 @@ simulations of one model, host arrays the world reads and writes between calls, 
 calls (reset to a keyframe, forward, step N, per-simulation model fields). `MujocoBatch`, on
 `mujoco.batch.Batch`, is the one implementation. A GPU batch (MuJoCo Warp, MJX) fits behind
 the same interface: keep device arrays, copy the host `qpos`/`ctrl` in before a call and the
-readouts out after it. `compare_backends` runs the same episodes on a candidate backend and
-on `MujocoBatch` and reports, episode for episode, how far they drift apart: the check any
-new backend must pass before its numbers are trusted (docs/physics.md).
+readouts out after it. `hexgait.sim.backend_check.compare_backends` runs the same episodes on
+a candidate backend and on `MujocoBatch` and reports, episode for episode, how far they
+drift apart: the check any new backend must pass before its numbers are trusted
+(docs/physics.md).
 
 The contract, which `MujocoBatch` meets and tests/test_physics.py checks of a second
 implementation (one `mujoco.MjData` per simulation, tests/naive.py):
@@ -27,8 +28,7 @@ implementation (one `mujoco.MjData` per simulation, tests/naive.py):
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import mujoco
@@ -129,52 +129,3 @@ class MujocoBatch:
 def mujoco_batch(model: mujoco.MjModel, nsim: int, nthread: int) -> MujocoBatch:
     """The default `BackendFactory`."""
     return MujocoBatch(model, nsim, nthread)
-
-
-# -- checking a backend against mujoco.batch ------------------------------------------------------
-
-@dataclass(frozen=True)
-class EpisodeDrift:
-    """How far one episode on a candidate backend drifted from the same episode on
-    `MujocoBatch`: the largest torso-path gap (m, over the path samples both have), the
-    largest heading gap (rad), how many recalls completed a different pattern, and whether
-    both ended the same way (fell, collided, unstable and the number of path samples)."""
-
-    episode: int
-    path_m: float
-    heading_rad: float
-    pattern_steps: int
-    same_outcome: bool
-
-    def within(self, path_m: float, heading_rad: float, pattern_steps: int = 0) -> bool:
-        return (self.same_outcome and self.path_m <= path_m
-                and self.heading_rad <= heading_rad and self.pattern_steps <= pattern_steps)
-
-
-def compare_backends(config, episodes: Sequence, candidate: BackendFactory, *,
-                     steps: int | None = None, nthread: int | None = None,
-                     model: mujoco.MjModel | None = None) -> list[EpisodeDrift]:
-    """Run `episodes` (EpisodeSpec) of `config` with the closed loop on `MujocoBatch` and on
-    `candidate`, and measure each episode's drift between the two (EpisodeDrift). A CPU
-    backend doing MuJoCo's arithmetic drifts by exactly 0; a GPU one (float32, another
-    solver) by what its `within` tolerances must then be argued for."""
-    from hexgait.sim.model import build_model
-    from hexgait.sim.runner import run_episodes
-
-    model = model if model is not None else build_model(config)
-    runs = [run_episodes(config, episodes, steps=steps, nthread=nthread, model=model,
-                         backend=backend) for backend in (mujoco_batch, candidate)]
-    reference, other = (r.world for r in runs)
-    drifts = []
-    for i in range(len(episodes)):
-        a, b = reference.path(i), other.path(i)
-        n = min(len(a), len(b))
-        gap = float(np.abs(a[:n, 1:3] - b[:n, 1:3]).max(initial=0.0))
-        heading = np.angle(np.exp(1j * (a[:n, 3] - b[:n, 3])))
-        patterns = sum(int(sa.patterns[i] != sb.patterns[i])
-                       for sa, sb in zip(runs[0].steps, runs[1].steps, strict=False))
-        outcome = all(bool(getattr(reference, k)[i]) == bool(getattr(other, k)[i])
-                      for k in ("fell", "collided", "unstable")) and len(a) == len(b)
-        drifts.append(EpisodeDrift(i, gap, float(np.abs(heading).max(initial=0.0)), patterns,
-                                   outcome))
-    return drifts
