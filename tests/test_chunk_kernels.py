@@ -166,3 +166,26 @@ def test_one_fault_process_is_the_batch_of_one():
         touch = rng.random(6) > 0.5
         np.testing.assert_array_equal(one.touch(step, touch), ref.touch(step, touch))
         assert one.distance(0.4) == ref.distance(0.4)
+
+
+def test_path_log_keeps_each_episode_until_it_stops_and_holds_the_same_per_episode():
+    from hexgait.sim.world import PathLog
+
+    small, large = PathLog(3, capacity=4), PathLog(300, capacity=4)
+    active = np.ones(3, dtype=bool)
+    for k in range(11):  # grows twice: 4 -> 8 -> 16 samples
+        if k == 5:
+            active[1] = False  # episode 1 stops after its 5th sample
+        values = np.full((3, 3), float(k)) + np.arange(3)[:, None]
+        small.append(0.02 * k, values, active)
+        large.append(0.02 * k, np.tile(values, (100, 1)), np.tile(active, 100))
+    path = small.episode(1)
+    assert path.shape == (5, 4)
+    np.testing.assert_array_equal(path[:, 0], 0.02 * np.arange(5))
+    np.testing.assert_array_equal(path[:, 1], np.arange(5) + 1.0)
+    assert small.episode(2).shape == (11, 4)
+    assert small.values.shape[1] == 16
+    # the memory held per episode does not depend on the batch's size
+    per_small = (small.values.nbytes + small.lengths.nbytes) / 3
+    per_large = (large.values.nbytes + large.lengths.nbytes) / 300
+    assert per_small == per_large == 16 * 3 * 8 + 8
