@@ -20,18 +20,25 @@ What the engine does, once for all of them:
 - writes the finished table in plan order (`TableSpec.order`), so the same plan gives the
   same file whichever executor ran it, in whatever order the chunks came back;
 - hands the rows and each chunk's record to the experiment's `finish` (summary tables,
-  figures, claims), then seals the folder."""
+  figures, claims), then seals the folder.
+
+Nothing here holds a run's rows: each chunk's are appended as it finishes, the finished
+table is put in plan order by copying whole chunk segments a buffer at a time, and the
+rows `finish` gets are read back from the file a row at a time (`TableRows`)."""
 
 from __future__ import annotations
 
+import csv
 import hashlib
+import io
+import itertools
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
-from typing import Any
+from typing import IO, Any
 
 from hexgait.config import ExperimentConfig
 from hexgait.runs import (
@@ -51,12 +58,12 @@ from hexgait.runs import (
 from hexgait.study.engine.plan import Chunk, plan_sha256
 from hexgait.study.engine.records import Progress, manifest_config, number_field, one_line
 from hexgait.study.engine.table import (
+    DataError,
     TableSpec,
     encode_header,
     encode_rows,
     parse_records,
-    plan_order,
-    typed_rows,
+    typed_row,
 )
 
 Rows = list[dict[str, Any]]
@@ -78,10 +85,12 @@ class ChunkOutput:
 
 @dataclass(frozen=True)
 class EngineResult:
-    """A finished plan: every row (typed, in plan order), each chunk's record by chunk id,
-    how many chunks this call ran, and the run's wall time so far (resumptions included)."""
+    """A finished plan: every row (typed, in plan order; a `TableRows` read from the table
+    on disk each time it is iterated, so a `finish` should take what it needs in a pass or
+    two and keep aggregates), each chunk's record by chunk id, how many chunks this call ran,
+    and the run's wall time so far (resumptions included)."""
 
-    rows: Rows
+    rows: TableRows | Rows
     records: dict[int, dict[str, Any]]
     ran: int
     wall_s: float
@@ -212,22 +221,18 @@ def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
             run.update(**{ENGINE_KEY: {**state, "chunks": finished}},
                        wall_seconds=round(prior_wall + time.perf_counter() - started, 3))
             inside.finished(chunk)
-    rows: Rows = []
+    rows: TableRows | Rows = []
     if table is not None:
-        records = _table_records(run.path / table.file, table)
+        path = run.path / table.file
         if len(finished) == len(chunks):
             # chunks arrive in any order (a cluster, a resume): the finished file is written
             # in plan order, so the same plan gives the same file whichever executor ran it
-            records = plan_order(table, records)
-            header = encode_header(table.fields, table.file)
-            body = _encode_records(records).encode("utf-8")
-            bad = unlike_chunk(body, finished)
+            _write_in_plan_order(path, table, finished)
+        rows = TableRows(path, table, sum(int(r["rows"]) for r in finished))
+        if len(finished) == len(chunks):
+            bad = _unordered_chunk(rows, table, finished)
             if bad is not None:  # a preset bug, said before the folder is sealed
-                raise ValueError(f"chunk {bad}: its rows are not one run of the table in plan "
-                                 "order; the plan's chunks must follow TableSpec.order")
-            with atomic_write(run.path / table.file, "wb") as handle:
-                handle.write(header.encode("utf-8") + body)
-        rows = typed_rows(table, records)
+                raise ValueError(_NOT_ONE_RUN.format(chunk=bad))
     wall = round(prior_wall + time.perf_counter() - started, 3)
     run.update(wall_seconds=wall)
     return EngineResult(rows, {int(r["id"]): r.get("record") or {} for r in finished}, ran,
@@ -329,15 +334,6 @@ def _write_file(run_dir: Path, rel: str, data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _encode_records(records: Iterable[Sequence[str]]) -> str:
-    import csv
-    import io
-
-    out = io.StringIO(newline="")
-    csv.writer(out).writerows(records)
-    return out.getvalue()
-
-
 def unlike_chunk(body: bytes, finished: Sequence[Mapping[str, Any]]) -> int | None:
     """The first chunk (by id) whose rows are not, in `body` (a finished table without its
     header, in plan order), one run with the digest recorded when they were written; None
@@ -351,12 +347,133 @@ def unlike_chunk(body: bytes, finished: Sequence[Mapping[str, Any]]) -> int | No
     return None
 
 
-def _table_records(path: Path, table: TableSpec) -> list[list[str]]:
-    content = read_regular(path).decode("utf-8")
-    records = parse_records(content, table.file)
-    if not records or records[0] != list(table.fields):
-        raise RunFolderError(f"{path}: its columns are not the experiment's")
-    return records[1:]
+_NOT_ONE_RUN = ("chunk {chunk}: its rows are not one run of the table in plan order; the "
+                "plan's chunks must follow TableSpec.order")
+#: The bytes read (and written) at a time when the finished table is checked and ordered.
+COPY_BYTES = 1 << 20
+
+
+def _open_table(path: Path) -> IO[bytes]:
+    """The run's table opened for reading; never through a symbolic link planted there."""
+    return os.fdopen(os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0)), "rb")
+
+
+class TableRows:
+    """The rows of a run's table as they are on disk: each iteration reads the file again,
+    a row at a time, typed as `table.typed_rows` types them; `len()` is the finished chunks'
+    recorded row count (nothing read). So a finished run's rows never need to fit in memory.
+    Indexing reads up to the row asked for (for a test or a small table, not for a loop)."""
+
+    def __init__(self, path: Path, spec: TableSpec, count: int):
+        self.path, self.spec, self.count = path, spec, count
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __bool__(self) -> bool:
+        return self.count > 0
+
+    def __iter__(self) -> Iterator[dict[str, Any]]:
+        for line, record in self.records():
+            try:
+                yield typed_row(self.spec, record)
+            except ValueError:
+                raise DataError(f"{self.spec.file}: line {line}: {len(record)} fields, the "
+                                f"table has {len(self.spec.fields)}") from None
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        if not -self.count <= index < self.count:
+            raise IndexError(f"row {index} of {self.count}")
+        return next(itertools.islice(iter(self), index % self.count, None))
+
+    def records(self) -> Iterator[tuple[int, list[str]]]:
+        """(line, record) of every row after the header, the header checked first."""
+        with _open_table(self.path) as raw, \
+                io.TextIOWrapper(raw, encoding="utf-8", newline="") as text:
+            reader = csv.reader(text, strict=True)
+            try:
+                if next(reader, None) != list(self.spec.fields):
+                    raise RunFolderError(f"{self.path}: its columns are not the experiment's")
+                for record in reader:
+                    yield reader.line_num, record
+            except csv.Error as exc:
+                raise DataError(f"{self.spec.file}: not CSV ({one_line(str(exc), 80)})"
+                                ) from None
+
+
+def _write_in_plan_order(path: Path, table: TableSpec, finished: Sequence[Mapping[str, Any]]
+                         ) -> None:
+    """The table in plan order: the chunks' byte segments (in the order they were appended,
+    `finished`) copied in chunk-id order, `COPY_BYTES` at a time, into a temporary file that
+    then replaces it; left as it is when the chunks came in id order. Either way each
+    segment's SHA-256 is checked against the one recorded when it was written, and the first
+    chunk (by id) whose segment is not as recorded is a ValueError."""
+    header = encode_header(table.fields, table.file).encode("utf-8")
+    starts, at = {}, len(header)
+    for rec in finished:
+        starts[rec["id"]], at = at, at + rec["bytes"]
+    by_id = sorted(finished, key=lambda r: r["id"])
+    with _open_table(path) as source:
+        if source.read(len(header)) != header:
+            raise RunFolderError(f"{path}: its columns are not the experiment's")
+        size = os.fstat(source.fileno()).st_size
+        if size != at:
+            raise RunFolderError(f"{path}: {size} bytes, the finished chunks wrote {at}")
+        if [r["id"] for r in finished] == [r["id"] for r in by_id]:
+            for rec in by_id:
+                _copy_segment(source, rec, None)
+            return
+        with atomic_write(path, "wb") as out:
+            out.write(header)
+            for rec in by_id:
+                source.seek(starts[rec["id"]])
+                _copy_segment(source, rec, out)
+
+
+def _copy_segment(source: IO[bytes], rec: Mapping[str, Any], out: IO[bytes] | None) -> None:
+    """The chunk's rows from `source`'s position to `out` (None: only checked), its digest
+    checked as they pass."""
+    digest, left = hashlib.sha256(), rec["bytes"]
+    while left > 0:
+        data = source.read(min(left, COPY_BYTES))
+        if not data:
+            break
+        digest.update(data)
+        left -= len(data)
+        if out is not None:
+            out.write(data)
+    if left or digest.hexdigest() != rec.get("sha256"):
+        raise ValueError(_NOT_ONE_RUN.format(chunk=rec["id"]))
+
+
+def _unordered_chunk(rows: TableRows, table: TableSpec, finished: Sequence[Mapping[str, Any]]
+                     ) -> int | None:
+    """The chunk (by id) holding the first row that sorting the finished table by
+    `table.order` would move, or None when it is sorted: a chunk whose rows are out of order,
+    or chunk ids that do not follow the order, are a preset's bug."""
+    if not table.order:
+        return None
+    index = [table.fields.index(k) for k in table.order]
+
+    def keys() -> Iterator[tuple[int, ...]]:
+        return (tuple(int(record[i]) for i in index) for _, record in rows.records())
+
+    last, late = None, None
+    for key in keys():
+        if last is not None and key < last:
+            late = key
+            break
+        last = key
+    if late is None:
+        return None
+    # a stable sort puts `late` before the first row whose key is greater: the first row moved
+    moved = next(i for i, key in enumerate(keys()) if key > late)
+    end = 0
+    for rec in sorted(finished, key=lambda r: r["id"]):
+        end += int(rec["rows"])
+        if moved < end:
+            return int(rec["id"])
+    return None  # pragma: no cover - `moved` is a row of the table
 
 
 # ---------------------------------------------------------------------------------------------

@@ -128,22 +128,23 @@ def parse_records(content: str, source: str) -> list[list[str]]:
         raise DataError(f"{source}: not CSV ({one_line(str(exc), 80)})") from None
 
 
+def typed_row(spec: TableSpec, record: Sequence[str]) -> dict[str, Any]:
+    """A record as a dict, typed with `parse_value`; ValueError when it is not one value a
+    column."""
+    return {k: parse_value(v, k in spec.text) for k, v in zip(spec.fields, record, strict=True)}
+
+
 def typed_rows(spec: TableSpec, records: Iterable[Sequence[str]]) -> list[dict[str, Any]]:
     """Records (without the header) as dicts, typed with `parse_value`."""
-    return [{k: parse_value(v, k in spec.text) for k, v in zip(spec.fields, r, strict=True)}
-            for r in records]
-
-
-def plan_order(spec: TableSpec, records: list[list[str]]) -> list[list[str]]:
-    """The records sorted by the spec's `order` columns (as integers)."""
-    index = [spec.fields.index(k) for k in spec.order]
-    return sorted(records, key=lambda r: tuple(int(r[i]) for i in index))
+    return [typed_row(spec, r) for r in records]
 
 
 # ---------------------------------------------------------------------------------------------
 # Bounded reading of files that come from a user or a run folder
 
-#: The largest table hexgait reads (a run's CSV, a measured track): checked before reading.
+#: The largest table hexgait reads whole (a run's CSV given to `load_run`, a measured
+#: track): checked before reading. The engine streams the table of the run it writes
+#: (`runner.TableRows`), which may be larger.
 MAX_TABLE_BYTES = 64 << 20
 #: The most rows a measured track may have, and the longest field of any CSV read here.
 MAX_TABLE_ROWS = 1_000_000
