@@ -11,7 +11,7 @@ intervals) and `pareto/<terrain>.png` (success against cost of transport)."""
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +43,7 @@ from hexgait.study.experiments.metrics import (
     grid_prefix,
     grid_table,
     recall_field,
+    runs_of,
 )
 from hexgait.study.measures.statistics import (
     CONFIDENCE,
@@ -81,11 +82,11 @@ def _r(value: float, digits: int = 4) -> float | None:
     return round(float(value), digits) if math.isfinite(value) else None
 
 
-def _values(rows: Rows, key: str) -> np.ndarray:
+def _values(rows: Iterable[Mapping[str, Any]], key: str) -> np.ndarray:
     return np.array([r[key] for r in rows if r[key] is not None], dtype=float)
 
 
-def _cell_summary(sel: Rows) -> dict[str, Any]:
+def _cell_summary(sel: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """One cell's own figures: success and reaching the goal region (Wilson), progress and
     deviation (t), CoT (median with a seeded BCa bootstrap interval), the other means."""
     ok = proportion_ci(sum(r["success"] for r in sel), len(sel))
@@ -120,7 +121,8 @@ _PAIRED_EMPTY = {"pairs": None, "success_diff": None, "success_diff_ci_low": Non
                  "progress_diff_p": None, "separated": None}
 
 
-def paired_summary(sel: Rows, ref: Rows) -> dict[str, Any]:
+def paired_summary(sel: Sequence[Mapping[str, Any]], ref: Sequence[Mapping[str, Any]]
+                   ) -> dict[str, Any]:
     """The cell against the reference controller's cell, seed by seed (the same seeds, so the
     same randomization, sensor noise and faults: common random numbers): the success
     difference by McNemar's exact test with its exact conditional interval, the progress
@@ -142,22 +144,35 @@ def paired_summary(sel: Rows, ref: Rows) -> dict[str, Any]:
             "separated": int(success.separated or progress.separated)}
 
 
-def cell_rows(rows: Rows, suite: Suite) -> list[dict[str, Any]]:
+def _cell_key(row: Mapping[str, Any]) -> tuple[str, str, str]:
+    return row["controller"], row["terrain"], row["fault"]
+
+
+def cell_rows(rows: Iterable[Mapping[str, Any]], suite: Suite) -> list[dict[str, Any]]:
     """A row per controller x terrain x fault (suite order): its own figures and, for every
-    controller but the reference, the paired differences to the reference's cell."""
-    groups: dict[tuple[str, str, str], Rows] = {}
+    controller but the reference, the paired differences to the reference's cell. Two passes
+    over the rows (re-iterable, in plan order: a cell's rows together): the reference's
+    seeds first (only what the pairing reads), then each cell as its rows end
+    (`metrics.runs_of`), so that one cell's rows are held at a time."""
+    reference: dict[tuple[str, str], Rows] = {}
     for r in rows:
-        groups.setdefault((r["controller"], r["terrain"], r["fault"]), []).append(r)
-    out = []
-    for c in suite.controllers:
-        for t in suite.terrains:
-            for f in suite.faults:
-                sel = groups.get((c, t, f), [])
-                paired = (dict(_PAIRED_EMPTY) if c == suite.reference
-                          else paired_summary(sel, groups.get((suite.reference, t, f), [])))
-                out.append({"controller": c, "terrain": t, "fault": f, **_cell_summary(sel),
-                            "reference": suite.reference, **paired})
-    return out
+        if r["controller"] == suite.reference:
+            reference.setdefault((r["terrain"], r["fault"]), []).append(
+                {"seed": r["seed"], "success": r["success"], "progress_m": r["progress_m"]})
+    found: dict[Any, dict[str, Any]] = {}
+    for key, sel in runs_of(rows, _cell_key):
+        found[key] = _cell(key, sel, reference, suite)
+    return [found.get((c, t, f)) or _cell((c, t, f), [], reference, suite)
+            for c in suite.controllers for t in suite.terrains for f in suite.faults]
+
+
+def _cell(key: tuple[str, str, str], sel: Sequence[Mapping[str, Any]],
+          reference: Mapping[tuple[str, str], Rows], suite: Suite) -> dict[str, Any]:
+    c, t, f = key
+    paired = (dict(_PAIRED_EMPTY) if c == suite.reference
+              else paired_summary(sel, reference.get((t, f), [])))
+    return {"controller": c, "terrain": t, "fault": f, **_cell_summary(sel),
+            "reference": suite.reference, **paired}
 
 
 def level_rows(cells: Sequence[dict[str, Any]], suite: Suite) -> list[dict[str, Any]]:
@@ -198,22 +213,25 @@ def ladder_verdicts(levels: Sequence[dict[str, Any]], suite: Suite) -> list[dict
     return out
 
 
-def gait_rows(rows: Rows, plan: Plan, suite: Suite) -> list[dict[str, Any]]:
+def gait_rows(rows: Iterable[Mapping[str, Any]], plan: Plan, suite: Suite
+              ) -> list[dict[str, Any]]:
     """For each Associatron controller, terrain and fault: the mean share of its recalls
-    that fell in each gait (every gait of the base config)."""
+    that fell in each gait (every gait of the base config). One pass over the rows in plan
+    order, a cell at a time (`metrics.runs_of`)."""
     kind_of = {lab["controller"]: k for lab, k in zip(plan.labels, plan.kinds, strict=True)}
     gaits = [g.name for g in plan.base.gaits]
-    out = []
-    for c in suite.controllers:
-        if kind_of.get(c) != "associatron":
-            continue
-        for t in suite.terrains:
-            for f in suite.faults:
-                sel = [r for r in rows if (r["controller"], r["terrain"], r["fault"]) == (c, t, f)]
-                shares = {g: _values(sel, recall_field(g)) for g in gaits}
-                out.append({"controller": c, "terrain": t, "fault": f,
-                            **{g: _r(v.mean()) if v.size else None for g, v in shares.items()}})
-    return out
+
+    def shares(key: tuple[str, str, str], sel: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+        means = {g: _values(sel, recall_field(g)) for g in gaits}
+        return {"controller": key[0], "terrain": key[1], "fault": key[2],
+                **{g: _r(v.mean()) if v.size else None for g, v in means.items()}}
+
+    wanted = [(c, t, f) for c in suite.controllers if kind_of.get(c) == "associatron"
+              for t in suite.terrains for f in suite.faults]
+    associatron = set(wanted)
+    found = {key: shares(key, sel) for key, sel in runs_of(rows, _cell_key)
+             if key in associatron}
+    return [found.get(key) or shares(key, []) for key in wanted]
 
 
 

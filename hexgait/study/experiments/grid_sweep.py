@@ -13,7 +13,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,7 +28,7 @@ from hexgait.runs import MANIFEST, Run, RunFolderError, atomic_write, read_manif
 from hexgait.study.engine.executors import bind
 from hexgait.study.engine.plan import plan_chunks
 from hexgait.study.engine.records import one_line
-from hexgait.study.engine.runner import EngineResult, Experiment, Rows, run_experiment
+from hexgait.study.engine.runner import EngineResult, Experiment, run_experiment
 from hexgait.study.engine.table import write_csv
 from hexgait.study.experiments.metrics import (
     METRIC_FIELDS,
@@ -36,6 +36,7 @@ from hexgait.study.experiments.metrics import (
     chunk_runner,
     grid_prefix,
     grid_table,
+    runs_of,
 )
 from hexgait.study.measures.statistics import CONFIDENCE, mean_ci, proportion_ci
 
@@ -156,36 +157,57 @@ def _r(value: float, digits: int = 4) -> float | None:
     return round(float(value), digits) if np.isfinite(value) else None
 
 
-def mean_metrics(rows: Rows) -> list[str]:
+def mean_metrics(rows: Iterable[Mapping[str, Any]]) -> list[str]:
     """The metrics summarised by their mean: MEAN_METRICS and each gait's recall share."""
     recalls = dict.fromkeys(k for r in rows for k in r if k.startswith("recalls_"))
     return [*MEAN_METRICS, *recalls]
 
 
-def summary_rows(rows: Rows, grid: GridSpec) -> list[dict[str, Any]]:
+def summary_rows(rows: Iterable[Mapping[str, Any]], grid: GridSpec
+                 ) -> tuple[list[dict[str, Any]], list[str]]:
     """One row per grid point: its key values, n, each metric's mean and t interval, each
-    rate and its Wilson interval (statistics.CONFIDENCE)."""
-    out = []
+    rate and its Wilson interval (statistics.CONFIDENCE); and the metrics summarised by
+    their mean (`mean_metrics` of all the rows). One pass over the rows in plan order,
+    holding one point's rows at a time (`metrics.runs_of`)."""
     labels = grid.labels()
+    means: dict[str, None] = {}
+    by_point: dict[Any, tuple[int, dict[str, dict[str, Any]], dict[str, Any]]] = {}
+    for point, sel in runs_of(rows, lambda r: r["point"]):
+        means.update(dict.fromkeys(mean_metrics(sel)))
+        by_point[point] = (len(sel), {m: _mean_stats(m, sel) for m in mean_metrics(sel)},
+                           _rate_stats(sel))
+    metrics = list(means) or list(MEAN_METRICS)
+    out = []
     for i, label in enumerate(labels):
-        sel = [r for r in rows if r["point"] == i]
-        row: dict[str, Any] = {**label, "n": len(sel)}
-        for m in mean_metrics(rows):
-            ci = mean_ci([np.nan if r.get(m) is None else r[m] for r in sel])
-            row.update({stat_column(m, "mean"): _r(ci.mean),
-                        stat_column(m, "ci_low"): _r(ci.ci_low),
-                        stat_column(m, "ci_high"): _r(ci.ci_high), stat_column(m, "n"): ci.n})
-        for m in RATE_METRICS:
-            ci = proportion_ci(sum(int(r[m] or 0) for r in sel), len(sel))
-            row.update({stat_column(m, s): _r(v) for s, v in
-                        (("rate", ci.rate), ("ci_low", ci.ci_low), ("ci_high", ci.ci_high))})
+        # a metric no row of the point has (another point's gait) summarises no values
+        n, stats, rates = by_point.get(i, (0, {}, _rate_stats([])))
+        row: dict[str, Any] = {**label, "n": n}
+        for m in metrics:
+            row.update(stats[m] if m in stats else _mean_stats(m, []))
+        row.update(rates)
         out.append(row)
+    return out, metrics
+
+
+def _mean_stats(metric: str, sel: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    ci = mean_ci([np.nan if r.get(metric) is None else r[metric] for r in sel])
+    return {stat_column(metric, "mean"): _r(ci.mean), stat_column(metric, "ci_low"): _r(ci.ci_low),
+            stat_column(metric, "ci_high"): _r(ci.ci_high), stat_column(metric, "n"): ci.n}
+
+
+def _rate_stats(sel: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for m in RATE_METRICS:
+        ci = proportion_ci(sum(int(r[m] or 0) for r in sel), len(sel))
+        out.update({stat_column(m, s): _r(v) for s, v in
+                    (("rate", ci.rate), ("ci_low", ci.ci_low), ("ci_high", ci.ci_high))})
     return out
 
 
-def summary_fields(grid: GridSpec, rows: Rows) -> list[str]:
+def summary_fields(grid: GridSpec, metrics: Sequence[str]) -> list[str]:
+    """The columns of summary.csv; `metrics`: those summarised by their mean."""
     fields = [*grid.columns, "n"]
-    for m in mean_metrics(rows):
+    for m in metrics:
         fields += [stat_column(m, s) for s in ("mean", "ci_low", "ci_high", "n")]
     for m in RATE_METRICS:
         fields += [stat_column(m, s) for s in ("rate", "ci_low", "ci_high")]
@@ -358,8 +380,8 @@ def sweep_experiment(plan: SweepPlan, *, threads: int | None = None,
 
     def finish(run: Run, result: EngineResult) -> list[str]:
         label = str(run.manifest.get("label") or COMMAND)  # tells concatenated tables apart
-        summary = summary_rows(result.rows, plan.grid)
-        write_csv(run.path / SUMMARY_FILE, ["label", *summary_fields(plan.grid, result.rows)],
+        summary, metrics = summary_rows(result.rows, plan.grid)
+        write_csv(run.path / SUMMARY_FILE, ["label", *summary_fields(plan.grid, metrics)],
                   [{"label": label, **row} for row in summary])
         text = markdown(plan.grid, summary, plan.metrics, plan.seeds, result.wall_s, where)
         text = text.replace("# sweep:", f"# sweep {label}:", 1)

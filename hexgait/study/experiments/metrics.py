@@ -7,7 +7,7 @@ batch (tests/test_batch.py), so the rows are the same however the seeds are chun
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Sequence
 from functools import partial
 from typing import Any
 
@@ -37,6 +37,30 @@ def row_fields(configs: Iterable[Mapping[str, Any]]) -> list[str]:
         for g in c["gaits"]:
             gaits.setdefault(g["name"], None)
     return [*METRIC_FIELDS, *(recall_field(g) for g in gaits)]
+
+
+def runs_of(rows: Iterable[Mapping[str, Any]], key: Callable[[Mapping[str, Any]], Hashable]
+            ) -> Iterator[tuple[Hashable, list[Mapping[str, Any]]]]:
+    """(key, rows) for each run of consecutive rows with the same key, holding one run at a
+    time: a grid's rows in plan order come a point (a benchmark cell) after another, so a
+    finish summarises a point as soon as its rows end. ValueError when a key comes back after
+    its run ended (rows not in plan order), where a summary would split the point."""
+    done: set[Hashable] = set()
+    current: Hashable = None
+    held: list[Mapping[str, Any]] = []
+    for row in rows:
+        k = key(row)
+        if held and k != current:
+            done.add(current)
+            yield current, held
+            held = []
+        if not held:
+            if k in done:
+                raise ValueError(f"the rows of {k!r} are not consecutive (not in plan order)")
+            current = k
+        held.append(row)
+    if held:
+        yield current, held
 
 
 def _num(value: float, digits: int = 6) -> float | None:

@@ -132,6 +132,9 @@ def recall_experiment_preset(config: ExperimentConfig, *, threads: int | None = 
     chunks = recall_chunks(config)
 
     def finish(run: Run, result: EngineResult) -> list[str]:
+        """poses.csv, the figure and the claim. One pass over the rows; the figure draws
+        every pose's curve, so it holds every similarity as a (poses, steps) float array (8
+        bytes a row, not the rows)."""
         from hexgait.study.views import plots
 
         per_pose: dict[int, tuple] = {}

@@ -336,6 +336,10 @@ def sweep_experiment(config: ExperimentConfig, *, threads: int | None = None) ->
     conditions = episode_conditions(config)
 
     def finish(run: Run, result: EngineResult) -> list[str]:
+        """episodes.csv, sweep.csv, the figures and the claims, from the condition files (the
+        sweep has no engine table). It holds a row per episode (the rows of episodes.csv, which
+        the claims rank over all episodes) and every condition's paths, which the overlays
+        draw: both grow with conditions x seeds, not with the steps of an episode."""
         from hexgait.study.views.fault_sweep_plots import sweep_plots
 
         loaded: dict[str, dict[str, Any]] = {}  # every condition file, read once
