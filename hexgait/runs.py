@@ -158,6 +158,12 @@ def _open_regular(path: Path) -> int:
     return fd
 
 
+def open_regular(path: str | Path) -> IO[bytes]:
+    """A regular file opened for reading in binary; a symbolic link (or anything else) is an
+    OSError. For a file read a buffer at a time."""
+    return os.fdopen(_open_regular(Path(path)), "rb")
+
+
 def file_sha256(path: str | Path) -> str:
     return file_record(path)["sha256"]
 

@@ -28,6 +28,7 @@ rows `finish` gets are read back from the file a row at a time (`TableRows`)."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import io
@@ -35,7 +36,6 @@ import itertools
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import IO, Any
@@ -49,6 +49,7 @@ from hexgait.runs import (
     atomic_write,
     create_exclusive,
     file_sha256,
+    open_regular,
     open_run,
     read_manifest,
     read_regular,
@@ -275,7 +276,7 @@ class _InsideChunk:
         if self.progress is not None:
             self.progress(chunk.episodes)
 
-    @contextmanager
+    @contextlib.contextmanager
     def listening(self) -> Iterator[None]:
         from hexgait.sim.runner import STEP_LISTENER
 
@@ -355,7 +356,7 @@ COPY_BYTES = 1 << 20
 
 def _open_table(path: Path) -> IO[bytes]:
     """The run's table opened for reading; never through a symbolic link planted there."""
-    return os.fdopen(os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0)), "rb")
+    return open_regular(path)
 
 
 class TableRows:
@@ -490,55 +491,75 @@ def _verified(run: Run, experiment: Experiment, echo: Callable[[str], None]
     if not isinstance(recorded, list):
         recorded = []
     table = experiment.table
-    content = b""
-    if table is not None:
-        path = run.path / table.file
-        try:
-            content = read_regular(path) if path.exists() else b""
-        except OSError as exc:
-            raise RunFolderError(f"{path}: cannot be read ({type(exc).__name__})") from None
-        header = encode_header(table.fields, table.file).encode()
-        if content and not content.startswith(header):
-            echo(f"resume: {table.file}: its header is not the experiment's; every chunk runs "
-                 "again")
-            content = b""
-            recorded = []
-        offset = len(header)
-    kept: list[dict[str, Any]] = []
-    segments: list[bytes] = []
-    seen: set[int] = set()
-    for rec in recorded:
-        ok = (isinstance(rec, dict) and rec.get("id") in ids and rec.get("id") not in seen
-              and isinstance(rec.get("bytes"), int) and rec["bytes"] >= 0
-              and isinstance(rec.get("sha256"), str) and isinstance(rec.get("files", {}), dict))
-        if not ok:
-            echo(f"resume: {ENGINE_KEY}.chunks: an unreadable or repeated record dropped; its "
-                 "chunk runs again")
-            continue
-        segment = b""
+    with contextlib.ExitStack() as stack:
+        source, size, offset = None, 0, 0  # the table as it is, read a segment at a time
         if table is not None:
-            segment = content[offset:offset + rec["bytes"]]
-            offset += rec["bytes"]
-            if hashlib.sha256(segment).hexdigest() != rec["sha256"]:
-                echo(f"resume: {table.file}: the rows of chunk {rec['id']} are not as recorded "
-                     "(edited or torn); the chunk runs again")
+            path = run.path / table.file
+            try:
+                if path.exists():
+                    source = stack.enter_context(_open_table(path))
+                    size = os.fstat(source.fileno()).st_size
+            except OSError as exc:
+                raise RunFolderError(f"{path}: cannot be read ({type(exc).__name__})"
+                                     ) from None
+            header = encode_header(table.fields, table.file).encode()
+            if size and source.read(len(header)) != header:
+                echo(f"resume: {table.file}: its header is not the experiment's; every chunk "
+                     "runs again")
+                source, size = None, 0
+                recorded = []
+            offset = len(header)
+        kept: list[dict[str, Any]] = []
+        starts: list[int] = []  # where each kept chunk's rows are in the table as it is
+        seen: set[int] = set()
+        for rec in recorded:
+            ok = (isinstance(rec, dict) and rec.get("id") in ids and rec.get("id") not in seen
+                  and isinstance(rec.get("bytes"), int) and rec["bytes"] >= 0
+                  and isinstance(rec.get("sha256"), str)
+                  and isinstance(rec.get("files", {}), dict))
+            if not ok:
+                echo(f"resume: {ENGINE_KEY}.chunks: an unreadable or repeated record dropped; "
+                     "its chunk runs again")
                 continue
-        bad = next(((rel, why) for rel, digest in rec.get("files", {}).items()
-                    if (why := _file_problem(run.path, rel, digest))), None)
-        if bad is not None:
-            echo(f"resume: {bad[0]}: {bad[1]}; its chunk ({rec['id']}) runs again")
-            continue
-        seen.add(rec["id"])
-        kept.append(rec)
-        segments.append(segment)
-    if table is not None:
-        tail = len(content) - offset if content else 0
-        if tail > 0:
-            echo(f"resume: {table.file}: {tail} byte(s) after the last finished chunk (an "
-                 "unfinished chunk) dropped; it runs again")
-        with atomic_write(run.path / table.file, "wb") as handle:
-            handle.write(encode_header(table.fields, table.file).encode() + b"".join(segments))
+            start = offset
+            if table is not None:
+                offset += rec["bytes"]
+                if _segment_sha256(source, start, rec["bytes"]) != rec["sha256"]:
+                    echo(f"resume: {table.file}: the rows of chunk {rec['id']} are not as "
+                         "recorded (edited or torn); the chunk runs again")
+                    continue
+            bad = next(((rel, why) for rel, digest in rec.get("files", {}).items()
+                        if (why := _file_problem(run.path, rel, digest))), None)
+            if bad is not None:
+                echo(f"resume: {bad[0]}: {bad[1]}; its chunk ({rec['id']}) runs again")
+                continue
+            seen.add(rec["id"])
+            kept.append(rec)
+            starts.append(start)
+        if table is not None:
+            tail = size - offset if size else 0
+            if tail > 0:
+                echo(f"resume: {table.file}: {tail} byte(s) after the last finished chunk (an "
+                     "unfinished chunk) dropped; it runs again")
+            with atomic_write(run.path / table.file, "wb") as handle:
+                handle.write(header)
+                for rec, start in zip(kept, starts, strict=True):
+                    if rec["bytes"]:  # nothing to copy (the table may even be missing)
+                        source.seek(start)
+                        _copy_segment(source, rec, handle)
     return kept
+
+
+def _segment_sha256(source: IO[bytes] | None, start: int, length: int) -> str:
+    """The SHA-256 of the bytes of `source` (None: an empty file) from `start`, at most
+    `length` of them (fewer where the file ends), read `COPY_BYTES` at a time."""
+    digest = hashlib.sha256()
+    if source is not None:
+        source.seek(start)
+        while length > 0 and (data := source.read(min(length, COPY_BYTES))):
+            digest.update(data)
+            length -= len(data)
+    return digest.hexdigest()
 
 
 def _file_problem(run_dir: Path, rel: str, digest: Any) -> str | None:
