@@ -159,3 +159,24 @@ def test_a_run_table_larger_than_the_read_limit_finishes(tmp_path, monkeypatch):
     # the limit stays for tables read whole from a user (load_run's tables, measured tracks)
     with pytest.raises(RunDataError, match="at most 4,096 are read"):
         read_table(run / "rows.csv")
+
+
+def test_check_reads_a_run_table_a_segment_at_a_time(tmp_path):
+    from hexgait.study.engine.runner import completeness_problems
+
+    run = _run(tmp_path / "run", 6, in_reverse, rows=40)
+    manifest = read_manifest(run)
+    assert completeness_problems(run, manifest) == []
+    path = run / "rows.csv"
+    data = path.read_bytes()
+    mark = b"\r\n3,7,"
+    at = data.index(mark) + len(mark) + 1  # the same length, another label in chunk 3
+    path.write_bytes(data[:at] + b"X" + data[at + 1:])
+    assert completeness_problems(run, manifest) == [
+        "FAIL: rows.csv: the rows of chunk 3 are not the ones it wrote (edited after the "
+        "chunk finished)"]
+    cut = data[:data.index(b"\r\n5,0,") + 2]  # the last chunk's rows gone
+    path.write_bytes(cut)
+    assert completeness_problems(run, manifest) == [
+        f"FAIL: rows.csv: 200 rows in {len(cut)} bytes, the finished chunks wrote 240 rows in "
+        f"{len(data)} bytes"]

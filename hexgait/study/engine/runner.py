@@ -52,7 +52,6 @@ from hexgait.runs import (
     open_regular,
     open_run,
     read_manifest,
-    read_regular,
     resume_run,
     run_subdir,
 )
@@ -63,7 +62,6 @@ from hexgait.study.engine.table import (
     TableSpec,
     encode_header,
     encode_rows,
-    parse_records,
     typed_row,
 )
 
@@ -335,17 +333,33 @@ def _write_file(run_dir: Path, rel: str, data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def unlike_chunk(body: bytes, finished: Sequence[Mapping[str, Any]]) -> int | None:
-    """The first chunk (by id) whose rows are not, in `body` (a finished table without its
-    header, in plan order), one run with the digest recorded when they were written; None
-    when every chunk's are. A plan's chunks follow its table's order, so they are."""
-    offset = 0
+def unlike_chunk(source: IO[bytes], start: int, finished: Sequence[Mapping[str, Any]]
+                 ) -> int | None:
+    """The first chunk (by id) whose rows are not, in the finished table `source` (in plan
+    order, its rows from byte `start`), one run with the digest recorded when they were
+    written; None when every chunk's are. A plan's chunks follow its table's order, so they
+    are. Read a segment at a time."""
+    offset = start
     for rec in sorted(finished, key=lambda r: r["id"]):
-        segment = body[offset:offset + rec["bytes"]]
-        offset += rec["bytes"]
-        if hashlib.sha256(segment).hexdigest() != rec.get("sha256"):
+        if _segment_sha256(source, offset, rec["bytes"]) != rec.get("sha256"):
             return rec["id"]
+        offset += rec["bytes"]
     return None
+
+
+def _header_and_rows(source: IO[bytes], name: str) -> tuple[list[str] | None, int]:
+    """The header of a CSV and how many records follow it, read a row at a time from the
+    start of `source` (left open); DataError naming `name` when it is not CSV."""
+    source.seek(0)
+    text = io.TextIOWrapper(source, encoding="utf-8", newline="")
+    try:
+        reader = csv.reader(text, strict=True)
+        header = next(reader, None)
+        return header, sum(1 for _ in reader)
+    except csv.Error as exc:
+        raise DataError(f"{name}: not CSV ({one_line(str(exc), 80)})") from None
+    finally:
+        text.detach()
 
 
 _NOT_ONE_RUN = ("chunk {chunk}: its rows are not one run of the table in plan order; the "
@@ -603,20 +617,28 @@ def completeness_problems(run_dir: Path, manifest: Mapping[str, Any]) -> list[st
     table = state.get("table")
     if isinstance(table, str):
         try:
-            content = read_regular(Path(run_dir) / table)
-            records = parse_records(content.decode("utf-8"), table)
+            with open_regular(Path(run_dir) / table) as source:
+                lines += _table_problems(source, table, chunks, check_rows=not lines)
         except (OSError, UnicodeDecodeError, ValueError) as exc:
             return [*lines, f"FAIL: {table}: cannot be read ({one_line(str(exc), 80)})"]
-        rows = sum(c.get("rows", 0) for c in chunks if isinstance(c.get("rows"), int))
-        size = len(encode_header(records[0], check=False).encode()) if records else 0
-        size += sum(c.get("bytes", 0) for c in chunks if isinstance(c.get("bytes"), int))
-        if len(records) - 1 != rows or len(content) != size:
-            lines.append(f"FAIL: {table}: {max(len(records) - 1, 0)} rows in {len(content)} "
-                         f"bytes, the finished chunks wrote {rows} rows in {size} bytes")
-        elif records and not lines:
-            head = len(encode_header(records[0], check=False).encode())
-            bad = unlike_chunk(content[head:], chunks)
-            if bad is not None:
-                lines.append(f"FAIL: {table}: the rows of chunk {bad} are not the ones it "
-                             "wrote (edited after the chunk finished)")
     return lines
+
+
+def _table_problems(source: IO[bytes], table: str, chunks: Sequence[Mapping[str, Any]], *,
+                    check_rows: bool) -> list[str]:
+    """A finished table's rows and bytes against the recorded chunks' (`check_rows`: also
+    each chunk's digest), the table read a row (a segment) at a time."""
+    header, count = _header_and_rows(source, table)
+    length = os.fstat(source.fileno()).st_size
+    rows = sum(c.get("rows", 0) for c in chunks if isinstance(c.get("rows"), int))
+    head = len(encode_header(header, check=False).encode()) if header is not None else 0
+    size = head + sum(c.get("bytes", 0) for c in chunks if isinstance(c.get("bytes"), int))
+    if header is None or count != rows or length != size:
+        found = count if header is not None else 0
+        return [f"FAIL: {table}: {found} rows in {length} bytes, the finished chunks wrote "
+                f"{rows} rows in {size} bytes"]
+    bad = unlike_chunk(source, head, chunks) if check_rows else None
+    if bad is not None:
+        return [f"FAIL: {table}: the rows of chunk {bad} are not the ones it wrote (edited "
+                "after the chunk finished)"]
+    return []
