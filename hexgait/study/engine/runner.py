@@ -368,11 +368,6 @@ _NOT_ONE_RUN = ("chunk {chunk}: its rows are not one run of the table in plan or
 COPY_BYTES = 1 << 20
 
 
-def _open_table(path: Path) -> IO[bytes]:
-    """The run's table opened for reading; never through a symbolic link planted there."""
-    return open_regular(path)
-
-
 class TableRows:
     """The rows of a run's table as they are on disk: each iteration reads the file again,
     a row at a time, typed as `table.typed_rows` types them; `len()` is the finished chunks'
@@ -403,7 +398,7 @@ class TableRows:
 
     def records(self) -> Iterator[tuple[int, list[str]]]:
         """(line, record) of every row after the header, the header checked first."""
-        with _open_table(self.path) as raw, \
+        with open_regular(self.path) as raw, \
                 io.TextIOWrapper(raw, encoding="utf-8", newline="") as text:
             reader = csv.reader(text, strict=True)
             try:
@@ -428,7 +423,7 @@ def _write_in_plan_order(path: Path, table: TableSpec, finished: Sequence[Mappin
     for rec in finished:
         starts[rec["id"]], at = at, at + rec["bytes"]
     by_id = sorted(finished, key=lambda r: r["id"])
-    with _open_table(path) as source:
+    with open_regular(path) as source:
         if source.read(len(header)) != header:
             raise RunFolderError(f"{path}: its columns are not the experiment's")
         size = os.fstat(source.fileno()).st_size
@@ -511,7 +506,7 @@ def _verified(run: Run, experiment: Experiment, echo: Callable[[str], None]
             path = run.path / table.file
             try:
                 if path.exists():
-                    source = stack.enter_context(_open_table(path))
+                    source = stack.enter_context(open_regular(path))
                     size = os.fstat(source.fileno()).st_size
             except OSError as exc:
                 raise RunFolderError(f"{path}: cannot be read ({type(exc).__name__})"
