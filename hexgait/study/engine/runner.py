@@ -20,15 +20,19 @@ What the engine does, once for all of them:
 - writes the finished table in plan order (`TableSpec.order`), so the same plan gives the
   same file whichever executor ran it, in whatever order the chunks came back;
 - hands the rows and each chunk's record to the experiment's `finish` (summary tables,
-  figures, claims), then seals the folder."""
+  figures, claims), then seals the folder.
+
+Nothing here holds a run's rows: each chunk's are appended as it finishes, the finished
+table is put in plan order by copying whole chunk segments a buffer at a time, and the
+rows `finish` gets are read back from the file a row at a time (`stored_table`)."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any
@@ -42,21 +46,25 @@ from hexgait.runs import (
     atomic_write,
     create_exclusive,
     file_sha256,
+    open_regular,
     open_run,
     read_manifest,
-    read_regular,
     resume_run,
     run_subdir,
 )
 from hexgait.study.engine.plan import Chunk, plan_sha256
 from hexgait.study.engine.records import Progress, manifest_config, number_field, one_line
+from hexgait.study.engine.stored_table import (
+    TableRows,
+    copy_segment,
+    finish_table,
+    segment_sha256,
+    table_problems,
+)
 from hexgait.study.engine.table import (
     TableSpec,
     encode_header,
     encode_rows,
-    parse_records,
-    plan_order,
-    typed_rows,
 )
 
 Rows = list[dict[str, Any]]
@@ -78,10 +86,12 @@ class ChunkOutput:
 
 @dataclass(frozen=True)
 class EngineResult:
-    """A finished plan: every row (typed, in plan order), each chunk's record by chunk id,
-    how many chunks this call ran, and the run's wall time so far (resumptions included)."""
+    """A finished plan: every row (typed, in plan order; a `TableRows` read from the table
+    on disk each time it is iterated, so a `finish` should take what it needs in a pass or
+    two and keep aggregates), each chunk's record by chunk id, how many chunks this call ran,
+    and the run's wall time so far (resumptions included)."""
 
-    rows: Rows
+    rows: TableRows | Rows
     records: dict[int, dict[str, Any]]
     ran: int
     wall_s: float
@@ -212,22 +222,12 @@ def run_plan(run: Run, experiment: Experiment, *, resume: bool = False,
             run.update(**{ENGINE_KEY: {**state, "chunks": finished}},
                        wall_seconds=round(prior_wall + time.perf_counter() - started, 3))
             inside.finished(chunk)
-    rows: Rows = []
+    rows: TableRows | Rows = []
     if table is not None:
-        records = _table_records(run.path / table.file, table)
-        if len(finished) == len(chunks):
-            # chunks arrive in any order (a cluster, a resume): the finished file is written
-            # in plan order, so the same plan gives the same file whichever executor ran it
-            records = plan_order(table, records)
-            header = encode_header(table.fields, table.file)
-            body = _encode_records(records).encode("utf-8")
-            bad = unlike_chunk(body, finished)
-            if bad is not None:  # a preset bug, said before the folder is sealed
-                raise ValueError(f"chunk {bad}: its rows are not one run of the table in plan "
-                                 "order; the plan's chunks must follow TableSpec.order")
-            with atomic_write(run.path / table.file, "wb") as handle:
-                handle.write(header.encode("utf-8") + body)
-        rows = typed_rows(table, records)
+        # chunks arrive in any order (a cluster, a resume): the finished file is written in
+        # plan order, so the same plan gives the same file whichever executor ran it
+        rows = finish_table(run.path / table.file, table, finished,
+                            complete=len(finished) == len(chunks))
     wall = round(prior_wall + time.perf_counter() - started, 3)
     run.update(wall_seconds=wall)
     return EngineResult(rows, {int(r["id"]): r.get("record") or {} for r in finished}, ran,
@@ -270,7 +270,7 @@ class _InsideChunk:
         if self.progress is not None:
             self.progress(chunk.episodes)
 
-    @contextmanager
+    @contextlib.contextmanager
     def listening(self) -> Iterator[None]:
         from hexgait.sim.runner import STEP_LISTENER
 
@@ -329,36 +329,6 @@ def _write_file(run_dir: Path, rel: str, data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _encode_records(records: Iterable[Sequence[str]]) -> str:
-    import csv
-    import io
-
-    out = io.StringIO(newline="")
-    csv.writer(out).writerows(records)
-    return out.getvalue()
-
-
-def unlike_chunk(body: bytes, finished: Sequence[Mapping[str, Any]]) -> int | None:
-    """The first chunk (by id) whose rows are not, in `body` (a finished table without its
-    header, in plan order), one run with the digest recorded when they were written; None
-    when every chunk's are. A plan's chunks follow its table's order, so they are."""
-    offset = 0
-    for rec in sorted(finished, key=lambda r: r["id"]):
-        segment = body[offset:offset + rec["bytes"]]
-        offset += rec["bytes"]
-        if hashlib.sha256(segment).hexdigest() != rec.get("sha256"):
-            return rec["id"]
-    return None
-
-
-def _table_records(path: Path, table: TableSpec) -> list[list[str]]:
-    content = read_regular(path).decode("utf-8")
-    records = parse_records(content, table.file)
-    if not records or records[0] != list(table.fields):
-        raise RunFolderError(f"{path}: its columns are not the experiment's")
-    return records[1:]
-
-
 # ---------------------------------------------------------------------------------------------
 # Resuming
 
@@ -373,54 +343,62 @@ def _verified(run: Run, experiment: Experiment, echo: Callable[[str], None]
     if not isinstance(recorded, list):
         recorded = []
     table = experiment.table
-    content = b""
-    if table is not None:
-        path = run.path / table.file
-        try:
-            content = read_regular(path) if path.exists() else b""
-        except OSError as exc:
-            raise RunFolderError(f"{path}: cannot be read ({type(exc).__name__})") from None
-        header = encode_header(table.fields, table.file).encode()
-        if content and not content.startswith(header):
-            echo(f"resume: {table.file}: its header is not the experiment's; every chunk runs "
-                 "again")
-            content = b""
-            recorded = []
-        offset = len(header)
-    kept: list[dict[str, Any]] = []
-    segments: list[bytes] = []
-    seen: set[int] = set()
-    for rec in recorded:
-        ok = (isinstance(rec, dict) and rec.get("id") in ids and rec.get("id") not in seen
-              and isinstance(rec.get("bytes"), int) and rec["bytes"] >= 0
-              and isinstance(rec.get("sha256"), str) and isinstance(rec.get("files", {}), dict))
-        if not ok:
-            echo(f"resume: {ENGINE_KEY}.chunks: an unreadable or repeated record dropped; its "
-                 "chunk runs again")
-            continue
-        segment = b""
+    with contextlib.ExitStack() as stack:
+        source, size, offset = None, 0, 0  # the table as it is, read a segment at a time
         if table is not None:
-            segment = content[offset:offset + rec["bytes"]]
-            offset += rec["bytes"]
-            if hashlib.sha256(segment).hexdigest() != rec["sha256"]:
-                echo(f"resume: {table.file}: the rows of chunk {rec['id']} are not as recorded "
-                     "(edited or torn); the chunk runs again")
+            path = run.path / table.file
+            try:
+                if path.exists():
+                    source = stack.enter_context(open_regular(path))
+                    size = os.fstat(source.fileno()).st_size
+            except OSError as exc:
+                raise RunFolderError(f"{path}: cannot be read ({type(exc).__name__})"
+                                     ) from None
+            header = encode_header(table.fields, table.file).encode()
+            if size and source.read(len(header)) != header:
+                echo(f"resume: {table.file}: its header is not the experiment's; every chunk "
+                     "runs again")
+                source, size = None, 0
+                recorded = []
+            offset = len(header)
+        kept: list[dict[str, Any]] = []
+        starts: list[int] = []  # where each kept chunk's rows are in the table as it is
+        seen: set[int] = set()
+        for rec in recorded:
+            ok = (isinstance(rec, dict) and rec.get("id") in ids and rec.get("id") not in seen
+                  and isinstance(rec.get("bytes"), int) and rec["bytes"] >= 0
+                  and isinstance(rec.get("sha256"), str)
+                  and isinstance(rec.get("files", {}), dict))
+            if not ok:
+                echo(f"resume: {ENGINE_KEY}.chunks: an unreadable or repeated record dropped; "
+                     "its chunk runs again")
                 continue
-        bad = next(((rel, why) for rel, digest in rec.get("files", {}).items()
-                    if (why := _file_problem(run.path, rel, digest))), None)
-        if bad is not None:
-            echo(f"resume: {bad[0]}: {bad[1]}; its chunk ({rec['id']}) runs again")
-            continue
-        seen.add(rec["id"])
-        kept.append(rec)
-        segments.append(segment)
-    if table is not None:
-        tail = len(content) - offset if content else 0
-        if tail > 0:
-            echo(f"resume: {table.file}: {tail} byte(s) after the last finished chunk (an "
-                 "unfinished chunk) dropped; it runs again")
-        with atomic_write(run.path / table.file, "wb") as handle:
-            handle.write(encode_header(table.fields, table.file).encode() + b"".join(segments))
+            start = offset
+            if table is not None:
+                offset += rec["bytes"]
+                if segment_sha256(source, start, rec["bytes"]) != rec["sha256"]:
+                    echo(f"resume: {table.file}: the rows of chunk {rec['id']} are not as "
+                         "recorded (edited or torn); the chunk runs again")
+                    continue
+            bad = next(((rel, why) for rel, digest in rec.get("files", {}).items()
+                        if (why := _file_problem(run.path, rel, digest))), None)
+            if bad is not None:
+                echo(f"resume: {bad[0]}: {bad[1]}; its chunk ({rec['id']}) runs again")
+                continue
+            seen.add(rec["id"])
+            kept.append(rec)
+            starts.append(start)
+        if table is not None:
+            tail = size - offset if size else 0
+            if tail > 0:
+                echo(f"resume: {table.file}: {tail} byte(s) after the last finished chunk (an "
+                     "unfinished chunk) dropped; it runs again")
+            with atomic_write(run.path / table.file, "wb") as handle:
+                handle.write(header)
+                for rec, start in zip(kept, starts, strict=True):
+                    if rec["bytes"]:  # nothing to copy (the table may even be missing)
+                        source.seek(start)
+                        copy_segment(source, rec, handle)
     return kept
 
 
@@ -465,20 +443,8 @@ def completeness_problems(run_dir: Path, manifest: Mapping[str, Any]) -> list[st
     table = state.get("table")
     if isinstance(table, str):
         try:
-            content = read_regular(Path(run_dir) / table)
-            records = parse_records(content.decode("utf-8"), table)
+            with open_regular(Path(run_dir) / table) as source:
+                lines += table_problems(source, table, chunks, check_rows=not lines)
         except (OSError, UnicodeDecodeError, ValueError) as exc:
             return [*lines, f"FAIL: {table}: cannot be read ({one_line(str(exc), 80)})"]
-        rows = sum(c.get("rows", 0) for c in chunks if isinstance(c.get("rows"), int))
-        size = len(encode_header(records[0], check=False).encode()) if records else 0
-        size += sum(c.get("bytes", 0) for c in chunks if isinstance(c.get("bytes"), int))
-        if len(records) - 1 != rows or len(content) != size:
-            lines.append(f"FAIL: {table}: {max(len(records) - 1, 0)} rows in {len(content)} "
-                         f"bytes, the finished chunks wrote {rows} rows in {size} bytes")
-        elif records and not lines:
-            head = len(encode_header(records[0], check=False).encode())
-            bad = unlike_chunk(content[head:], chunks)
-            if bad is not None:
-                lines.append(f"FAIL: {table}: the rows of chunk {bad} are not the ones it "
-                             "wrote (edited after the chunk finished)")
     return lines
