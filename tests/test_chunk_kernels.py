@@ -189,3 +189,13 @@ def test_path_log_keeps_each_episode_until_it_stops_and_holds_the_same_per_episo
     per_small = (small.values.nbytes + small.lengths.nbytes) / 3
     per_large = (large.values.nbytes + large.lengths.nbytes) / 300
     assert per_small == per_large == 16 * 3 * 8 + 8
+
+
+def test_episode_streams_are_the_episodes_own_made_when_asked_for():
+    from hexgait.gait.sensors import EpisodeStreams, Stream, episode_rng
+
+    streams = EpisodeStreams([3, (4, 1), 5], Stream.FAULT)
+    assert len(streams) == 3 and streams._made == {}
+    assert streams[1].random() == episode_rng((4, 1), Stream.FAULT).random()
+    assert streams[-1] is streams[2] and sorted(streams._made) == [1, 2]
+    assert [g.random() for g in streams[:1]] == [episode_rng(3, Stream.FAULT).random()]

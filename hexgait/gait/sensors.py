@@ -12,6 +12,7 @@ the same seed gives the same readings."""
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -251,6 +252,27 @@ def episode_rng(seed: int | tuple[int, ...], stream: int) -> np.random.Generator
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence([*words, int(stream)])))
 
 
+class EpisodeStreams(Sequence):
+    """One of each episode's streams (`Stream`), made when first asked for: a batch of
+    thousands of episodes, most without faults, does not seed a generator each for nothing."""
+
+    def __init__(self, seeds: Sequence[int | tuple[int, ...]], stream: int):
+        self.seeds = list(seeds)
+        self.stream = stream
+        self._made: dict[int, np.random.Generator] = {}
+
+    def __len__(self) -> int:
+        return len(self.seeds)
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        i = range(len(self))[i]
+        if i not in self._made:
+            self._made[i] = episode_rng(self.seeds[i], self.stream)
+        return self._made[i]
+
+
 # -- sensor faults -------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -350,12 +372,13 @@ class FaultProcesses:
     The distance faults' child stream serves nothing else, so its draws are taken a block
     at a time (`PrefetchedDraws`)."""
 
-    def __init__(self, faults: list[SensorFaults], rngs: list[np.random.Generator]) -> None:
+    def __init__(self, faults: Sequence[SensorFaults],
+                 rngs: Sequence[np.random.Generator]) -> None:
         if len(faults) != len(rngs):
             raise ValueError(f"FaultProcesses: {len(faults)} fault specs for {len(rngs)} "
                              "streams")
         self.faults = list(faults)
-        self.rngs = list(rngs)
+        self.rngs = rngs  # indexed only for the episodes that draw
         nsim, nlegs = len(faults), len(LEGS)
         touch = [f.touch for f in faults]
         self.reversed = np.array([t.reversed for t in touch], dtype=int)
@@ -364,17 +387,19 @@ class FaultProcesses:
         self.fixed = np.zeros((nsim, nlegs), dtype=bool)
         self.has_fixed = np.array([t.legs is not None for t in touch], dtype=bool)
         self.phase = np.zeros(nsim, dtype=int)
-        distance_rngs = []
-        for i, (f, rng) in enumerate(zip(faults, rngs, strict=True)):
-            phase_rng, distance_rng = rng.spawn(2)
-            distance_rngs.append(distance_rng)
+        distance_rngs: dict[int, np.random.Generator] = {}
+        for i, f in enumerate(faults):
             t = f.touch
             n = t.interval_steps
-            if t.model != "random" and n > 1:
-                self.phase[i] = int(phase_rng.integers(n))
+            phased = t.reversed > 0 and t.model != "random" and n > 1
+            # an episode without faults draws nothing, so its stream is not even split
+            # (spawning leaves the parent's own draws as they are)
+            if phased or f.distance.active:
+                phase_rng, distance_rngs[i] = rngs[i].spawn(2)
+                if phased:
+                    self.phase[i] = int(phase_rng.integers(n))
             if t.legs is not None:
                 self.fixed[i, [LEGS.index(g) for g in t.legs]] = True
-        self.distance_rngs = distance_rngs
         # stuck: whether each episode's sensors are stuck now, which ones, at what readings
         self.stuck = np.zeros(nsim, dtype=bool)
         self.stuck_mask = np.zeros((nsim, nlegs), dtype=bool)

@@ -24,6 +24,7 @@ from hexgait.config import ExperimentConfig, RandomizationConfig
 from hexgait.gait.patterns import PatternCodec, start_joint_angles
 from hexgait.gait.sensors import (
     DistanceSensors,
+    EpisodeStreams,
     PrefetchedDraws,
     SensorFaults,
     Stream,
@@ -141,7 +142,7 @@ class BatchWorld:
         # the distance sensor alone, so its draws can be taken a block at a time
         self.distance_noise = PrefetchedDraws(
             [episode_rng(e.seed, Stream.NOISE) for e in self.episodes], "standard_normal")
-        self.fault_rng = [episode_rng(e.seed, Stream.FAULT) for e in self.episodes]
+        self.fault_rng = EpisodeStreams([e.seed for e in self.episodes], Stream.FAULT)
 
         physics = self.physics
         self.qpos = physics.qpos
