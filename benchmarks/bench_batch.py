@@ -176,7 +176,8 @@ def growth_point(episodes: int, steps: int, terrain: str, threads: int, repeat: 
             "physics_steps_total": total, "repeat": repeat,
             "closed_loop_steps_per_s": total / t_loop,
             "bare_replay_steps_per_s": total / t_replay, "ratio": t_replay / t_loop,
-            "peak_rss_mb": peak / 1024, "memory_per_episode_kb": (peak - rss_before) / len(specs),
+            "peak_rss_mb": peak / 1024, "held_mb": (peak - rss_before) / 1024,
+            "memory_per_episode_kb": (peak - rss_before) / len(specs),
             "load_average_1min": os.getloadavg()[0]}
 
 
