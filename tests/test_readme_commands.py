@@ -99,4 +99,5 @@ def test_the_quick_start_commands_are_unchanged():
     assert ("python3 -m venv .venv && .venv/bin/pip install -e . && .venv/bin/hexgait "
             "simulate") in text
     assert ("<!-- test-command -->\n```sh\npython3 -m venv .venv && .venv/bin/pip install -e "
-            "'.[test]' && .venv/bin/ruff check . && .venv/bin/python -m pytest -q\n```") in text
+            "'.[test]' && .venv/bin/ruff check . && .venv/bin/python -m pytest -q -n auto "
+            "--dist loadgroup\n```") in text
