@@ -35,3 +35,20 @@ def build(tmp_path_factory):
     out = tmp_path_factory.mktemp("firmware-build")
     em.build(out, "firmware", "harness")
     return out
+
+
+def pytest_collection_modifyitems(config, items):
+    """The suite runs on every core (pytest-xdist, the README's `-n auto --dist loadgroup`).
+    A module-scoped fixture is made once in each worker that runs a test using it, and again
+    whenever that worker comes back to the module after another one; so the tests that use a
+    module-scoped fixture of their module form one xdist group, run together on one worker,
+    and the fixture (a run folder of every command, a Dask cluster, a browser) is made once,
+    as in a run on one process. Tests of the module that use no such fixture stay free to run
+    on any worker. Without xdist the marks do nothing."""
+    for item in items:
+        fixtures = getattr(item, "_fixtureinfo", None)
+        if fixtures is None:
+            continue
+        if any(defs and defs[-1].scope == "module"
+               for defs in fixtures.name2fixturedefs.values()):
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
