@@ -11,6 +11,7 @@ into docs/config.md between its markers, and a test fails when the committed fil
 
 from __future__ import annotations
 
+import functools
 import inspect
 import json
 import re
@@ -39,13 +40,23 @@ def _models() -> dict[str, type[BaseModel]]:
 _FIELD = re.compile(r"^    (\w+)\s*:")
 
 
+@functools.cache
+def _source_lines(model: type[BaseModel]) -> tuple[str, ...]:
+    """The model's source lines, read once a process: inspect parses the whole module to find
+    a class (34 models, each read by the schema, the key rows and the reference), and the
+    source of an imported class does not change while it runs."""
+    try:
+        return tuple(inspect.getsourcelines(model)[0])
+    except (OSError, TypeError):  # pragma: no cover - a build without sources
+        return ()
+
+
 def source_comments(model: type[BaseModel]) -> dict[str, str]:
     """{field: its comment in the model's source}: the `#:` lines just above the field (or
     a block of `#` lines just above it that does not end in ':', which heads a group of
     fields), and a `# ...` at the end of its first line."""
-    try:
-        lines = inspect.getsourcelines(model)[0]
-    except (OSError, TypeError):  # pragma: no cover - a build without sources
+    lines = _source_lines(model)
+    if not lines:  # pragma: no cover - a build without sources
         return {}
     found: dict[str, str] = {}
     block: list[str] = []
