@@ -21,7 +21,14 @@
 7. the growth table (`--growth`, `none` skips it): items 1 and 2 at each batch size B, on
    flat ground with `--growth-steps` recalls and on the terrain with
    `--growth-terrain-steps`, each B in a fresh process, with the peak resident memory of
-   the closed loop and the memory it held per episode (JSON `growth`, `growth_terrain`).
+   the closed loop and the memory it held per episode, and per episode added from the
+   row before (JSON `growth`, `growth_terrain`).
+
+Loop and replay runs alternate (loop, replay, loop, replay, ...; the best of each), so a
+change in the machine's speed during the run hits both; the replay steps exactly the
+simulations the loop stepped. Each loop also times its own physics calls (a stopwatch on the
+physics backend): `physics_share_in_loop`, a second reading of the same ratio taken inside one
+run.
 
 Absolute rates depend on the machine and its load; compare the ratios.
 """
@@ -29,6 +36,7 @@ Absolute rates depend on the machine and its load; compare the ratios.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import subprocess
@@ -38,9 +46,11 @@ import time
 
 import mujoco
 import mujoco.batch
+import numpy as np
 
 from hexgait.config import _default_mapping, _merge, config_from_mapping, default_config
 from hexgait.gait.controller import run_loop
+from hexgait.sim.physics import MujocoBatch
 from hexgait.sim.robot import SimRobot
 from hexgait.sim.runner import run_episodes
 from hexgait.sim.world import default_threads
@@ -68,58 +78,100 @@ def bare_batch(model, nsim: int, nthread: int, total_steps: int, chunk: int) -> 
     return time.perf_counter() - t
 
 
+class TimedPhysics(MujocoBatch):
+    """`mujoco.batch` with a stopwatch on its step calls: how much of the closed loop's own
+    time is physics, measured inside the same run (immune to the machine's drift between
+    runs; costs two clock reads a control chunk)."""
+
+    def __init__(self, model, nsim: int, nthread: int):
+        super().__init__(model, nsim, nthread)
+        self.seconds = 0.0
+
+    def step(self, nstep: int, ids=None):
+        t = time.perf_counter()
+        try:
+            return super().step(nstep, ids)
+        finally:
+            self.seconds += time.perf_counter() - t
+
+
 def record_controls(world_cls):
-    """Patch BatchWorld so that a run records its start state and every chunk's controls."""
-    log = {"ctrl": []}
+    """Patch BatchWorld so that a run records its start state and every chunk's controls and
+    the simulations it stepped (None: all), so that a replay does exactly its physics."""
+    log = {"ctrl": [], "ids": []}
     original = world_cls._chunk
 
     def chunk(self):
         if "state" not in log:
             log["state"] = self.physics.state()
+        ids = None if self.active.all() else np.flatnonzero(self.active)
         original(self)
-        log["ctrl"].append(self.ctrl.copy())
+        if ids is None or ids.size:
+            log["ctrl"].append(self.ctrl.copy())
+            log["ids"].append(ids)
 
     world_cls._chunk = chunk
     return log, lambda: setattr(world_cls, "_chunk", original)
 
 
+def replayed_steps(log: dict, substeps: int) -> int:
+    """Physics steps summed over simulations that the recorded run (and its replay) did."""
+    nsim = log["state"].shape[0]
+    return substeps * sum(nsim if ids is None else ids.size for ids in log["ids"])
+
+
 def replay(model, nthread: int, log: dict, substeps: int) -> float:
-    """The recorded controls on a bare Batch from the recorded start: the same physics. The
-    time includes making the Batch, as the closed loop's does."""
+    """The recorded controls on a bare Batch from the recorded start, stepping the simulations
+    the run stepped: the same physics. The time includes making the Batch, as the closed
+    loop's does."""
     nsim = log["state"].shape[0]
     t = time.perf_counter()
     batch = mujoco.batch.Batch(model, nsim, min(nthread, nsim), persistent=True)
     batch.state[:] = log["state"]
     ctrl = batch.bind("ctrl")
     batch.forward()
-    for c in log["ctrl"]:
+    for c, ids in zip(log["ctrl"], log["ids"], strict=True):
         ctrl[:] = c
-        batch.step(nstep=substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        batch.step(ids=ids, nstep=substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
     return time.perf_counter() - t
 
 
-def loop_and_replay(run_config, memory, model, specs, steps: int, threads: int, repeat: int
-                    ) -> tuple[float, float, int]:
-    """(closed-loop seconds, bare replay seconds, physics steps summed over episodes), each
-    the best of `repeat`, after a warm-up run."""
+def loop_against_replay(run_config, memory, model, specs, steps: int, threads: int,
+                        repeat: int, warm: bool = True) -> dict:
+    """The closed loop against the bare replay of its own controls, `repeat` times each,
+    interleaved (loop, replay, loop, replay, ...) so that a change in the machine's speed
+    hits both alike; the best of each. Also the share of the best loop run spent in the
+    physics calls. `warm`: a first, untimed run (numba, allocation)."""
     from hexgait.sim.world import BatchWorld
 
-    holder = {}
-
     def closed_loop():
-        holder["run"] = run_episodes(run_config, specs, memory, steps=steps, nthread=threads,
-                                     model=model)
+        return run_episodes(run_config, specs, memory, steps=steps, nthread=threads,
+                            model=model, backend=TimedPhysics)
 
-    closed_loop()
-    t_loop = best_of(closed_loop, repeat)
+    if warm:
+        closed_loop()
     log, restore = record_controls(BatchWorld)
     try:
-        closed_loop()
+        recorded = closed_loop()
     finally:
         restore()
-    t_replay = min(replay(model, threads, log, run_config.simulation.control_substeps)
-                   for _ in range(repeat))
-    return t_loop, t_replay, holder["run"].world.physics_steps * len(specs)
+    substeps = run_config.simulation.control_substeps
+    total = replayed_steps(log, substeps)
+    loops, replays = [], []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        run = closed_loop()
+        loops.append((time.perf_counter() - t, run.world.physics.seconds))
+        del run
+        replays.append(replay(model, threads, log, substeps))
+    t_loop, t_physics = min(loops)
+    t_replay = min(replays)
+    return {"physics_steps_total": total, "episodes": len(specs),
+            "unstable_episodes": int(recorded.world.unstable.sum()),
+            "closed_loop_s": t_loop, "bare_replay_s": t_replay,
+            "closed_loop_steps_per_s": total / t_loop,
+            "bare_replay_steps_per_s": total / t_replay, "ratio": t_replay / t_loop,
+            "physics_share_in_loop": t_physics / t_loop}
 
 
 def _rss_kb(field: str) -> int:
@@ -139,9 +191,9 @@ def _reset_peak_rss() -> None:
 
 def growth_point(episodes: int, steps: int, terrain: str, threads: int, repeat: int) -> dict:
     """One row of the growth table, in this (fresh) process: the closed loop of `episodes`
-    random poses against the bare replay of its controls, and the closed loop's memory."""
-    from hexgait.sim.world import BatchWorld
-
+    random poses against the bare replay of its controls (`loop_against_replay`), and the
+    memory the closed loop held: its peak resident memory over what the process held before
+    it, in a first run of its own (before any controls are recorded)."""
     overrides = {"experiments": {"recall": {"poses": episodes, "steps": steps}}}
     if terrain != "flat":
         overrides["world"] = {"terrain": {"kind": terrain}}
@@ -149,36 +201,25 @@ def growth_point(episodes: int, steps: int, terrain: str, threads: int, repeat: 
     run_config, memory, model, specs = recall_setup(config)
     # numba's compile and the first allocations, on a small batch
     run_episodes(run_config, specs[:2], memory, steps=1, nthread=threads, model=model)
-    held = {}
-
-    def closed_loop():
-        held["run"] = run_episodes(run_config, specs, memory, steps=steps, nthread=threads,
-                                   model=model)
-
     rss_before = _rss_kb("VmRSS")
     _reset_peak_rss()
-    t_loop = best_of(closed_loop, 1)
+    run = run_episodes(run_config, specs, memory, steps=steps, nthread=threads, model=model)
     peak = _rss_kb("VmHWM")
-    total = held["run"].world.physics_steps * len(specs)
-    del held["run"]
-    if repeat > 1:
-        t_loop = min(t_loop, best_of(closed_loop, repeat - 1))
-        held.clear()
-    log, restore = record_controls(BatchWorld)
-    try:
-        closed_loop()
-    finally:
-        restore()
-    held.clear()
-    t_replay = min(replay(model, threads, log, run_config.simulation.control_substeps)
-                   for _ in range(repeat))
-    return {"episodes": len(specs), "terrain": terrain, "recall_steps": steps,
-            "physics_steps_total": total, "repeat": repeat,
-            "closed_loop_steps_per_s": total / t_loop,
-            "bare_replay_steps_per_s": total / t_replay, "ratio": t_replay / t_loop,
+    del run
+    row = loop_against_replay(run_config, memory, model, specs, steps, threads, repeat,
+                              warm=False)
+    return {**row, "terrain": terrain, "recall_steps": steps, "repeat": repeat,
             "peak_rss_mb": peak / 1024, "held_mb": (peak - rss_before) / 1024,
             "memory_per_episode_kb": (peak - rss_before) / len(specs),
             "load_average_1min": os.getloadavg()[0]}
+
+
+def marginal_memory(rows: list[dict]) -> None:
+    """Each row's memory per added episode: the growth of the held memory from the row
+    before over the episodes added (the fixed part of a run cancels out)."""
+    for before, row in itertools.pairwise(rows):
+        row["marginal_memory_per_episode_kb"] = (
+            (row["held_mb"] - before["held_mb"]) * 1024 / (row["episodes"] - before["episodes"]))
 
 
 def growth_table(sizes: list[int], steps: int, terrain: str, threads: int) -> list[dict]:
@@ -195,8 +236,10 @@ def growth_table(sizes: list[int], steps: int, terrain: str, threads: int) -> li
         rows.append(row)
         print(f"  {terrain:<12} B={n:<5} {row['closed_loop_steps_per_s']:>12,.0f} "
               f"{row['bare_replay_steps_per_s']:>12,.0f} {row['ratio']:>6.3f} "
-              f"{row['peak_rss_mb']:>8.0f} MB {row['memory_per_episode_kb']:>7.1f} kB/episode "
+              f"{row['physics_share_in_loop']:>6.3f} {row['peak_rss_mb']:>8.0f} MB "
+              f"{row['memory_per_episode_kb']:>7.1f} kB/episode "
               f"(load {row['load_average_1min']:.1f})", flush=True)
+    marginal_memory(rows)
     return rows
 
 
@@ -217,6 +260,8 @@ def main() -> int:
     parser.add_argument("--growth", default="10,100,1000,4000",
                         help="batch sizes of the growth table, comma-separated (none: skip)")
     parser.add_argument("--growth-steps", type=int, default=10)
+    parser.add_argument("--growth-terrain", default="10,100,1000",
+                        help="batch sizes of the terrain's growth table (none: skip)")
     parser.add_argument("--growth-terrain-steps", type=int, default=2)
     parser.add_argument("--point", type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -233,23 +278,12 @@ def main() -> int:
     threads = args.threads or default_threads()
     sim = run_config.simulation
 
-    holder = {}
-
-    def closed_loop():
-        holder["run"] = run_episodes(run_config, specs, memory, steps=args.steps,
-                                     nthread=threads, model=model)
-
-    closed_loop()  # warm-up: numba, allocation
-    t_loop = best_of(closed_loop, args.repeat)
-    per_episode = holder["run"].world.physics_steps
-    total = per_episode * len(specs)
+    flat = loop_against_replay(run_config, memory, model, specs, args.steps, threads,
+                               args.repeat)
+    total = flat["physics_steps_total"]
+    t_loop, t_replay = flat["closed_loop_s"], flat["bare_replay_s"]
+    per_episode = total // len(specs)
     phase_steps = round(sim.phase_s / sim.timestep_s)
-    from hexgait.sim.world import BatchWorld
-
-    log, restore = record_controls(BatchWorld)
-    closed_loop()
-    restore()
-    t_replay = min(replay(model, threads, log, sim.control_substeps) for _ in range(args.repeat))
     t_bare_chunk = min(bare_batch(model, len(specs), threads, per_episode, sim.control_substeps)
                        for _ in range(args.repeat))
     t_bare_phase = min(bare_batch(model, len(specs), threads, per_episode, phase_steps)
@@ -287,22 +321,25 @@ def main() -> int:
             "experiments": {"recall": {"poses": args.poses, "steps": args.steps}}}),
             "bench")
         t_run_config, t_memory, t_model, t_specs = recall_setup(t_config)
-        tl, tr, tt = loop_and_replay(t_run_config, t_memory, t_model, t_specs, args.steps,
-                                     threads, args.repeat)
-        terrain = {"terrain_kind": args.terrain, "terrain_physics_steps_total": tt,
-                   "terrain_closed_loop_steps_per_s": tt / tl,
-                   "terrain_bare_batch_replay_steps_per_s": tt / tr,
-                   "terrain_ratio_vs_bare_replay": tr / tl}
+        t_row = loop_against_replay(t_run_config, t_memory, t_model, t_specs, args.steps,
+                                    threads, args.repeat)
+        terrain = {"terrain_kind": args.terrain,
+                   "terrain_physics_steps_total": t_row["physics_steps_total"],
+                   "terrain_closed_loop_steps_per_s": t_row["closed_loop_steps_per_s"],
+                   "terrain_bare_batch_replay_steps_per_s": t_row["bare_replay_steps_per_s"],
+                   "terrain_ratio_vs_bare_replay": t_row["ratio"],
+                   "terrain_physics_share_in_loop": t_row["physics_share_in_loop"],
+                   "terrain_unstable_episodes": t_row["unstable_episodes"]}
 
     growth, growth_terrain = [], []
     if args.growth != "none":
         sizes = [int(n) for n in args.growth.split(",")]
         print(f"growth table: {'':<16} {'closed loop':>12} {'bare replay':>12} {'ratio':>6} "
-              f"{'peak RSS':>11} {'held':>17}", flush=True)
+              f"{'in phys':>6} {'peak RSS':>11} {'held':>17}", flush=True)
         growth = growth_table(sizes, args.growth_steps, "flat", threads)
-        if args.terrain != "none":
-            growth_terrain = growth_table(sizes, args.growth_terrain_steps, args.terrain,
-                                          threads)
+        if args.terrain != "none" and args.growth_terrain != "none":
+            growth_terrain = growth_table([int(n) for n in args.growth_terrain.split(",")],
+                                          args.growth_terrain_steps, args.terrain, threads)
 
     rate = total / t_loop
     results = {
@@ -311,6 +348,8 @@ def main() -> int:
         "closed_loop_steps_per_s": rate,
         "bare_batch_replay_steps_per_s": total / t_replay,
         "ratio_vs_bare_replay": rate / (total / t_replay),
+        "physics_share_in_loop": flat["physics_share_in_loop"],
+        "unstable_episodes": flat["unstable_episodes"],
         "bare_batch_chunked_steps_per_s": total / t_bare_chunk,
         "bare_batch_per_phase_steps_per_s": total / t_bare_phase,
         "serial_python_steps_per_s": serial_rate,
@@ -342,7 +381,12 @@ def main() -> int:
         print(f"{'  bare Batch replaying the loop controls':<52} "
               f"{terrain['terrain_bare_batch_replay_steps_per_s']:>16,.0f} "
               f"{terrain['terrain_ratio_vs_bare_replay']:>7.2f}")
-    print("\n(ratio = closed loop / that line; >= 0.9 against a bare Batch is the target)\n")
+    print(f"\nshare of the closed loop's own time in its physics calls: flat "
+          f"{flat['physics_share_in_loop']:.3f}"
+          + (f", {args.terrain} {terrain['terrain_physics_share_in_loop']:.3f}" if terrain
+             else ""))
+    print("(ratio = closed loop / that line; against the replay, >= 0.97 on flat ground and "
+          ">= 0.98 on terrain is the target; loop and replay interleaved, best of each)\n")
     print(f"start-up: python -c pass {t_pass * 1000:.0f} ms, hexgait --help {t_help * 1000:.0f} ms"
           f" ({t_help / t_pass:.1f}x)")
     print(f"numba recall kernels, first call: cold cache {cold:.2f} s, warm cache {warm:.2f} s")

@@ -35,6 +35,22 @@ def after_chunk(active, unstable, qpos, warning, instability_warnings, actuator_
     return int(bad.sum())
 
 
+def torso_poses(sensordata, position_adr, orientation_adr):
+    """(B, 5) x, y, z, yaw, tilt: the world's torso readout as NumPy calls."""
+    pos = sensordata[:, position_adr:position_adr + 3]
+    w, x, y, z = sensordata[:, orientation_adr:orientation_adr + 4].T
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    up_z = np.clip(1 - 2 * (x * x + y * y), -1.0, 1.0)
+    return np.column_stack([pos, yaw, np.arccos(up_z)])
+
+
+def sample_torso(sensordata, position_adr, orientation_adr, active, fall_tilt, fell):
+    """(B, 3) x, y, yaw of a path sample; `fell` updated in place."""
+    pose = torso_poses(sensordata, position_adr, orientation_adr)
+    fell |= (pose[:, 4] > fall_tilt) & active
+    return pose[:, [0, 1, 3]]
+
+
 # -- the distance sensor, one episode at a time --------------------------------------------------
 
 class DistanceSensor:

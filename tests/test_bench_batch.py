@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -22,3 +24,48 @@ def test_a_growth_row_counts_the_physics_it_timed_and_the_memory_it_held():
     # 4 episodes x (0.5 s settling + 2 recalls x 0.3 s) at 2 ms a step
     assert row["episodes"] == 4 and row["physics_steps_total"] == 4 * (250 + 2 * 150)
     assert row["ratio"] > 0 and row["peak_rss_mb"] > 50 and row["memory_per_episode_kb"] > 0
+    # the loop's own physics time is a part of its time
+    assert 0 < row["physics_share_in_loop"] < 1
+    assert row["unstable_episodes"] == 0
+
+
+def test_the_replay_steps_exactly_the_simulations_the_loop_stepped():
+    """A run whose episodes stop early (here: all but one made unstable after the second
+    chunk) is replayed on those simulations only, and its step count is what was stepped."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import bench_batch
+    finally:
+        sys.path.pop(0)
+    from hexgait.config import _default_mapping, _merge, config_from_mapping
+    from hexgait.sim.runner import run_episodes
+    from hexgait.sim.world import BatchWorld
+    from hexgait.study.experiments.recall import recall_setup
+
+    config = config_from_mapping(_merge(_default_mapping(), {
+        "simulation": {"settle_s": 0.0},
+        "experiments": {"recall": {"poses": 3, "steps": 1}}}), "test")
+    run_config, memory, model, specs = recall_setup(config)
+    original = BatchWorld._chunk
+
+    def chunk(self):
+        original(self)
+        if self.chunks == 2:
+            self._mark_unstable(np.array([0, 2]))
+
+    BatchWorld._chunk = chunk
+    try:
+        log, restore = bench_batch.record_controls(BatchWorld)
+        try:
+            run = run_episodes(run_config, specs, memory, steps=1, nthread=1, model=model)
+        finally:
+            restore()
+    finally:
+        BatchWorld._chunk = original
+    substeps = run_config.simulation.control_substeps
+    chunks = run.world.chunks
+    assert chunks == 30 and len(log["ids"]) == chunks
+    assert log["ids"][0] is None and log["ids"][1] is None
+    assert all(list(ids) == [1] for ids in log["ids"][2:])
+    assert bench_batch.replayed_steps(log, substeps) == substeps * (2 * 3 + (chunks - 2))
+    assert bench_batch.replay(model, 1, log, substeps) > 0

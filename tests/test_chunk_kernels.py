@@ -57,6 +57,71 @@ def test_after_chunk_equals_the_numpy_reference_bit_for_bit(seed):
     assert fast["collided"].any() and not fast["collided"].all()
 
 
+def _torso_sensordata(rng, nsim=41):
+    sensordata = rng.standard_normal((nsim, 12))
+    quat = rng.standard_normal((nsim, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    quat[:3] *= 1.3  # not unit: 1 - 2(x^2 + y^2) beyond [-1, 1], where the clip acts
+    quat[4] = np.nan  # a blown-up simulation's readout stays nan
+    sensordata[:, 5:9] = quat
+    return sensordata
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_torso_poses_and_path_samples_equal_the_numpy_reference(seed):
+    rng = np.random.default_rng(seed)
+    sensordata = _torso_sensordata(rng)
+    nsim = sensordata.shape[0]
+    want = naive.torso_poses(sensordata, 1, 5)
+    got = np.empty((nsim, 5))
+    chunk_kernels.torso_poses(sensordata, 1, 5, got)
+    np.testing.assert_array_equal(got[:, :3], want[:, :3])
+    # atan2 and acos: libm's, as NumPy's loops on this machine; an AVX-512 NumPy may use
+    # its own SIMD versions, which may differ in the last place
+    np.testing.assert_array_max_ulp(got[:, 3:], want[:, 3:], maxulp=1)
+    assert np.isnan(got[4, 3:]).all() and not np.isnan(np.delete(got, 4, axis=0)).any()
+    clipped = 1 - 2 * (sensordata[:3, 6] ** 2 + sensordata[:3, 7] ** 2)
+    assert (np.abs(clipped) > 1).any()  # the case covers the clip
+
+    active = rng.random(nsim) > 0.3
+    fell_fast, fell_slow = rng.random(nsim) > 0.8, None
+    fell_slow = fell_fast.copy()
+    row = np.full((nsim, 3), -7.0)
+    tilt = 0.6
+    chunk_kernels.sample_torso(sensordata, 1, 5, active, tilt, row, fell_fast)
+    np.testing.assert_array_max_ulp(row, naive.sample_torso(sensordata, 1, 5, active, tilt,
+                                                            fell_slow), maxulp=1)
+    np.testing.assert_array_equal(fell_fast, fell_slow)
+    assert fell_fast.any() and not fell_fast.all()
+
+
+def test_the_fused_after_chunk_and_path_sample_equal_the_two_kernels_in_order():
+    rng = np.random.default_rng(3)
+    fast = _chunk_inputs(rng)
+    nsim = fast["active"].shape[0]
+    fast["sensordata"] = np.concatenate([fast["sensordata"], _torso_sensordata(rng, nsim)],
+                                        axis=1)
+    pose = dict(position_adr=16, orientation_adr=20, fall_tilt=0.6)
+    slow = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in fast.items()}
+    fell_fast, fell_slow = np.zeros(nsim, dtype=bool), np.zeros(nsim, dtype=bool)
+    lengths_fast, lengths_slow = np.full(nsim, 4), np.full(nsim, 4)
+    row_fast, row_slow = np.zeros((nsim, 3)), np.zeros((nsim, 3))
+    stopped = chunk_kernels.after_chunk_sampled(**fast, **pose, fell=fell_fast,
+                                                path_row=row_fast, path_lengths=lengths_fast)
+    assert stopped == chunk_kernels.after_chunk(**slow) == 3
+    chunk_kernels.sample_torso(slow["sensordata"], pose["position_adr"],
+                               pose["orientation_adr"], slow["active"], pose["fall_tilt"],
+                               row_slow, fell_slow)
+    lengths_slow += slow["active"]
+    for key in ("active", "unstable", "work_j", "touch", "collided"):
+        np.testing.assert_array_equal(fast[key], slow[key], err_msg=key)
+    np.testing.assert_array_equal(row_fast, row_slow)
+    np.testing.assert_array_equal(fell_fast, fell_slow)
+    np.testing.assert_array_equal(lengths_fast, lengths_slow)
+    # the stopped episodes were not counted, nor judged fallen
+    assert (lengths_fast[[3, 5, 8]] == 4).all() and not fell_fast[[3, 5, 8]].any()
+
+
 def test_slew_equals_the_numpy_reference_and_respects_the_speed_limit():
     rng = np.random.default_rng(4)
     ctrl = rng.standard_normal((20, 12))

@@ -15,6 +15,8 @@ types the world runs once, when it binds its arrays."""
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -117,6 +119,69 @@ def after_chunk(active, unstable, qpos, warning, instability_warnings, actuator_
                 if sensordata[i, a] > 0:
                     collided[i] = True
                     break
+    return stopped
+
+
+@numba.njit(cache=True)
+def _torso_pose(sensordata, i, position_adr, orientation_adr):
+    """Simulation i's torso (x, y, z, yaw, tilt): position sensor, and yaw and tilt (the
+    angle of its up axis from the vertical) from its orientation quaternion."""
+    x = sensordata[i, position_adr]
+    y = sensordata[i, position_adr + 1]
+    z = sensordata[i, position_adr + 2]
+    qw = sensordata[i, orientation_adr]
+    qx = sensordata[i, orientation_adr + 1]
+    qy = sensordata[i, orientation_adr + 2]
+    qz = sensordata[i, orientation_adr + 3]
+    yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+    up_z = 1 - 2 * (qx * qx + qy * qy)
+    if up_z > 1.0:  # clipped as np.clip does: a nan stays nan
+        up_z = 1.0
+    elif up_z < -1.0:
+        up_z = -1.0
+    return x, y, z, yaw, math.acos(up_z)
+
+
+@numba.njit(cache=True)
+def torso_poses(sensordata, position_adr, orientation_adr, out):
+    """`out` (B, 5): every simulation's torso pose, columns x, y, z (m), yaw, tilt (rad)."""
+    for i in range(out.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4] = _torso_pose(
+            sensordata, i, position_adr, orientation_adr)
+
+
+@numba.njit(cache=True)
+def sample_torso(sensordata, position_adr, orientation_adr, active, fall_tilt, path_row,
+                 fell):
+    """A path sample: `path_row` (B, 3) gets each torso's x, y and yaw; an active simulation
+    whose torso tilts beyond `fall_tilt` has `fell` set."""
+    for i in range(path_row.shape[0]):
+        x, y, _z, yaw, tilt = _torso_pose(sensordata, i, position_adr, orientation_adr)
+        path_row[i, 0] = x
+        path_row[i, 1] = y
+        path_row[i, 2] = yaw
+        if active[i] and tilt > fall_tilt:
+            fell[i] = True
+
+
+@numba.njit(cache=True)
+def after_chunk_sampled(active, unstable, qpos, warning, instability_warnings,
+                        actuator_force, actuator_velocity, chunk_s, work_j, sensordata,
+                        touch_adr, touch_on_n, touch_off_n, touch, obstacle_adr, collided,
+                        position_adr, orientation_adr, fall_tilt, fell, path_row,
+                        path_lengths):
+    """`after_chunk`, then a path sample (`sample_torso` into `path_row`, and each episode
+    still active counted in `path_lengths`): the work after a chunk that ends on a path
+    sample, in one call. The Python between two physics calls runs on caches the physics
+    has just filled with its own data, so each call there costs several times its warm
+    price; one call instead of two is most of the saving. Returns `after_chunk`'s count."""
+    stopped = after_chunk(active, unstable, qpos, warning, instability_warnings,
+                          actuator_force, actuator_velocity, chunk_s, work_j, sensordata,
+                          touch_adr, touch_on_n, touch_off_n, touch, obstacle_adr, collided)
+    sample_torso(sensordata, position_adr, orientation_adr, active, fall_tilt, path_row, fell)
+    for i in range(active.shape[0]):
+        if active[i]:
+            path_lengths[i] += 1
     return stopped
 
 

@@ -34,7 +34,13 @@ from hexgait.gait.sensors import (
 )
 from hexgait.names import DISTANCE_SENSOR, JOINTS, LEGS, ORIENTATION_SENSOR
 from hexgait.reading import THREADS_ENV, thread_limit  # noqa: F401 (THREADS_ENV: re-exported)
-from hexgait.sim.chunk_kernels import after_chunk, check_chunk_arrays, slew_toward
+from hexgait.sim import chunk_kernels
+from hexgait.sim.chunk_kernels import (
+    after_chunk,
+    after_chunk_sampled,
+    check_chunk_arrays,
+    slew_toward,
+)
 from hexgait.sim.model import OBSTACLE_PREFIX, TERRAIN_GROUP, build_model
 from hexgait.sim.physics import BackendFactory, mujoco_batch
 from hexgait.sim.randomization import EpisodeVariation
@@ -157,6 +163,8 @@ class BatchWorld:
         self.gravity = float(np.linalg.norm(m.opt.gravity))
 
         self.active = np.ones(self.nsim, dtype=bool)
+        #: every entry of `active` still set (only the world clears them; it keeps this)
+        self._all_active = True
         self.unstable = np.zeros(self.nsim, dtype=bool)
         self.fell = np.zeros(self.nsim, dtype=bool)
         self.collided = np.zeros(self.nsim, dtype=bool)
@@ -264,11 +272,10 @@ class BatchWorld:
     def torso_poses(self) -> np.ndarray:
         """(B, 5): the torso's pose, columns TORSO_POSE_COLUMNS (x, y, z in m; yaw and tilt
         in rad)."""
-        pos = self.sensordata[:, self.position_adr:self.position_adr + 3]
-        w, x, y, z = self.sensordata[:, self.orientation_adr:self.orientation_adr + 4].T
-        yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-        up_z = np.clip(1 - 2 * (x * x + y * y), -1.0, 1.0)
-        return np.column_stack([pos, yaw, np.arccos(up_z)])
+        out = np.empty((self.nsim, 5))
+        chunk_kernels.torso_poses(self.sensordata, self.position_adr, self.orientation_adr,
+                                  out)
+        return out
 
     def clearance(self) -> np.ndarray:
         """(B,) a lower bound of the distance (m) between the robot and the nearest obstacle:
@@ -313,7 +320,7 @@ class BatchWorld:
             self._chunk()
 
     def _chunk(self) -> None:
-        if self.active.all():
+        if self._all_active:
             ids = None  # the common case: no index arrays
             slew_toward(self.ctrl, self.target, self.max_delta, self._all_ids)
         else:
@@ -328,17 +335,31 @@ class BatchWorld:
         self.chunks += 1
         # MuJoCo resets a simulation whose state blows up and counts a warning: such an
         # episode is over, recorded as unstable; one that just blew up adds no work
-        after_chunk(self.active, self.unstable, self.qpos, self.physics.warning,
-                    _INSTABILITY_WARNINGS, self.actuator_force, self.actuator_velocity,
-                    self._chunk_s, self.work_j, self.sensordata, self.touch_adr,
-                    self.touch_on_n, self.touch_off_n, self.touch, self.obstacle_touch_adr,
-                    self.collided)
-        if self.chunks % self.path_every == 0:
-            self._sample_path()
+        if self.chunks % self.path_every == 0 and self.motion is None:
+            stopped = after_chunk_sampled(
+                self.active, self.unstable, self.qpos, self.physics.warning,
+                _INSTABILITY_WARNINGS, self.actuator_force, self.actuator_velocity,
+                self._chunk_s, self.work_j, self.sensordata, self.touch_adr, self.touch_on_n,
+                self.touch_off_n, self.touch, self.obstacle_touch_adr, self.collided,
+                self.position_adr, self.orientation_adr, self.fall_tilt, self.fell,
+                self.paths.next_row(self.time), self.paths.lengths)
+            if self.obstacles:
+                self._track_clearance()
+        else:
+            stopped = after_chunk(
+                self.active, self.unstable, self.qpos, self.physics.warning,
+                _INSTABILITY_WARNINGS, self.actuator_force, self.actuator_velocity,
+                self._chunk_s, self.work_j, self.sensordata, self.touch_adr, self.touch_on_n,
+                self.touch_off_n, self.touch, self.obstacle_touch_adr, self.collided)
+            if self.chunks % self.path_every == 0:
+                self._sample_path()
+        if stopped:
+            self._all_active = False
 
     def _mark_unstable(self, ids: np.ndarray) -> None:
         self.unstable[ids] = True
         self.active[ids] = False
+        self._all_active = False
 
     def _update_touch(self) -> None:
         forces = self.foot_forces()
@@ -346,18 +367,25 @@ class BatchWorld:
                                  np.where(forces < self.touch_off_n, False, self.touch))
 
     def _sample_path(self) -> None:
-        pose = self.torso_poses()
         t = self.time
-        self.paths.append(t, pose[:, [0, 1, 3]], self.active)
+        # x, y, yaw straight into the path log's next row, and the fall check, in one pass
+        chunk_kernels.sample_torso(self.sensordata, self.position_adr, self.orientation_adr,
+                                   self.active, self.fall_tilt, self.paths.next_row(t),
+                                   self.fell)
+        self.paths.lengths += self.active
         if self.motion is not None:
             for i in np.flatnonzero(self.active):
                 self.motion[i].append((t, self.qpos[i].copy(), self.touch[i].copy(),
                                        self.target[i].copy()))
-        self.fell |= (pose[:, 4] > self.fall_tilt) & self.active
-        if self.obstacles:  # without obstacles the clearance stays inf
-            self.min_clearance = np.where(self.active,
-                                          np.minimum(self.min_clearance, self.clearance()),
-                                          self.min_clearance)
+        if self.obstacles:
+            self._track_clearance()
+
+    def _track_clearance(self) -> None:
+        """At a path sample: each active episode's nearest approach to an obstacle (without
+        obstacles the clearance stays inf and this is not called)."""
+        self.min_clearance = np.where(self.active,
+                                      np.minimum(self.min_clearance, self.clearance()),
+                                      self.min_clearance)
 
     def path(self, i: int) -> np.ndarray:
         """(n, 4) episode i's torso path: t (s), x, y (m), yaw (rad) at each sample it was
@@ -393,15 +421,21 @@ class PathLog:
         self.count = 0
 
     def append(self, t: float, values: np.ndarray, active: np.ndarray) -> None:
+        """A sample at time `t` of the `active` episodes."""
+        self.next_row(t)[:] = values
+        self.lengths += active
+
+    def next_row(self, t: float) -> np.ndarray:
+        """A sample at time `t`: the (B, 3) view to write it to. The caller adds one to the
+        `lengths` of the episodes it samples (`append` does both)."""
         if self.count == self.times.shape[0]:
             grown = 2 * self.count
             self.times = np.concatenate([self.times, np.zeros(grown - self.count)])
             self.values = np.concatenate(
                 [self.values, np.zeros((self.values.shape[0], grown - self.count, 3))], axis=1)
         self.times[self.count] = t
-        self.values[:, self.count] = values
-        self.lengths += active
         self.count += 1
+        return self.values[:, self.count - 1]
 
     def episode(self, i: int) -> np.ndarray:
         n = int(self.lengths[i])
