@@ -100,4 +100,4 @@ def test_the_quick_start_commands_are_unchanged():
             "simulate") in text
     assert ("<!-- test-command -->\n```sh\npython3 -m venv .venv && .venv/bin/pip install -e "
             "'.[test]' && .venv/bin/ruff check . && .venv/bin/python -m pytest -q -n auto "
-            "--dist loadgroup\n```") in text
+            "--dist loadgroup --durations=15\n```") in text

@@ -16,7 +16,10 @@ implementation (one `mujoco.MjData` per simulation, tests/naive.py):
 - `qpos` (B, nq) and `ctrl` (B, nu) are the simulations' state: a write is the state at the
   next call;
 - `sensordata`, `geom_xpos`, `actuator_force`, `actuator_velocity` are read-only readouts,
-  current after each call at the state it left (position and velocity stages);
+  current after each call at the state it left (position and velocity stages); a backend
+  may make `geom_xpos`, the largest (ngeom x 3 a simulation) and needed only for obstacles
+  and rough ground, current only once it has been read: the world reads it before its first
+  call when it needs it, and not at all otherwise;
 - `warning` (B, mjNWARNING, 2) holds MuJoCo's warning counters (number, last info): a
   simulation whose instability counters rise has blown up;
 - `step(nstep, ids)` advances the simulations in `ids` (None: all) by `nstep` physics steps
@@ -28,6 +31,7 @@ implementation (one `mujoco.MjData` per simulation, tests/naive.py):
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
@@ -92,10 +96,16 @@ class MujocoBatch:
         self.qpos = self.batch.bind("qpos")
         self.ctrl = self.batch.bind("ctrl")
         self.sensordata = self.batch.bind("sensordata")
-        self.geom_xpos = self.batch.bind("geom_xpos")
         self.actuator_force = self.batch.bind("actuator_force")
         self.actuator_velocity = self.batch.bind("actuator_velocity")
         self.warning = self.batch.warning
+
+    @functools.cached_property
+    def geom_xpos(self) -> np.ndarray:
+        # bound when first read: a bound output is copied out of every simulation after
+        # every call, ~1 KB a simulation a chunk here, which a world without obstacles or
+        # rough ground never reads (docs/benchmarks.md: a few per cent at 4000 episodes)
+        return self.batch.bind("geom_xpos")
 
     @property
     def nsim(self) -> int:

@@ -154,7 +154,10 @@ class BatchWorld:
         self.qpos = physics.qpos
         self.ctrl = physics.ctrl
         self.sensordata = physics.sensordata
-        self.geom_xpos = physics.geom_xpos
+        # geom positions: for the clearance to obstacles and the spawn on rough ground only
+        # (a backend may copy them out of every simulation at every call once read)
+        needs_geoms = bool(self.obstacles) or config.world.terrain.kind != "flat"
+        self.geom_xpos = physics.geom_xpos if needs_geoms else None
         # mechanical power of the servos, for the cost of transport (`work_j`)
         self.actuator_force = physics.actuator_force
         self.actuator_velocity = physics.actuator_velocity
@@ -202,6 +205,13 @@ class BatchWorld:
         self.ctrl[:] = self.target
         self._all_ids = np.arange(self.nsim)
         self._chunk_s = self.substeps * self.dt
+        # the arrays `after_chunk` works on, bound once: the Python between two physics calls
+        # runs on cold caches, where each attribute load counts
+        self._after_chunk_args = (
+            self.active, self.unstable, self.qpos, physics.warning, _INSTABILITY_WARNINGS,
+            self.actuator_force, self.actuator_velocity, self._chunk_s, self.work_j,
+            self.sensordata, self.touch_adr, self.touch_on_n, self.touch_off_n, self.touch,
+            self.obstacle_touch_adr, self.collided)
         check_chunk_arrays(self.nsim, m.nu, ctrl=self.ctrl, target=self.target,
                            max_delta=self.max_delta, qpos=self.qpos, warning=physics.warning,
                            sensordata=self.sensordata, actuator_force=self.actuator_force,
@@ -336,21 +346,14 @@ class BatchWorld:
         # MuJoCo resets a simulation whose state blows up and counts a warning: such an
         # episode is over, recorded as unstable; one that just blew up adds no work
         if self.chunks % self.path_every == 0 and self.motion is None:
-            stopped = after_chunk_sampled(
-                self.active, self.unstable, self.qpos, self.physics.warning,
-                _INSTABILITY_WARNINGS, self.actuator_force, self.actuator_velocity,
-                self._chunk_s, self.work_j, self.sensordata, self.touch_adr, self.touch_on_n,
-                self.touch_off_n, self.touch, self.obstacle_touch_adr, self.collided,
-                self.position_adr, self.orientation_adr, self.fall_tilt, self.fell,
-                self.paths.next_row(self.time), self.paths.lengths)
+            paths = self.paths
+            stopped = after_chunk_sampled(*self._after_chunk_args, self.position_adr,
+                                          self.orientation_adr, self.fall_tilt, self.fell,
+                                          paths.next_row(self.time), paths.lengths)
             if self.obstacles:
                 self._track_clearance()
         else:
-            stopped = after_chunk(
-                self.active, self.unstable, self.qpos, self.physics.warning,
-                _INSTABILITY_WARNINGS, self.actuator_force, self.actuator_velocity,
-                self._chunk_s, self.work_j, self.sensordata, self.touch_adr, self.touch_on_n,
-                self.touch_off_n, self.touch, self.obstacle_touch_adr, self.collided)
+            stopped = after_chunk(*self._after_chunk_args)
             if self.chunks % self.path_every == 0:
                 self._sample_path()
         if stopped:
