@@ -69,3 +69,17 @@ def test_the_replay_steps_exactly_the_simulations_the_loop_stepped():
     assert all(list(ids) == [1] for ids in log["ids"][2:])
     assert bench_batch.replayed_steps(log, substeps) == substeps * (2 * 3 + (chunks - 2))
     assert bench_batch.replay(model, 1, log, substeps) > 0
+
+
+def test_marginal_memory_is_the_growth_over_the_episodes_added():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import bench_batch
+    finally:
+        sys.path.pop(0)
+    rows = [{"episodes": 10, "held_mb": 3.0}, {"episodes": 100, "held_mb": 24.0},
+            {"episodes": 1000, "held_mb": 234.0}]
+    bench_batch.marginal_memory(rows)
+    assert "marginal_memory_per_episode_kb" not in rows[0]  # nothing before the first row
+    assert rows[1]["marginal_memory_per_episode_kb"] == (24.0 - 3.0) * 1024 / 90
+    assert rows[2]["marginal_memory_per_episode_kb"] == (234.0 - 24.0) * 1024 / 900

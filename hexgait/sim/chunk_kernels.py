@@ -3,9 +3,10 @@
 Every control chunk (`simulation.control_substeps` physics steps) the batch world moves each
 servo's command toward its target at the servo's speed, and after the physics it checks each
 simulation for a blow-up, adds the servos' work, runs the touch switches' hysteresis and
-notes obstacle contact. Done as a dozen NumPy calls that is a fixed cost per chunk of tens
-of microseconds, which at small batches is a tenth of the physics time (docs/benchmarks.md);
-here it is one pass over preallocated arrays per side of the physics call.
+notes obstacle contact, and at a path sample records each torso's pose and checks for a
+fall. Done as a dozen NumPy calls that was a fixed cost per chunk of tens of microseconds,
+a tenth of the physics time at small batches (docs/benchmarks.md); here it is one call over
+preallocated arrays on each side of the physics call.
 
 The kernels are pure: every array they read or write is passed in, nothing is global, and
 they do exactly the NumPy arithmetic they replace (tests/naive.py holds those NumPy
@@ -21,7 +22,7 @@ import numba
 import numpy as np
 
 #: numpy sums a row of up to this many elements in one pairwise block (its PW_BLOCKSIZE);
-#: `servo_work` reproduces that order of additions, so it needs the servos to fit in one
+#: `_pairwise_row_sum` reproduces that order of additions, so the servos must fit in one
 PAIRWISE_BLOCK = 128
 
 

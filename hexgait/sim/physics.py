@@ -104,7 +104,7 @@ class MujocoBatch:
     def geom_xpos(self) -> np.ndarray:
         # bound when first read: a bound output is copied out of every simulation after
         # every call, ~1 KB a simulation a chunk here, which a world without obstacles or
-        # rough ground never reads (docs/benchmarks.md: a few per cent at 4000 episodes)
+        # rough ground never reads (docs/benchmarks.md: 0.912 -> 0.964 of the bare replay)
         return self.batch.bind("geom_xpos")
 
     @property

@@ -219,7 +219,7 @@ class BatchWorld:
                            touch_on_n=self.touch_on_n, touch_off_n=self.touch_off_n)
         physics.forward()
         self.t0 = config.simulation.settle_s  # the run's clock starts after settling
-        self._update_touch()
+        self.touch[:] = switch.update(self.foot_forces())  # from all off, as every switch
         self._sample_path()
         if config.simulation.settle_s > 0:
             self.wait(config.simulation.settle_s)
@@ -345,17 +345,13 @@ class BatchWorld:
         self.chunks += 1
         # MuJoCo resets a simulation whose state blows up and counts a warning: such an
         # episode is over, recorded as unstable; one that just blew up adds no work
-        if self.chunks % self.path_every == 0 and self.motion is None:
-            paths = self.paths
+        if self.chunks % self.path_every == 0:
             stopped = after_chunk_sampled(*self._after_chunk_args, self.position_adr,
                                           self.orientation_adr, self.fall_tilt, self.fell,
-                                          paths.next_row(self.time), paths.lengths)
-            if self.obstacles:
-                self._track_clearance()
+                                          self.paths.next_row(self.time), self.paths.lengths)
+            self._record_sample()
         else:
             stopped = after_chunk(*self._after_chunk_args)
-            if self.chunks % self.path_every == 0:
-                self._sample_path()
         if stopped:
             self._all_active = False
 
@@ -364,19 +360,20 @@ class BatchWorld:
         self.active[ids] = False
         self._all_active = False
 
-    def _update_touch(self) -> None:
-        forces = self.foot_forces()
-        self.touch[:] = np.where(forces > self.touch_on_n, True,
-                                 np.where(forces < self.touch_off_n, False, self.touch))
-
     def _sample_path(self) -> None:
-        t = self.time
-        # x, y, yaw straight into the path log's next row, and the fall check, in one pass
+        """The start's path sample, before any chunk (a chunk samples in `after_chunk_sampled`):
+        x, y, yaw into the path log's next row and the fall check, in one pass."""
         chunk_kernels.sample_torso(self.sensordata, self.position_adr, self.orientation_adr,
-                                   self.active, self.fall_tilt, self.paths.next_row(t),
+                                   self.active, self.fall_tilt, self.paths.next_row(self.time),
                                    self.fell)
         self.paths.lengths += self.active
+        self._record_sample()
+
+    def _record_sample(self) -> None:
+        """What a path sample keeps beyond the path: each active episode's full state
+        (`keep_motion`) and its nearest approach to an obstacle."""
         if self.motion is not None:
+            t = self.time
             for i in np.flatnonzero(self.active):
                 self.motion[i].append((t, self.qpos[i].copy(), self.touch[i].copy(),
                                        self.target[i].copy()))
