@@ -8,8 +8,10 @@
 1. `hexgait recall`'s closed loop (the poses in lockstep on mujoco.batch.Batch, batched encode,
    recall and decode), in physics steps per second summed over episodes;
 2. the same model stepped on a bare Batch with the same thread count, episodes and number of
-   physics steps: replaying the closed loop's recorded controls from its start state (the
-   same physics, without the controller: the fair baseline), and standing at the home pose in
+   physics steps: replaying the closed loop's recorded controls from its start state, with
+   the per-episode model fields the loop's world made (randomized servo gains and foot
+   friction), so the same physics without the controller, checked to end in the loop's
+   final state to the bit (the fair baseline), and standing at the home pose in
    the same chunks and in one call per phase (less contact work than walking);
 3. the same episodes one at a time in a plain Python loop (SimRobot + controller.run_loop),
    measured on `--serial` of them;
@@ -96,14 +98,20 @@ class TimedPhysics(MujocoBatch):
 
 
 def record_controls(world_cls):
-    """Patch BatchWorld so that a run records its start state and every chunk's controls and
-    the simulations it stepped (None: all), so that a replay does exactly its physics."""
+    """Patch BatchWorld so that a run records its start state, its per-episode model fields
+    and every chunk's controls and the simulations it stepped (None: all), so that a replay
+    does exactly its physics (`replay` checks it ends in the run's final state)."""
     log = {"ctrl": [], "ids": []}
     original = world_cls._chunk
 
     def chunk(self):
         if "state" not in log:
             log["state"] = self.physics.state()
+            # the model fields the world made per episode (randomized gains, friction):
+            # without them a replay is other physics (a different trajectory)
+            batch = self.physics.batch
+            log["model"] = {name: values.copy() for name in sorted(mujoco.batch.MODEL_FIELDS)
+                            if (values := batch.expanded(name)) is not None}
         ids = None if self.active.all() else np.flatnonzero(self.active)
         original(self)
         if ids is None or ids.size:
@@ -120,20 +128,29 @@ def replayed_steps(log: dict, substeps: int) -> int:
     return substeps * sum(nsim if ids is None else ids.size for ids in log["ids"])
 
 
-def replay(model, nthread: int, log: dict, substeps: int) -> float:
-    """The recorded controls on a bare Batch from the recorded start, stepping the simulations
-    the run stepped: the same physics. The time includes making the Batch, as the closed
-    loop's does."""
+def replay(model, nthread: int, log: dict, substeps: int,
+           final: np.ndarray | None = None) -> float:
+    """The recorded controls on a bare Batch with the recorded per-episode model fields, from
+    the recorded start, stepping the simulations the run stepped: the same physics, which
+    `final` (the run's final state, if given) checks to the bit, after the clock stops. The
+    time includes making the Batch and its model fields, as the closed loop's does."""
     nsim = log["state"].shape[0]
     t = time.perf_counter()
     batch = mujoco.batch.Batch(model, nsim, min(nthread, nsim), persistent=True)
+    for name, values in log["model"].items():
+        batch.expand(name)[:] = values
     batch.state[:] = log["state"]
     ctrl = batch.bind("ctrl")
     batch.forward()
     for c, ids in zip(log["ctrl"], log["ids"], strict=True):
         ctrl[:] = c
         batch.step(ids=ids, nstep=substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
-    return time.perf_counter() - t
+    seconds = time.perf_counter() - t
+    if final is not None and not np.array_equal(batch.state, final):
+        differ = np.flatnonzero((batch.state != final).any(axis=1))
+        raise RuntimeError(f"the replay is not the closed loop's physics: simulations "
+                           f"{differ.tolist()} end in another state")
+    return seconds
 
 
 def loop_against_replay(run_config, memory, model, specs, steps: int, threads: int,
@@ -155,6 +172,7 @@ def loop_against_replay(run_config, memory, model, specs, steps: int, threads: i
         recorded = closed_loop()
     finally:
         restore()
+    final = recorded.world.physics.state()
     substeps = run_config.simulation.control_substeps
     total = replayed_steps(log, substeps)
     loops, replays = [], []
@@ -163,7 +181,7 @@ def loop_against_replay(run_config, memory, model, specs, steps: int, threads: i
         run = closed_loop()
         loops.append((time.perf_counter() - t, run.world.physics.seconds))
         del run
-        replays.append(replay(model, threads, log, substeps))
+        replays.append(replay(model, threads, log, substeps, final))
     t_loop, t_physics = min(loops)
     t_replay = min(replays)
     return {"physics_steps_total": total, "episodes": len(specs),

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -68,7 +69,14 @@ def test_the_replay_steps_exactly_the_simulations_the_loop_stepped():
     assert log["ids"][0] is None and log["ids"][1] is None
     assert all(list(ids) == [1] for ids in log["ids"][2:])
     assert bench_batch.replayed_steps(log, substeps) == substeps * (2 * 3 + (chunks - 2))
-    assert bench_batch.replay(model, 1, log, substeps) > 0
+    # the randomized episodes' own servo gains and foot friction go with the controls, and
+    # the replay ends where the run ended, to the bit; without them it does not
+    assert set(log["model"]) == {"actuator_gainprm", "actuator_biasprm", "geom_friction"}
+    final = run.world.physics.state()
+    assert bench_batch.replay(model, 1, log, substeps, final) > 0
+    with pytest.raises(RuntimeError,
+                       match=r"not the closed loop's physics: simulations \[0, 1, 2\]"):
+        bench_batch.replay(model, 1, {**log, "model": {}}, substeps, final)
 
 
 def test_marginal_memory_is_the_growth_over_the_episodes_added():
