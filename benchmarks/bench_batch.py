@@ -26,11 +26,12 @@
    the closed loop and the memory it held per episode, and per episode added from the
    row before (JSON `growth`, `growth_terrain`).
 
-Loop and replay runs alternate (loop, replay, loop, replay, ...; the best of each), so a
-change in the machine's speed during the run hits both; the replay steps exactly the
+Loop and replay run in back-to-back pairs, the order alternating; a ratio is the median over
+the pairs of replay time / loop time, so the machine's drift between pairs cancels (the best
+of each alone, `ratio_best_of`, compares runs minutes apart). The replay steps exactly the
 simulations the loop stepped. Each loop also times its own physics calls (a stopwatch on the
 physics backend): `physics_share_in_loop`, a second reading of the same ratio taken inside one
-run.
+run (the median over the loop runs).
 
 Absolute rates depend on the machine and its load; compare the ratios.
 """
@@ -155,10 +156,14 @@ def replay(model, nthread: int, log: dict, substeps: int,
 
 def loop_against_replay(run_config, memory, model, specs, steps: int, threads: int,
                         repeat: int, warm: bool = True) -> dict:
-    """The closed loop against the bare replay of its own controls, `repeat` times each,
-    interleaved (loop, replay, loop, replay, ...) so that a change in the machine's speed
-    hits both alike; the best of each. Also the share of the best loop run spent in the
-    physics calls. `warm`: a first, untimed run (numba, allocation)."""
+    """The closed loop against the bare replay of its own controls in `repeat` pairs, run
+    back to back, the order alternating (loop then replay, replay then loop, ...). `ratio`
+    is the median over the pairs of replay time / loop time: a pair's two runs are seconds
+    apart, so the machine's drift (which moves one run by 10 % against another minutes away
+    on these shared machines) mostly cancels inside it, and the median drops a pair a burst
+    hit. The rates are of the best run of each; `ratio_best_of` their quotient. Also the
+    share of each loop run spent in the physics calls (the median over the runs).
+    `warm`: a first, untimed run (numba, allocation)."""
     from hexgait.sim.world import BatchWorld
 
     def closed_loop():
@@ -175,21 +180,31 @@ def loop_against_replay(run_config, memory, model, specs, steps: int, threads: i
     final = recorded.world.physics.state()
     substeps = run_config.simulation.control_substeps
     total = replayed_steps(log, substeps)
-    loops, replays = [], []
-    for _ in range(repeat):
+
+    def timed_loop():
         t = time.perf_counter()
         run = closed_loop()
-        loops.append((time.perf_counter() - t, run.world.physics.seconds))
-        del run
-        replays.append(replay(model, threads, log, substeps, final))
-    t_loop, t_physics = min(loops)
+        return time.perf_counter() - t, run.world.physics.seconds
+
+    loops, replays = [], []
+    for k in range(repeat):
+        if k % 2 == 0:
+            loops.append(timed_loop())
+            replays.append(replay(model, threads, log, substeps, final))
+        else:
+            replays.append(replay(model, threads, log, substeps, final))
+            loops.append(timed_loop())
+    t_loop = min(t for t, _ in loops)
     t_replay = min(replays)
+    pairs = [r / t for (t, _), r in zip(loops, replays, strict=True)]
     return {"physics_steps_total": total, "episodes": len(specs),
             "unstable_episodes": int(recorded.world.unstable.sum()),
             "closed_loop_s": t_loop, "bare_replay_s": t_replay,
             "closed_loop_steps_per_s": total / t_loop,
-            "bare_replay_steps_per_s": total / t_replay, "ratio": t_replay / t_loop,
-            "physics_share_in_loop": t_physics / t_loop}
+            "bare_replay_steps_per_s": total / t_replay,
+            "ratio": float(np.median(pairs)), "ratio_pairs": pairs,
+            "ratio_best_of": t_replay / t_loop,
+            "physics_share_in_loop": float(np.median([p / t for t, p in loops]))}
 
 
 def _rss_kb(field: str) -> int:
@@ -242,10 +257,10 @@ def marginal_memory(rows: list[dict]) -> None:
 
 def growth_table(sizes: list[int], steps: int, terrain: str, threads: int) -> list[dict]:
     """`growth_point` at each size, each in a fresh process (so that one size's memory is
-    not another's); repeats: 3 up to 100 episodes, 2 up to 1000, 1 beyond."""
+    not another's); pairs: 5 up to 100 episodes, 3 up to 1000, 1 beyond."""
     rows = []
     for n in sizes:
-        repeat = 3 if n <= 100 else 2 if n <= 1000 else 1
+        repeat = 5 if n <= 100 else 3 if n <= 1000 else 1
         out = subprocess.run(
             [sys.executable, __file__, "--point", str(n), "--steps", str(steps), "--terrain",
              terrain, "--threads", str(threads), "--repeat", str(repeat)],
@@ -271,7 +286,7 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--threads", type=int, default=0)
     parser.add_argument("--serial", type=int, default=10)
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--terrain", default="heightfield",
                         help="world.terrain.kind of the terrain case (none: skip it)")
     parser.add_argument("--json", default=None)
@@ -365,7 +380,9 @@ def main() -> int:
         "physics_steps_total": total,
         "closed_loop_steps_per_s": rate,
         "bare_batch_replay_steps_per_s": total / t_replay,
-        "ratio_vs_bare_replay": rate / (total / t_replay),
+        "ratio_vs_bare_replay": flat["ratio"],
+        "ratio_vs_bare_replay_pairs": flat["ratio_pairs"],
+        "ratio_vs_bare_replay_best_of": flat["ratio_best_of"],
         "physics_share_in_loop": flat["physics_share_in_loop"],
         "unstable_episodes": flat["unstable_episodes"],
         "bare_batch_chunked_steps_per_s": total / t_bare_chunk,
@@ -381,11 +398,12 @@ def main() -> int:
         "load_average_1min_at_end": os.getloadavg()[0],
     }
     print(f"{len(specs)} episodes x {args.steps} recalls, {threads} thread(s), "
-          f"{total:,} physics steps; best of {args.repeat}\n")
+          f"{total:,} physics steps; {args.repeat} loop-replay pairs\n")
     print(f"{'what':<52} {'physics steps/s':>16} {'ratio':>7}")
     print(f"{'hexgait recall closed loop (batched)':<52} {rate:>16,.0f} {1:>7.2f}")
-    for label, key in (("bare Batch replaying the loop's controls (same physics)", "replay"),
-                       ("bare Batch standing at home, same chunks", "chunked"),
+    print(f"{'bare Batch replaying the loop controls (same physics)':<52} "
+          f"{results['bare_batch_replay_steps_per_s']:>16,.0f} {flat['ratio']:>7.3f}")
+    for label, key in (("bare Batch standing at home, same chunks", "chunked"),
                        ("bare Batch standing at home, one call per phase", "per_phase")):
         r = results[f"bare_batch_{key}_steps_per_s"]
         print(f"{label:<52} {r:>16,.0f} {rate / r:>7.2f}")
@@ -404,7 +422,8 @@ def main() -> int:
           + (f", {args.terrain} {terrain['terrain_physics_share_in_loop']:.3f}" if terrain
              else ""))
     print("(ratio = closed loop / that line; against the replay, >= 0.97 on flat ground and "
-          ">= 0.98 on terrain is the target; loop and replay interleaved, best of each)\n")
+          ">= 0.98 on terrain is the target; against the replay the median over back-to-back "
+          "pairs, elsewhere the best of each)\n")
     print(f"start-up: python -c pass {t_pass * 1000:.0f} ms, hexgait --help {t_help * 1000:.0f} ms"
           f" ({t_help / t_pass:.1f}x)")
     print(f"numba recall kernels, first call: cold cache {cold:.2f} s, warm cache {warm:.2f} s")

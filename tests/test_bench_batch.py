@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_a_growth_row_counts_the_physics_it_timed_and_the_memory_it_held():
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_batch.py"), "--point",
                           "4", "--steps", "2", "--terrain", "flat", "--threads", "1",
-                          "--repeat", "1"], capture_output=True, text=True, check=True,
+                          "--repeat", "2"], capture_output=True, text=True, check=True,
                          cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
     row = json.loads(out.stdout.strip().splitlines()[-1])
     assert {"episodes", "closed_loop_steps_per_s", "bare_replay_steps_per_s", "ratio",
@@ -25,6 +25,9 @@ def test_a_growth_row_counts_the_physics_it_timed_and_the_memory_it_held():
     # 4 episodes x (0.5 s settling + 2 recalls x 0.3 s) at 2 ms a step
     assert row["episodes"] == 4 and row["physics_steps_total"] == 4 * (250 + 2 * 150)
     assert row["ratio"] > 0 and row["peak_rss_mb"] > 50 and row["memory_per_episode_kb"] > 0
+    # the ratio is the median of the back-to-back pairs' ratios, one a pair
+    assert len(row["ratio_pairs"]) == 2 and all(r > 0 for r in row["ratio_pairs"])
+    assert row["ratio"] == np.median(row["ratio_pairs"])
     # the loop's own physics time is a part of its time
     assert 0 < row["physics_share_in_loop"] < 1
     assert row["unstable_episodes"] == 0

@@ -120,28 +120,28 @@ class PatternCodec:
     def _find(self, kind: str, time: str = "current") -> Segment:
         return next(s for s in self.segments if s.kind == kind and s.time == time)
 
-    @property
+    @functools.cached_property
     def current_angles(self) -> Segment:
         return self._find("angles", "current")
 
-    @property
+    @functools.cached_property
     def next_angles(self) -> Segment:
         return self._find("angles", "next")
 
-    @property
+    @functools.cached_property
     def touch(self) -> Segment:
         return self._find("touch")
 
-    @property
+    @functools.cached_property
     def distance(self) -> Segment:
         return self._find("distance")
 
-    @property
+    @functools.cached_property
     def mismatch(self) -> Segment | None:
         """The touch-against-lift segment, None when the layout has none (the default)."""
         return next((s for s in self.segments if s.kind == "mismatch"), None)
 
-    @property
+    @functools.cached_property
     def side(self) -> Segment | None:
         """The turn-side segment, None when the layout has none (the default). The codec
         leaves it 0 (a sensed state says nothing of a side); the turn stage fills it."""
@@ -165,7 +165,7 @@ class PatternCodec:
         return self.next_angles.start
 
     # -- angles -------------------------------------------------------------------------------
-    @property
+    @functools.cached_property
     def _joint_mids_deg(self) -> np.ndarray:
         a = self.layout.angles
         lift_mid = (a.lift_up_deg + a.lift_down_deg) / 2
@@ -225,20 +225,33 @@ class PatternCodec:
         where the code says nothing."""
         code = np.asarray(code, dtype=float)
         variables = np.zeros((*code.shape[:-1], len(self.variable_names)))
-        for element, terms in enumerate(self.element_terms):
-            if len(terms) == 1:
-                variables[..., terms[0]] = code[..., element]
+        elements, single = self._single_terms
+        variables[..., single] = code[..., elements]
         signs = variables @ self.variable_matrix  # each joint is carried by one variable
         a = self.layout.angles
-        is_lift = np.array([j.endswith("_lift") for j in JOINTS])
-        high = np.where(is_lift, a.lift_up_deg, a.swing_front_deg)
-        low = np.where(is_lift, a.lift_down_deg, a.swing_back_deg)
+        high, low = self._joint_levels_deg
         out = np.where(signs > 0, high, np.where(signs < 0, low, np.nan))
         if self.high_matrix is not None and a.lift_high_deg is not None:
             # a lifted joint whose lift_high variable reads +1 goes to the high level
             lifted_high = (variables @ self.high_matrix > 0) & (signs > 0)
             out = np.where(lifted_high, a.lift_high_deg, out)
         return np.radians(out)
+
+    @functools.cached_property
+    def _single_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """(elements, variables): the angle-code elements that are one variable, and it;
+        of elements naming the same variable the last (as a loop over them would leave)."""
+        last = {t[0]: e for e, t in enumerate(self.element_terms) if len(t) == 1}
+        return (np.array(list(last.values()), dtype=np.intp),
+                np.array(list(last.keys()), dtype=np.intp))
+
+    @functools.cached_property
+    def _joint_levels_deg(self) -> tuple[np.ndarray, np.ndarray]:
+        """(high, low) (12,): each joint's angle for +1 (up, front) and -1 (down, back)."""
+        a = self.layout.angles
+        is_lift = np.array([j.endswith("_lift") for j in JOINTS])
+        return (np.where(is_lift, a.lift_up_deg, a.swing_front_deg),
+                np.where(is_lift, a.lift_down_deg, a.swing_back_deg))
 
     def pose_angles(self, leg_states: dict[str, str]) -> np.ndarray:
         """12 joint angles (rad) of a gait-table pose {leg: "UF" | "UB" | "DF" | "DB"}."""
@@ -306,7 +319,7 @@ class PatternCodec:
         c = np.asarray(count)[..., None]
         return np.where(c >= np.asarray(seg.at_least), 1, -1).astype(np.int8)
 
-    @property
+    @functools.cached_property
     def distance_thresholds(self) -> tuple[float, ...]:
         seg = next(s for s in self.layout.segments if s.kind == "distance")
         return tuple(seg.thresholds_m or ())
