@@ -84,7 +84,7 @@ def test_torso_poses_and_path_samples_equal_the_numpy_reference(seed):
     assert (np.abs(clipped) > 1).any()  # the case covers the clip
 
     active = rng.random(nsim) > 0.3
-    fell_fast, fell_slow = rng.random(nsim) > 0.8, None
+    fell_fast = rng.random(nsim) > 0.8
     fell_slow = fell_fast.copy()
     row = np.full((nsim, 3), -7.0)
     tilt = 0.6
@@ -242,8 +242,10 @@ def test_path_log_keeps_each_episode_until_it_stops_and_holds_the_same_per_episo
         if k == 5:
             active[1] = False  # episode 1 stops after its 5th sample
         values = np.full((3, 3), float(k)) + np.arange(3)[:, None]
-        small.append(0.02 * k, values, active)
-        large.append(0.02 * k, np.tile(values, (100, 1)), np.tile(active, 100))
+        small.next_row(0.02 * k)[:] = values
+        small.lengths += active
+        large.next_row(0.02 * k)[:] = np.tile(values, (100, 1))
+        large.lengths += np.tile(active, 100)
     path = small.episode(1)
     assert path.shape == (5, 4)
     np.testing.assert_array_equal(path[:, 0], 0.02 * np.arange(5))

@@ -420,14 +420,9 @@ class PathLog:
         self.lengths = np.zeros(nsim, dtype=int)
         self.count = 0
 
-    def append(self, t: float, values: np.ndarray, active: np.ndarray) -> None:
-        """A sample at time `t` of the `active` episodes."""
-        self.next_row(t)[:] = values
-        self.lengths += active
-
     def next_row(self, t: float) -> np.ndarray:
         """A sample at time `t`: the (B, 3) view to write it to. The caller adds one to the
-        `lengths` of the episodes it samples (`append` does both)."""
+        `lengths` of the episodes it samples (the fused kernel does, after its checks)."""
         if self.count == self.times.shape[0]:
             grown = 2 * self.count
             self.times = np.concatenate([self.times, np.zeros(grown - self.count)])
